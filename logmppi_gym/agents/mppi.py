@@ -1,0 +1,361 @@
+"""The MPPI controller (Williams et al. 2017, as used by the log-MPPI paper, Sec. II-B).
+
+log-MPPI is this same controller with ``sampler="nln"``: the noise sampler is a parameter.
+
+One iteration, for a nominal sequence ``U`` ``(N, m)`` and the state ``x0``:
+draw ``du`` ``(M, N, m)`` -> ``v = clamp(U + du)`` -> problem rolls out ``v`` -> state cost ``(M,)``
+-> add the control cost -> weights ``exp(-(S - min S) / lambda)`` -> ``U += sum_m w_m du_m`` ->
+Savitzky-Golay smoothing -> clamp ``U`` to the bounds -> apply ``U[0]`` -> shift ``U`` one step.
+
+Control cost per step (paper Eq. 4), integrated with ``dt`` like the state cost:
+``(1 - 1/nu)/2 du^T R du + u^T R du + 1/2 u^T R u``. By default (as in the authors' code) ``du``
+there and in the update is the *drawn* perturbation, before clamping; with
+``clip_perturbation=True`` it is the perturbation actually applied, ``clamp(U + du) - U``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from logmppi_gym.agents.sampling import GaussianSampler, NLNSampler
+from logmppi_gym.agents.smoothing import SavitzkyGolay, check_savgol
+from logmppi_gym.planning import PlanningProblem
+
+SAMPLERS = ("gaussian", "nln")
+_DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+@dataclass
+class MPPIConfig:
+    """Controller settings. Defaults are the paper's navigation values (Sec. IV-B1); the presets
+    in :mod:`logmppi_gym.agents.presets` hold each task's values.
+
+    Attributes:
+        num_samples: ``M`` rollouts per iteration.
+        horizon: ``N`` steps (``t_p = N * dt``).
+        lambda_: inverse temperature ``lambda`` > 0.
+        sampler: ``"gaussian"`` (MPPI) or ``"nln"`` (log-MPPI).
+        noise_sigma: Gaussian: ``Sigma_u`` as a scalar, ``(m,)`` variances or ``(m, m)``;
+            NLN: ``Sigma_n``, the variances of the normal factor, scalar or ``(m,)``.
+        nln_mu_ln, nln_sigma_ln_sq: explicit log-normal parameters ``(m,)``; ``None`` takes the
+            paper's rule from ``sqrt(noise_sigma)``.
+        nln_shared: one log-normal pair for all channels from the mean std (authors' code).
+        nu: exploration variance ``nu`` >= 1 of the control cost.
+        control_cost_R: ``R`` as ``(m,)`` diagonal or ``(m, m)``; ``None`` means
+            ``control_cost_scale * lambda * Sigma_n^(-1/2)`` (paper: ``R = lambda Sigma_n^-1/2``).
+        control_cost_scale: factor of that rule (the cartpole uses 1/2).
+        sg_window, sg_order: Savitzky-Golay window (odd, <= horizon) and order; ``sg_window=None``
+            switches smoothing off.
+        clip_perturbation: use the applied (clamped) perturbation in the cost and update.
+        noise_free_sample: make sample 0 noise-free (authors' code).
+        num_plot_rollouts: how many sampled rollouts the plan diagnostics keep.
+        device: torch device string.
+        dtype: ``"float32"`` or ``"float64"``.
+    """
+
+    num_samples: int = 2500  # Sec. IV-B1
+    horizon: int = 250  # t_p = 5 s at 50 Hz, Sec. IV-B1
+    lambda_: float = 0.572  # MPPI, Sec. IV-B1
+    sampler: str = "gaussian"
+    noise_sigma: Any = (0.023, 0.028)  # Sigma_u of MPPI, Sec. IV-B1
+    nln_mu_ln: Any = None
+    nln_sigma_ln_sq: Any = None
+    nln_shared: bool = False
+    nu: float = 1200.0  # Sec. IV-B1
+    control_cost_R: Any = None
+    control_cost_scale: float = 1.0  # R = lambda * Sigma_n^(-1/2), Sec. IV-B1
+    sg_window: int | None = 51  # Sec. IV-B1
+    sg_order: int = 3  # Sec. IV-B1
+    clip_perturbation: bool = False
+    noise_free_sample: bool = True
+    num_plot_rollouts: int = 64
+    device: str = "cpu"
+    dtype: str = "float32"
+
+    def __post_init__(self) -> None:
+        for name in ("num_samples", "horizon", "num_plot_rollouts"):
+            value = getattr(self, name)
+            minimum = 0 if name == "num_plot_rollouts" else 1
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | np.integer)
+                or value < minimum
+            ):
+                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        if not (isinstance(self.lambda_, int | float) and math.isfinite(self.lambda_)) or (
+            self.lambda_ <= 0
+        ):
+            raise ValueError(f"lambda_ must be a finite number > 0, got {self.lambda_!r}")
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        if not (isinstance(self.nu, int | float) and self.nu >= 1):
+            raise ValueError(f"nu must be a number >= 1, got {self.nu!r}")
+        if not (isinstance(self.control_cost_scale, int | float) and self.control_cost_scale >= 0):
+            raise ValueError(f"control_cost_scale must be >= 0, got {self.control_cost_scale!r}")
+        if self.sg_window is not None:
+            check_savgol(self.sg_window, self.sg_order, self.horizon)
+        if self.dtype not in _DTYPES:
+            raise ValueError(f"dtype must be one of {tuple(_DTYPES)}, got {self.dtype!r}")
+        try:
+            torch.device(self.device)
+        except (RuntimeError, TypeError):
+            raise ValueError(f"device must be a torch device string, got {self.device!r}") from None
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+
+@dataclass
+class Plan:
+    """What the controller did in its last iteration. Tensors stay on the device; the numpy
+    views are made on first access.
+
+    Attributes:
+        nominal_controls: ``(N, m)`` the updated sequence before the shift, ``[0]`` was applied.
+        sample_states: ``(K, N + 1, n)`` a subset of the sampled rollouts (the best, then random).
+        sample_costs: ``(K,)`` their total costs ``S``.
+        sample_weights: ``(K,)`` their normalised weights.
+        ess: effective sample size ``1 / sum w^2`` of all ``M`` weights.
+        min_cost: lowest ``S``.
+        iteration_ms: wall time of the iteration [ms].
+    """
+
+    x0: torch.Tensor
+    nominal_controls_t: torch.Tensor
+    sample_states_t: torch.Tensor
+    sample_costs_t: torch.Tensor
+    sample_weights_t: torch.Tensor
+    ess: float
+    min_cost: float
+    iteration_ms: float
+    _problem: PlanningProblem = field(repr=False)
+    _nominal_states: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def nominal_controls(self) -> np.ndarray:
+        return self.nominal_controls_t.cpu().numpy()
+
+    @property
+    def nominal_states(self) -> np.ndarray:
+        """``(N + 1, n)`` the rollout of ``nominal_controls`` from ``x0``."""
+        if self._nominal_states is None:
+            rollout = self._problem.evaluate(self.x0, self.nominal_controls_t.unsqueeze(0))
+            self._nominal_states = rollout.states[0].cpu().numpy()
+        return self._nominal_states
+
+    @property
+    def sample_states(self) -> np.ndarray:
+        return self.sample_states_t.cpu().numpy()
+
+    @property
+    def sample_costs(self) -> np.ndarray:
+        return self.sample_costs_t.cpu().numpy()
+
+    @property
+    def sample_weights(self) -> np.ndarray:
+        return self.sample_weights_t.cpu().numpy()
+
+
+def importance_weights(costs: torch.Tensor, lambda_: float) -> torch.Tensor:
+    """Normalised weights ``exp(-(S - min S) / lambda)`` ``(M,)`` in float64.
+
+    Never overflows and never returns NaN: NaN and +inf costs count as the largest finite cost,
+    so every weight is in [0, 1] and at least one (the best sample's) is positive.
+    """
+    big = torch.finfo(torch.float64).max
+    s = torch.nan_to_num(costs.double(), nan=big, posinf=big, neginf=-big)
+    z = (s - s.min()).div_(lambda_).neg_().exp_()
+    return z.div_(z.sum())
+
+
+def _sampler_from_config(config: MPPIConfig, control_dim: int) -> GaussianSampler | NLNSampler:
+    if config.sampler == "gaussian":
+        if config.nln_mu_ln is not None or config.nln_sigma_ln_sq is not None or config.nln_shared:
+            raise ValueError("nln_* settings apply only to sampler='nln'")
+        return GaussianSampler(config.noise_sigma, control_dim)
+    variance = np.atleast_1d(np.asarray(config.noise_sigma, dtype=np.float64))
+    if variance.ndim == 2:
+        if not np.allclose(variance, np.diag(np.diag(variance))):
+            raise ValueError(
+                "noise_sigma for sampler='nln' must be diagonal (independent channels)"
+            )
+        variance = np.diag(variance)
+    if variance.ndim != 1 or np.any(variance <= 0):
+        raise ValueError(
+            f"noise_sigma for sampler='nln' must be positive variances, scalar or ({control_dim},),"
+            f" got {np.asarray(config.noise_sigma).tolist()}"
+        )
+    return NLNSampler(
+        np.sqrt(variance),
+        control_dim,
+        mu_ln=config.nln_mu_ln,
+        sigma_ln_sq=config.nln_sigma_ln_sq,
+        shared=config.nln_shared,
+    )
+
+
+def _control_cost_matrix(config: MPPIConfig, sampler: Any, control_dim: int) -> np.ndarray:
+    if config.control_cost_R is None:
+        std_n = sampler.std_n if isinstance(sampler, NLNSampler) else sampler.std
+        return np.diag(config.control_cost_scale * config.lambda_ / std_n)
+    r = np.asarray(config.control_cost_R, dtype=np.float64)
+    if r.ndim <= 1:
+        r = np.atleast_1d(r)
+        if r.shape == (1,):
+            r = np.full(control_dim, r[0])
+        if r.shape != (control_dim,):
+            raise ValueError(
+                f"control_cost_R must be a scalar, ({control_dim},) or ({control_dim}, "
+                f"{control_dim}), got shape {r.shape}"
+            )
+        r = np.diag(r)
+    if r.shape != (control_dim, control_dim):
+        raise ValueError(f"control_cost_R must be ({control_dim}, {control_dim}), got {r.shape}")
+    if not np.allclose(r, r.T) or np.any(np.linalg.eigvalsh(r) < 0):
+        raise ValueError(
+            f"control_cost_R must be symmetric positive semi-definite, got {r.tolist()}"
+        )
+    return r
+
+
+class MPPIController:
+    """Generic MPPI over a :class:`~logmppi_gym.planning.PlanningProblem`.
+
+    Args:
+        problem: the task.
+        config: :class:`MPPIConfig`.
+        seed: seed of the controller's noise generator.
+    """
+
+    def __init__(
+        self, problem: PlanningProblem, config: MPPIConfig, seed: int | None = None
+    ) -> None:
+        self.problem = problem
+        self.config = config
+        self.device = torch.device(config.device)
+        self.dtype = _DTYPES[config.dtype]
+        m = problem.control_dim
+        self.sampler = _sampler_from_config(config, m)
+        self.sampler.bind(self.device, self.dtype)
+        self.R = _control_cost_matrix(config, self.sampler, m)
+        self._r_diag = bool(np.allclose(self.R, np.diag(np.diag(self.R))))
+        kw = {"device": self.device, "dtype": self.dtype}
+        self._R_t = torch.as_tensor(self.R, **kw)
+        self._R_d = torch.as_tensor(np.diag(self.R).copy(), **kw)
+        self._low = torch.as_tensor(np.asarray(problem.control_low, dtype=np.float64), **kw)
+        self._high = torch.as_tensor(np.asarray(problem.control_high, dtype=np.float64), **kw)
+        self.smoother = (
+            SavitzkyGolay(config.sg_window, config.sg_order, config.horizon)
+            if config.sg_window is not None
+            else None
+        )
+        if self.smoother is not None:
+            self.smoother.bind(self.device, self.dtype)
+        problem.bind(self.device, self.dtype)
+        shape = (config.num_samples, config.horizon, m)
+        self._noise = torch.empty(shape, **kw)
+        self._controls = torch.empty(shape, **kw)
+        self.generator = torch.Generator(device=self.device)
+        self.U = torch.zeros((config.horizon, m), **kw)
+        k = min(config.num_plot_rollouts, config.num_samples)
+        self._plot_index = torch.linspace(0, config.num_samples - 1, k, device=self.device).long()
+        self.plan: Plan | None = None
+        self.reset(seed)
+
+    @property
+    def noise_covariance(self) -> np.ndarray:
+        """``(m, m)`` covariance ``Sigma_u`` of the drawn perturbations."""
+        return self.sampler.covariance
+
+    def reset(self, seed: int | None = None) -> None:
+        """Zero the nominal sequence; reseed the generator when ``seed`` is given."""
+        self.U.zero_()
+        self.plan = None
+        if seed is not None:
+            self.generator.manual_seed(int(seed))
+        elif not hasattr(self, "_seeded"):
+            self.generator.seed()
+        self._seeded = True
+
+    def command(self, obs: Any) -> np.ndarray:
+        """One MPPI iteration from an observation; returns ``u0`` ``(m,)`` float64 and shifts."""
+        x0 = self.problem.update(obs)
+        u0 = self.optimize(x0)
+        self.shift()
+        return u0
+
+    def optimize(self, x0: torch.Tensor) -> np.ndarray:
+        """Update ``U`` from state ``x0`` ``(n,)``; returns the new ``U[0]`` ``(m,)``."""
+        start = time.perf_counter()
+        cfg = self.config
+        du = self.sampler.sample(self._noise, self.generator)
+        if cfg.noise_free_sample:
+            du[0].zero_()
+        v = torch.add(self.U, du, out=self._controls)
+        torch.clamp(v, self._low, self._high, out=v)
+        eps = v.sub(self.U) if cfg.clip_perturbation else du
+        rollouts = self.problem.evaluate(x0, v)
+        costs = rollouts.cost + self._control_cost(eps)
+        weights = importance_weights(costs, cfg.lambda_)
+        w = weights.to(self.dtype)
+        update = torch.tensordot(w, eps, dims=1)  # (N, m)
+        u_new = self.U + update
+        if self.smoother is not None:
+            u_new = self.smoother(u_new)
+        torch.clamp(u_new, self._low, self._high, out=u_new)
+        self.U.copy_(u_new)
+        self.plan = self._make_plan(x0, rollouts, costs, weights, start)
+        return self.U[0].double().cpu().numpy()
+
+    def shift(self) -> None:
+        """Warm start: drop ``U[0]``, move the rest forward, last entry 0 (authors' code)."""
+        self.U[:-1] = self.U[1:].clone()
+        self.U[-1].zero_()
+
+    def _control_cost(self, eps: torch.Tensor) -> torch.Tensor:
+        """``(M,)`` ``dt * sum_k [(1-1/nu)/2 eps^T R eps + u^T R eps + 1/2 u^T R u]``."""
+        a = 0.5 * (1.0 - 1.0 / self.config.nu)
+        if self._r_diag:
+            r_eps = eps * self._R_d
+            r_u = self.U * self._R_d
+        else:
+            r_eps = eps @ self._R_t
+            r_u = self.U @ self._R_t
+        per_sample = (eps * (r_eps.mul_(a).add_(r_u))).sum(dim=(1, 2))
+        constant = 0.5 * (self.U * r_u).sum()
+        return (per_sample + constant) * self.problem.dt
+
+    def _make_plan(
+        self,
+        x0: torch.Tensor,
+        rollouts: Any,
+        costs: torch.Tensor,
+        weights: torch.Tensor,
+        start: float,
+    ) -> Plan:
+        idx = self._plot_index
+        if idx.numel() > 0:
+            # The samples are i.i.d., so evenly spaced indices are a random subset; the best
+            # sample goes first so a viewer can always show it.
+            idx = idx.clone()
+            idx[0] = torch.argmax(weights)
+        ess = float(1.0 / weights.square().sum())
+        return Plan(
+            x0=x0.clone(),
+            nominal_controls_t=self.U.clone(),
+            sample_states_t=rollouts.select(idx),
+            sample_costs_t=costs[idx].clone(),
+            sample_weights_t=weights[idx].clone(),
+            ess=ess,
+            min_cost=float(costs.min()),
+            iteration_ms=(time.perf_counter() - start) * 1e3,
+            _problem=self.problem,
+        )

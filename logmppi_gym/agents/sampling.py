@@ -1,0 +1,190 @@
+"""Control-perturbation samplers: Gaussian (MPPI) and normal log-normal mixture (log-MPPI).
+
+A sampler draws ``du`` of shape ``(M, N, m)`` (samples, horizon steps, control channels) with
+zero mean. The controller is the same for both; only the sampler differs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+ArrayLike = float | Sequence[float] | np.ndarray
+
+
+def _as_channel_vector(value: ArrayLike, name: str, control_dim: int | None = None) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, dtype=np.float64))
+    if arr.ndim != 1:
+        raise ValueError(
+            f"{name} must be a scalar or a 1-D per-channel vector, got shape {arr.shape}"
+        )
+    if control_dim is not None:
+        if arr.shape == (1,):
+            arr = np.full(control_dim, arr[0])
+        if arr.shape != (control_dim,):
+            raise ValueError(
+                f"{name} must have one value per control channel ({control_dim}), got shape "
+                f"{arr.shape}"
+            )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+def nln_parameters(std_n: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The paper's rule for the log-normal factor of the NLN mixture (Sec. III, Eq. 6-7).
+
+    The paper takes the mean and variance of ``LN(0, sigma^2)`` with ``sigma^2 = sigma_n`` (the
+    *standard deviation* of the normal factor, used where a variance would stand) as the
+    parameters of the log-normal factor.
+
+    Args:
+        std_n: standard deviation ``sigma_n`` of the normal factor, scalar or ``(m,)``.
+
+    Returns:
+        ``(mu_ln, sigma_ln_sq, var_nln)``, each ``(m,)`` float64: the log-normal's underlying
+        mean and variance, and the resulting NLN variance ``sigma_n^2 exp(2 mu_ln + 2 sigma_ln^2)``.
+    """
+    std = _as_channel_vector(std_n, "std_n")
+    if np.any(std <= 0):
+        raise ValueError(f"std_n must be > 0, got {std}")
+    mu_ln = np.exp(std / 2.0)
+    sigma_ln_sq = np.exp(std) * (np.exp(std) - 1.0)
+    var_nln = std**2 * np.exp(2.0 * mu_ln + 2.0 * sigma_ln_sq)
+    return mu_ln, sigma_ln_sq, var_nln
+
+
+class GaussianSampler:
+    """``du ~ N(0, Sigma_u)``.
+
+    Args:
+        covariance: ``Sigma_u``: a scalar, ``(m,)`` diagonal variances or a ``(m, m)`` symmetric
+            positive definite matrix.
+        control_dim: ``m``.
+    """
+
+    name = "gaussian"
+
+    def __init__(self, covariance: ArrayLike, control_dim: int) -> None:
+        cov = np.asarray(covariance, dtype=np.float64)
+        if cov.ndim <= 1:
+            cov = np.diag(_as_channel_vector(cov, "noise_sigma", control_dim))
+        if cov.shape != (control_dim, control_dim):
+            raise ValueError(
+                f"noise_sigma must be a scalar, ({control_dim},) or ({control_dim}, {control_dim}),"
+                f" got shape {cov.shape}"
+            )
+        if not np.allclose(cov, cov.T):
+            raise ValueError(f"noise_sigma must be symmetric, got {cov.tolist()}")
+        try:
+            chol = np.linalg.cholesky(cov)
+        except np.linalg.LinAlgError:
+            raise ValueError(f"noise_sigma must be positive definite, got {cov.tolist()}") from None
+        self.control_dim = control_dim
+        self._cov = cov
+        self._diagonal = bool(np.allclose(cov, np.diag(np.diag(cov))))
+        self._std_np = np.sqrt(np.diag(cov))
+        self._chol_np = chol
+        self.bind(torch.device("cpu"), torch.float32)
+
+    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
+        self._std = torch.as_tensor(self._std_np, device=device, dtype=dtype)
+        self._chol_t = torch.as_tensor(self._chol_np.T, device=device, dtype=dtype)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """``(m, m)`` covariance of ``du``."""
+        return self._cov.copy()
+
+    @property
+    def std(self) -> np.ndarray:
+        """``(m,)`` per-channel standard deviation of ``du``."""
+        return self._std_np.copy()
+
+    def sample(self, out: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with draws and return it."""
+        torch.randn(out.shape, generator=generator, out=out)
+        if self._diagonal:
+            out.mul_(self._std)
+        else:
+            out.copy_(out @ self._chol_t)
+        return out
+
+
+class NLNSampler:
+    """``du = du_n * du_ln``, elementwise: ``du_n ~ N(0, sigma_n^2)``, ``du_ln = exp(N(mu_ln,
+    sigma_ln^2))``, independent per sample, step and channel (log-MPPI, Sec. III-C).
+
+    Args:
+        std_n: ``(m,)`` (or scalar) standard deviation of the normal factor.
+        mu_ln, sigma_ln_sq: ``(m,)`` parameters of the log-normal factor; ``None`` takes the
+            paper's rule :func:`nln_parameters`.
+        control_dim: ``m``.
+        shared: use one ``(mu_ln, sigma_ln_sq)`` pair for all channels, built from the mean of
+            ``std_n`` (what the authors' code does); only with the paper's rule.
+    """
+
+    name = "nln"
+
+    def __init__(
+        self,
+        std_n: ArrayLike,
+        control_dim: int,
+        mu_ln: ArrayLike | None = None,
+        sigma_ln_sq: ArrayLike | None = None,
+        shared: bool = False,
+    ) -> None:
+        std = _as_channel_vector(std_n, "noise_sigma (std of the normal factor)", control_dim)
+        if np.any(std <= 0):
+            raise ValueError(f"noise_sigma must be > 0 per channel, got variances {std**2}")
+        if (mu_ln is None) != (sigma_ln_sq is None):
+            raise ValueError("nln_mu_ln and nln_sigma_ln_sq must be given together or not at all")
+        if mu_ln is None:
+            rule_std = np.full(control_dim, std.mean()) if shared else std
+            mu, s2, _ = nln_parameters(rule_std)
+        else:
+            if shared:
+                raise ValueError("nln_shared applies only to the paper's rule, not explicit values")
+            mu = _as_channel_vector(mu_ln, "nln_mu_ln", control_dim)
+            s2 = _as_channel_vector(sigma_ln_sq, "nln_sigma_ln_sq", control_dim)
+            if np.any(s2 < 0):
+                raise ValueError(f"nln_sigma_ln_sq must be >= 0, got {s2}")
+        self.control_dim = control_dim
+        self.std_n = std
+        self.mu_ln = mu
+        self.sigma_ln_sq = s2
+        self.bind(torch.device("cpu"), torch.float32)
+
+    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
+        self._std_n = torch.as_tensor(self.std_n, device=device, dtype=dtype)
+        self._mu_ln = torch.as_tensor(self.mu_ln, device=device, dtype=dtype)
+        self._std_ln = torch.as_tensor(np.sqrt(self.sigma_ln_sq), device=device, dtype=dtype)
+        self._buffer: torch.Tensor | None = None
+
+    @property
+    def variance(self) -> np.ndarray:
+        """``(m,)`` variance of ``du``: ``sigma_n^2 exp(2 mu_ln + 2 sigma_ln^2)``."""
+        return self.std_n**2 * np.exp(2.0 * self.mu_ln + 2.0 * self.sigma_ln_sq)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """``(m, m)`` diagonal covariance of ``du``."""
+        return np.diag(self.variance)
+
+    @property
+    def std(self) -> np.ndarray:
+        """``(m,)`` per-channel standard deviation of ``du``."""
+        return np.sqrt(self.variance)
+
+    def sample(self, out: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with draws and return it."""
+        if self._buffer is None or self._buffer.shape != out.shape:
+            self._buffer = torch.empty_like(out)
+        log_factor = self._buffer
+        torch.randn(out.shape, generator=generator, out=log_factor)
+        log_factor.mul_(self._std_ln).add_(self._mu_ln).exp_()
+        torch.randn(out.shape, generator=generator, out=out)
+        out.mul_(self._std_n).mul_(log_factor)
+        return out

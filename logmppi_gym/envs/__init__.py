@@ -1,0 +1,19 @@
+"""Environments. Importing :mod:`logmppi_gym` registers every id below with Gymnasium."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+ENV_IDS: dict[str, dict] = {
+    "logmppi_gym/CartPoleSwingUp-v0": {
+        "entry_point": "logmppi_gym.envs.cartpole_swingup:CartPoleSwingUpEnv",
+        "max_episode_steps": 600,  # 12 s at 50 Hz, Sec. IV-A1
+    },
+}
+
+
+def register_envs() -> None:
+    """Register every env id of the package (idempotent)."""
+    for env_id, kwargs in ENV_IDS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, **kwargs)

@@ -1,0 +1,282 @@
+"""Cartpole swing-up (the log-MPPI paper, Sec. IV-A)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+from matplotlib.patches import Rectangle
+
+from logmppi_gym.envs.rendering import Canvas, check_render_mode
+from logmppi_gym.models import cartpole
+from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
+from logmppi_gym.planning import Rollouts
+
+
+@dataclass(frozen=True)
+class SwingUpCost:
+    """Running cost ``q = w_x x^2 + w_theta (1 + cos theta)^2 + w_thd thd^2 + w_xd xd^2``
+    (Sec. IV-A1, Eq. 9)."""
+
+    w_x: float = 10.0
+    w_theta: float = 1000.0
+    w_theta_dot: float = 2.0
+    w_x_dot: float = 2.0
+
+    def __call__(self, x: Any, x_dot: Any, theta: Any, theta_dot: Any, xp: Any = math) -> Any:
+        up = 1.0 + xp.cos(theta)
+        return (
+            self.w_x * x * x
+            + self.w_theta * up * up
+            + self.w_theta_dot * theta_dot * theta_dot
+            + self.w_x_dot * x_dot * x_dot
+        )
+
+
+SWING_UP_COST = SwingUpCost()
+
+
+class CartPoleSwingUpEnv(gym.Env):
+    """
+    ## Description
+    A pole, a point mass on a massless rod of length ``l``, hangs from a cart on a frictionless
+    track. Pushing the cart, swing the pole up and hold it upright over the cart at the track's
+    centre. This is the cartpole of Williams et al. (2017) with the log-MPPI paper's pole length
+    and running cost (Mohamed, Yin, Liu, RA-L 2022, Sec. IV-A).
+
+    ## Action Space
+    ``Box(-max_force, max_force, (1,), float32)``:
+
+    | Num | Action                      | Min         | Max        | Unit |
+    |-----|-----------------------------|-------------|------------|------|
+    | 0   | horizontal force on the cart| -max_force  | max_force  | N    |
+
+    ``max_force`` is 10 N by default (the paper does not state a bound). An action outside the
+    bound is saturated at the bound (the actuator's limit); ``info["force"]`` is the applied force.
+    A non-finite action raises ``ValueError``.
+
+    ## Observation Space
+    ``Box(-inf, inf, (4,), float32)``:
+
+    | Num | Observation          | Unit  |
+    |-----|----------------------|-------|
+    | 0   | cart position x      | m     |
+    | 1   | cart velocity x_dot  | m/s   |
+    | 2   | pole angle theta     | rad   |
+    | 3   | pole angular velocity| rad/s |
+
+    ``theta = 0`` hangs down, ``theta = pi`` is upright, counter-clockwise positive. ``theta`` is
+    **not wrapped**: it is the integrated angle (a full turn adds 2 pi), so the env's and the
+    controller's model stay identical; use ``cos``/``sin`` of it where a wrapped angle is needed.
+
+    ## Dynamics
+    Point mass at the tip, ``g = 9.81``, cart 1 kg, pole 1 kg, ``l = 1`` m
+    (:class:`~logmppi_gym.models.cartpole.CartPoleParams`), semi-implicit Euler at ``dt = 0.02`` s
+    (50 Hz). The controller's model is the same function.
+
+    ## Rewards
+    ``-q(x) * dt`` with ``q = 10 x^2 + 1000 (1 + cos theta)^2 + 2 theta_dot^2 + 2 x_dot^2`` (the
+    paper's running cost, Eq. 9), so the return is minus the integrated cost. Hanging at rest
+    costs ``-80`` per step; upright at rest at ``x = 0``, ``0``.
+
+    ## Starting State
+    At rest, pole hanging down: ``[0, 0, 0, 0]``. ``reset(options={"state": s})`` starts from a
+    given state; ``reset(options={"low": a, "high": b})`` draws each state variable uniformly
+    from ``[a, b]`` (scalars or 4-vectors) with the env's ``np_random``.
+
+    ## Episode End
+    Truncated after 600 steps (12 s, the paper's episode; registered with
+    ``max_episode_steps=600``). Never terminated unless ``track_limit`` is set, in which case
+    ``|x| > track_limit`` terminates.
+
+    ## Arguments
+    ``gym.make("logmppi_gym/CartPoleSwingUp-v0", render_mode=None, params=CartPoleParams(),
+    track_limit=None)``
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        params: CartPoleParams = CARTPOLE,
+        track_limit: float | None = None,
+        cost: SwingUpCost = SWING_UP_COST,
+    ) -> None:
+        check_render_mode(render_mode)
+        if not isinstance(params, CartPoleParams):
+            raise ValueError(f"params must be a CartPoleParams, got {params!r}")
+        for name in ("cart_mass", "pole_mass", "pole_length", "max_force", "dt"):
+            if not getattr(params, name) > 0:
+                raise ValueError(f"params.{name} must be > 0, got {getattr(params, name)}")
+        if track_limit is not None and not track_limit > 0:
+            raise ValueError(f"track_limit must be > 0 m or None, got {track_limit}")
+        self.params = params
+        self.cost = cost
+        self.track_limit = track_limit
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / params.dt)}
+        f = np.float32(params.max_force)
+        self.action_space = spaces.Box(-f, f, shape=(1,), dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+        self.state = np.zeros(4, dtype=np.float64)
+        self._last_force = 0.0
+        self._viewer: _CartPoleViewer | None = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = set(options) - {"state", "low", "high"}
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {sorted(unknown)}; allowed: state, low, high"
+            )
+        if "state" in options:
+            state = np.asarray(options["state"], dtype=np.float64)
+            if state.shape != (4,) or not np.all(np.isfinite(state)):
+                raise ValueError(
+                    f"options['state'] must be 4 finite numbers, got {options['state']}"
+                )
+            self.state = state.copy()
+        elif "low" in options or "high" in options:
+            low = np.broadcast_to(np.asarray(options.get("low", 0.0), dtype=np.float64), (4,))
+            high = np.broadcast_to(np.asarray(options.get("high", 0.0), dtype=np.float64), (4,))
+            if np.any(low > high):
+                raise ValueError(f"options['low'] {low} must not exceed options['high'] {high}")
+            self.state = self.np_random.uniform(low, high)
+        else:
+            self.state = np.zeros(4, dtype=np.float64)
+        self._last_force = 0.0
+        if self.render_mode == "human":
+            self.render()
+        return self.state.astype(np.float32), {}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (1,) or not math.isfinite(a[0]):
+            raise ValueError(f"action must be one finite force [N], got {action!r}")
+        p = self.params
+        force = min(max(float(a[0]), -p.max_force), p.max_force)
+        x, x_dot, theta, theta_dot = cartpole.step(*map(float, self.state), force, p)
+        self.state = np.array((x, x_dot, theta, theta_dot))
+        self._last_force = force
+        q = self.cost(x, x_dot, theta, theta_dot)
+        terminated = bool(self.track_limit is not None and abs(x) > self.track_limit)
+        if self.render_mode == "human":
+            self.render()
+        info = {"force": force, "cost": q}
+        return self.state.astype(np.float32), float(-q * p.dt), terminated, False, info
+
+    def planning_problem(self) -> CartPoleProblem:
+        """The swing-up task for a controller (same model, cost and bounds)."""
+        return CartPoleProblem(self.params, self.cost)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if self._viewer is None:
+            self._viewer = _CartPoleViewer(self.params)
+        self._viewer.update(self.state, self._last_force)
+        if self.render_mode == "human":
+            self._viewer.canvas.show()
+            return None
+        return self._viewer.canvas.rgb()
+
+    def close(self) -> None:
+        if self._viewer is not None:
+            self._viewer.canvas.close()
+            self._viewer = None
+
+
+class CartPoleProblem:
+    """The cartpole swing-up as a :class:`~logmppi_gym.planning.PlanningProblem`.
+
+    State ``[x, x_dot, theta, theta_dot]``; control ``[F]`` within ``+-max_force``. Rollouts keep
+    one ``(M,)`` tensor per state variable and loop over the horizon only.
+    """
+
+    name = "cartpole-swingup"
+    state_dim = 4
+    control_dim = 1
+
+    def __init__(
+        self, params: CartPoleParams = CARTPOLE, cost: SwingUpCost = SWING_UP_COST
+    ) -> None:
+        self.params = params
+        self.cost = cost
+        self.dt = params.dt
+        self.control_low = np.array([-params.max_force])
+        self.control_high = np.array([params.max_force])
+        self.device, self.dtype = torch.device("cpu"), torch.float32
+
+    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
+        self.device, self.dtype = torch.device(device), dtype
+
+    def update(self, obs: Any) -> torch.Tensor:
+        state = np.asarray(obs, dtype=np.float64).reshape(-1)
+        if state.shape != (4,):
+            raise ValueError(f"cartpole observation must have 4 entries, got shape {state.shape}")
+        return torch.as_tensor(state, device=self.device, dtype=self.dtype)
+
+    def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        m, n, _ = controls.shape
+        kw = {"device": controls.device, "dtype": controls.dtype}
+        comps = tuple(torch.empty((m, n + 1), **kw) for _ in range(4))
+        for c, value in zip(comps, x0, strict=True):
+            c[:, 0] = value
+        s = [c[:, 0] for c in comps]
+        force = controls[..., 0]
+        cost = torch.zeros(m, **kw)
+        for k in range(n):
+            s = cartpole.step(*s, force[:, k], self.params, torch)
+            for c, value in zip(comps, s, strict=True):
+                c[:, k + 1] = value
+            cost += self.cost(*s, xp=torch)
+        return Rollouts(cost=cost.mul_(self.dt), components=comps)
+
+
+class _CartPoleViewer:
+    """Track, cart, pole and a force arrow."""
+
+    def __init__(self, params: CartPoleParams) -> None:
+        self.params = params
+        self.canvas = Canvas(600, 400)
+        ax = self.canvas.figure.add_axes((0, 0, 1, 1))
+        ax.set_xlim(-3.0, 3.0)
+        ax.set_ylim(-1.6, 1.6)
+        ax.set_aspect("equal")
+        ax.set_axis_off()
+        ax.axhline(0.0, color="0.4", lw=2, zorder=0)
+        self.ax = ax
+        self.cart = ax.add_patch(Rectangle((-0.25, -0.12), 0.5, 0.24, color="tab:blue", zorder=2))
+        (self.pole,) = ax.plot([0, 0], [0, -params.pole_length], color="tab:brown", lw=4, zorder=3)
+        (self.tip,) = ax.plot([0], [-params.pole_length], "o", color="tab:red", ms=10, zorder=4)
+        self.arrow = ax.annotate(
+            "",
+            xy=(0, 0),
+            xytext=(0, 0),
+            arrowprops={"arrowstyle": "->", "color": "tab:green", "lw": 2},
+        )
+        self.label = ax.text(-2.9, 1.4, "", fontsize=10, family="monospace")
+
+    def update(self, state: np.ndarray, force: float) -> None:
+        x, _, theta, _ = (float(v) for v in state)
+        # Keep the cart in view by wrapping the drawing position on a 6 m wide window.
+        shown = (x + 3.0) % 6.0 - 3.0
+        length = self.params.pole_length
+        tip = (shown + length * math.sin(theta), -length * math.cos(theta))
+        self.cart.set_xy((shown - 0.25, -0.12))
+        self.pole.set_data([shown, tip[0]], [0.0, tip[1]])
+        self.tip.set_data([tip[0]], [tip[1]])
+        arrow = 0.8 * force / self.params.max_force
+        self.arrow.xy = (shown + arrow, -0.3)
+        self.arrow.set_position((shown, -0.3))
+        self.label.set_text(f"x={x:+.2f} m  theta={theta:+.2f} rad  F={force:+.1f} N")

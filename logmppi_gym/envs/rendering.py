@@ -1,0 +1,63 @@
+"""Matplotlib rendering shared by the envs (Agg, no pygame).
+
+A :class:`Canvas` owns one figure that is drawn again for every frame (artists are created once
+and updated), so a frame costs a redraw, not a new figure.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+RENDER_MODES = ["human", "rgb_array"]
+
+
+def check_render_mode(render_mode: str | None) -> None:
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
+    if render_mode == "human" and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise RuntimeError(
+            "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset); use "
+            "render_mode='rgb_array' and save the frames, or gymnasium.wrappers.RecordVideo"
+        )
+
+
+class Canvas:
+    """One off-screen figure of ``width`` x ``height`` pixels."""
+
+    def __init__(self, width: int = 600, height: int = 400, dpi: int = 100) -> None:
+        self.figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
+        self.canvas = FigureCanvasAgg(self.figure)
+        self._window = None
+
+    def rgb(self) -> np.ndarray:
+        """Draw and return the frame, ``(H, W, 3)`` uint8."""
+        self.canvas.draw()
+        return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
+
+    def show(self) -> None:
+        """Show the frame in a window (``render_mode='human'``)."""
+        import matplotlib.pyplot as plt
+
+        frame = self.rgb()
+        if self._window is None:
+            plt.ion()
+            fig, ax = plt.subplots()
+            ax.set_axis_off()
+            self._window = (fig, ax.imshow(frame))
+        else:
+            self._window[1].set_data(frame)
+        self._window[0].canvas.draw_idle()
+        plt.pause(0.001)
+
+    def close(self) -> None:
+        if self._window is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._window[0])
+            self._window = None

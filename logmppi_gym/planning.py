@@ -1,0 +1,174 @@
+"""The seam between environments and controllers.
+
+An environment describes its own control problem with an object that follows
+:class:`PlanningProblem`; ``env.unwrapped.planning_problem()`` returns it. The MPPI controller
+only ever talks to that object, so it never knows whether it steers a cartpole or a robot, and a
+user's own task plugs in by writing one (often by filling in :class:`DynamicsProblem`).
+
+Cost convention (the authors' code, see PAPER.md "MPPI"): the state part of a rollout's cost is
+``phi(x_N) + dt * sum_{k=1..N} q(x_k)``, i.e. the running cost is read on the state *after* each
+control is applied and integrated with ``dt``. The controller adds ``dt * sum_k`` of the quadratic
+control cost itself.
+
+This module depends on neither ``envs`` nor ``agents``: both import it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import torch
+
+
+class Rollouts:
+    """What a problem returns for a batch of control sequences.
+
+    Args:
+        cost: ``(M,)`` state-dependent cost of each rollout (running + terminal, no control cost).
+        states: ``(M, N + 1, n)`` states along each rollout, ``states[:, 0]`` is ``x0``; or
+        components: ``n`` tensors ``(M, N + 1)``, one per state variable, when the problem
+            computes them separately (stacking all of them would cost a full copy).
+    """
+
+    def __init__(
+        self,
+        cost: torch.Tensor,
+        states: torch.Tensor | None = None,
+        components: tuple[torch.Tensor, ...] | None = None,
+    ) -> None:
+        if (states is None) == (components is None):
+            raise ValueError("give exactly one of states and components")
+        self.cost = cost
+        self._states = states
+        self._components = components
+
+    @property
+    def states(self) -> torch.Tensor:
+        """``(M, N + 1, n)``."""
+        if self._states is None:
+            self._states = torch.stack(self._components, dim=-1)
+        return self._states
+
+    def select(self, index: torch.Tensor) -> torch.Tensor:
+        """``(K, N + 1, n)`` copy of the rollouts at ``index`` ``(K,)``."""
+        if self._states is not None:
+            return self._states[index]
+        return torch.stack([c[index] for c in self._components], dim=-1)
+
+
+@runtime_checkable
+class PlanningProblem(Protocol):
+    """What a controller needs to know about a task.
+
+    Attributes:
+        name: key of the task in the preset table (``"cartpole-swingup"``, ``"navigation"``, ...).
+        state_dim: ``n``.
+        control_dim: ``m``.
+        dt: control period [s].
+        control_low, control_high: ``(m,)`` float64 control bounds in physical units.
+    """
+
+    name: str
+    state_dim: int
+    control_dim: int
+    dt: float
+    control_low: np.ndarray
+    control_high: np.ndarray
+
+    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
+        """Move whatever the problem keeps as tensors to the controller's device and dtype."""
+
+    def update(self, obs: Any) -> torch.Tensor:
+        """Refresh what changes (goal, costmap, ...) from one env observation.
+
+        Everything must be derived from ``obs`` so that one problem serves several envs.
+        Returns ``x0``, the current state, ``(n,)`` on the bound device.
+        """
+
+    def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        """Roll out ``controls`` ``(M, N, m)`` (already within bounds) from ``x0`` ``(n,)``."""
+
+
+class DynamicsProblem:
+    """A :class:`PlanningProblem` built from batched torch functions, for tasks without a
+    closed-form rollout. It loops over the horizon (never over samples).
+
+    Args:
+        name: preset key, free text for a user task.
+        state_dim, control_dim: ``n`` and ``m``.
+        dt: control period [s].
+        control_low, control_high: ``(m,)`` bounds.
+        dynamics: ``f(x (M, n), u (M, m)) -> x_next (M, n)``.
+        running_cost: ``q(x (M, n), u (M, m)) -> (M,)``, evaluated on the state after the step.
+        terminal_cost: optional ``phi(x_N (M, n)) -> (M,)``.
+        state_from_obs: maps an observation to the state, ``(n,)`` array-like; default
+            ``np.asarray(obs)``.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        state_dim: int,
+        control_dim: int,
+        dt: float,
+        control_low: np.ndarray,
+        control_high: np.ndarray,
+        dynamics: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+        running_cost: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+        terminal_cost: Callable[[torch.Tensor], torch.Tensor] | None = None,
+        state_from_obs: Callable[[Any], np.ndarray] | None = None,
+    ) -> None:
+        if dt <= 0:
+            raise ValueError(f"dt must be > 0 seconds, got {dt}")
+        self.name = name
+        self.state_dim = int(state_dim)
+        self.control_dim = int(control_dim)
+        self.dt = float(dt)
+        self.control_low = np.asarray(control_low, dtype=np.float64).reshape(-1)
+        self.control_high = np.asarray(control_high, dtype=np.float64).reshape(-1)
+        for label, bound in (
+            ("control_low", self.control_low),
+            ("control_high", self.control_high),
+        ):
+            if bound.shape != (self.control_dim,):
+                raise ValueError(
+                    f"{label} must have shape ({self.control_dim},), got {bound.shape}"
+                )
+        if np.any(self.control_low > self.control_high):
+            raise ValueError(
+                f"control_low {self.control_low} must not exceed control_high {self.control_high}"
+            )
+        self.dynamics = dynamics
+        self.running_cost = running_cost
+        self.terminal_cost = terminal_cost
+        self.state_from_obs = state_from_obs or (lambda obs: np.asarray(obs))
+        self.device = torch.device("cpu")
+        self.dtype = torch.float32
+
+    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
+        self.device, self.dtype = torch.device(device), dtype
+
+    def update(self, obs: Any) -> torch.Tensor:
+        x0 = np.asarray(self.state_from_obs(obs), dtype=np.float64).reshape(-1)
+        if x0.shape != (self.state_dim,):
+            raise ValueError(f"state from obs must have shape ({self.state_dim},), got {x0.shape}")
+        return torch.as_tensor(x0, device=self.device, dtype=self.dtype)
+
+    def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        num_samples, horizon, _ = controls.shape
+        states = torch.empty(
+            (num_samples, horizon + 1, self.state_dim), device=controls.device, dtype=controls.dtype
+        )
+        states[:, 0] = x0
+        cost = torch.zeros(num_samples, device=controls.device, dtype=controls.dtype)
+        x = states[:, 0]
+        for k in range(horizon):
+            x = self.dynamics(x, controls[:, k])
+            states[:, k + 1] = x
+            cost += self.running_cost(x, controls[:, k])
+        cost *= self.dt
+        if self.terminal_cost is not None:
+            cost += self.terminal_cost(x)
+        return Rollouts(states=states, cost=cost)
