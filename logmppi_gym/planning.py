@@ -25,11 +25,15 @@ import torch
 class Rollouts:
     """What a problem returns for a batch of control sequences.
 
+    Give ``cost`` and exactly one way to get the states:
+
     Args:
         cost: ``(M,)`` state-dependent cost of each rollout (running + terminal, no control cost).
-        states: ``(M, N + 1, n)`` states along each rollout, ``states[:, 0]`` is ``x0``; or
+        states: ``(M, N + 1, n)`` states along each rollout, ``states[:, 0]`` is ``x0``;
         components: ``n`` tensors ``(M, N + 1)``, one per state variable, when the problem
-            computes them separately (stacking all of them would cost a full copy).
+            computes them separately (stacking all of them would cost a full copy); or
+        recompute: ``f() -> (M, N + 1, n)``, for a fused kernel that computes costs without
+            storing states: the states are rolled out again if someone asks for them.
     """
 
     def __init__(
@@ -37,25 +41,24 @@ class Rollouts:
         cost: torch.Tensor,
         states: torch.Tensor | None = None,
         components: tuple[torch.Tensor, ...] | None = None,
+        recompute: Callable[[], torch.Tensor] | None = None,
     ) -> None:
-        if (states is None) == (components is None):
-            raise ValueError("give exactly one of states and components")
+        if sum(x is not None for x in (states, components, recompute)) != 1:
+            raise ValueError("give exactly one of states, components and recompute")
         self.cost = cost
         self._states = states
         self._components = components
+        self._recompute = recompute
 
     @property
     def states(self) -> torch.Tensor:
         """``(M, N + 1, n)``."""
         if self._states is None:
-            self._states = torch.stack(self._components, dim=-1)
+            if self._components is not None:
+                self._states = torch.stack(self._components, dim=-1)
+            else:
+                self._states = self._recompute()
         return self._states
-
-    def select(self, index: torch.Tensor) -> torch.Tensor:
-        """``(K, N + 1, n)`` copy of the rollouts at ``index`` ``(K,)``."""
-        if self._states is not None:
-            return self._states[index]
-        return torch.stack([c[index] for c in self._components], dim=-1)
 
 
 @runtime_checkable

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from logmppi_gym.agents.sampling import GaussianSampler, NLNSampler
+from logmppi_gym.agents.sampling import GaussianSampler, NLNSampler, NoiseStreams
 from logmppi_gym.agents.smoothing import SavitzkyGolay, check_savgol
 from logmppi_gym.planning import PlanningProblem
 
@@ -56,6 +56,8 @@ class MPPIConfig:
         clip_perturbation: use the applied (clamped) perturbation in the cost and update.
         noise_free_sample: make sample 0 noise-free (authors' code).
         num_plot_rollouts: how many sampled rollouts the plan diagnostics keep.
+        fused_kernels: on the CPU, draw, perturb and cost the samples in one numba pass (where
+            the noise and ``R`` are diagonal); ``False`` uses the torch reference path.
         device: torch device string.
         dtype: ``"float32"`` or ``"float64"``.
     """
@@ -76,6 +78,7 @@ class MPPIConfig:
     clip_perturbation: bool = False
     noise_free_sample: bool = True
     num_plot_rollouts: int = 64
+    fused_kernels: bool = True
     device: str = "cpu"
     dtype: str = "float32"
 
@@ -120,7 +123,9 @@ class Plan:
 
     Attributes:
         nominal_controls: ``(N, m)`` the updated sequence before the shift, ``[0]`` was applied.
-        sample_states: ``(K, N + 1, n)`` a subset of the sampled rollouts (the best, then random).
+        sample_controls: ``(K, N, m)`` a subset of the sampled control sequences (the best
+            first, then evenly spaced indices of the i.i.d. samples).
+        sample_states: ``(K, N + 1, n)`` their rollouts, computed on first access.
         sample_costs: ``(K,)`` their total costs ``S``.
         sample_weights: ``(K,)`` their normalised weights.
         ess: effective sample size ``1 / sum w^2`` of all ``M`` weights.
@@ -130,7 +135,7 @@ class Plan:
 
     x0: torch.Tensor
     nominal_controls_t: torch.Tensor
-    sample_states_t: torch.Tensor
+    sample_controls_t: torch.Tensor
     sample_costs_t: torch.Tensor
     sample_weights_t: torch.Tensor
     ess: float
@@ -138,6 +143,7 @@ class Plan:
     iteration_ms: float
     _problem: PlanningProblem = field(repr=False)
     _nominal_states: np.ndarray | None = field(default=None, repr=False)
+    _sample_states: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def nominal_controls(self) -> np.ndarray:
@@ -152,8 +158,15 @@ class Plan:
         return self._nominal_states
 
     @property
+    def sample_controls(self) -> np.ndarray:
+        return self.sample_controls_t.cpu().numpy()
+
+    @property
     def sample_states(self) -> np.ndarray:
-        return self.sample_states_t.cpu().numpy()
+        if self._sample_states is None:
+            rollout = self._problem.evaluate(self.x0, self.sample_controls_t)
+            self._sample_states = rollout.states.cpu().numpy()
+        return self._sample_states
 
     @property
     def sample_costs(self) -> np.ndarray:
@@ -263,7 +276,9 @@ class MPPIController:
         shape = (config.num_samples, config.horizon, m)
         self._noise = torch.empty(shape, **kw)
         self._controls = torch.empty(shape, **kw)
-        self.generator = torch.Generator(device=self.device)
+        # Preallocated: a fresh (M, N, m) tensor per iteration costs page faults, not just flops.
+        self._scratch = torch.empty(shape, **kw)
+        self.streams = NoiseStreams(self.device)
         self.U = torch.zeros((config.horizon, m), **kw)
         k = min(config.num_plot_rollouts, config.num_samples)
         self._plot_index = torch.linspace(0, config.num_samples - 1, k, device=self.device).long()
@@ -280,10 +295,7 @@ class MPPIController:
         self.U.zero_()
         self.plan = None
         if seed is not None:
-            self.generator.manual_seed(int(seed))
-        elif not hasattr(self, "_seeded"):
-            self.generator.seed()
-        self._seeded = True
+            self.streams.seed(int(seed))
 
     def command(self, obs: Any) -> np.ndarray:
         """One MPPI iteration from an observation; returns ``u0`` ``(m,)`` float64 and shifts."""
@@ -296,23 +308,18 @@ class MPPIController:
         """Update ``U`` from state ``x0`` ``(n,)``; returns the new ``U[0]`` ``(m,)``."""
         start = time.perf_counter()
         cfg = self.config
-        du = self.sampler.sample(self._noise, self.generator)
-        if cfg.noise_free_sample:
-            du[0].zero_()
-        v = torch.add(self.U, du, out=self._controls)
-        torch.clamp(v, self._low, self._high, out=v)
-        eps = v.sub(self.U) if cfg.clip_perturbation else du
+        du, v, control_cost = self._sample_and_perturb()
         rollouts = self.problem.evaluate(x0, v)
-        costs = rollouts.cost + self._control_cost(eps)
+        costs = rollouts.cost + control_cost
         weights = importance_weights(costs, cfg.lambda_)
         w = weights.to(self.dtype)
-        update = torch.tensordot(w, eps, dims=1)  # (N, m)
+        update = torch.tensordot(w, du, dims=1)  # (N, m)
         u_new = self.U + update
         if self.smoother is not None:
             u_new = self.smoother(u_new)
         torch.clamp(u_new, self._low, self._high, out=u_new)
         self.U.copy_(u_new)
-        self.plan = self._make_plan(x0, rollouts, costs, weights, start)
+        self.plan = self._make_plan(x0, v, costs, weights, start)
         return self.U[0].double().cpu().numpy()
 
     def shift(self) -> None:
@@ -320,23 +327,64 @@ class MPPIController:
         self.U[:-1] = self.U[1:].clone()
         self.U[-1].zero_()
 
+    def _sample_and_perturb(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Draw the perturbations and apply them: ``(e, v, control cost)``.
+
+        ``v = clamp(U + du)`` ``(M, N, m)``; ``e`` ``(M, N, m)`` is the perturbation the update
+        averages (``du``, zero for the noise-free sample, ``v - U`` when clipping); the control
+        cost ``(M,)`` is ``dt * sum_k [(1-1/nu)/2 e^T R e + u^T R e + 1/2 u^T R u]``. On the CPU
+        with diagonal noise and ``R`` this is one fused numba pass.
+        """
+        cfg = self.config
+        use_kernel = cfg.fused_kernels and self.device.type == "cpu" and self._r_diag
+        fused = self.sampler.fused if use_kernel else None
+        if fused is None:
+            du = self.sampler.sample(self._noise, self.streams)
+            return (du, *self._perturb_reference(du))
+        from logmppi_gym.agents.kernels import perturb_and_control_cost
+
+        factor = self.sampler.standard_normals(self._noise, self.streams)
+        cost = torch.empty(cfg.num_samples, dtype=self.dtype)
+        perturb_and_control_cost(
+            self.U.numpy(), self._noise.numpy(),
+            (self._noise if factor is None else factor).numpy(), factor is not None,
+            fused, self._low.numpy(), self._high.numpy(), self._R_d.numpy(),
+            0.5 * (1.0 - 1.0 / cfg.nu), cfg.clip_perturbation, cfg.noise_free_sample,
+            self._controls.numpy(), cost.numpy(),
+        )  # fmt: skip
+        constant = 0.5 * float((self.U * self.U * self._R_d).sum())
+        return self._noise, self._controls, cost.add_(constant).mul_(self.problem.dt)
+
+    def _perturb_reference(self, du: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The torch path of :meth:`_sample_and_perturb` after the draw: any device, any ``R``.
+        Returns ``(v, control cost)``; ``du`` becomes the perturbation the update uses."""
+        cfg = self.config
+        if cfg.noise_free_sample:
+            du[0].zero_()
+        v = torch.add(self.U, du, out=self._controls)
+        torch.clamp(v, self._low, self._high, out=v)
+        if cfg.clip_perturbation:
+            torch.sub(v, self.U, out=du)
+        return v, self._control_cost(du)
+
     def _control_cost(self, eps: torch.Tensor) -> torch.Tensor:
-        """``(M,)`` ``dt * sum_k [(1-1/nu)/2 eps^T R eps + u^T R eps + 1/2 u^T R u]``."""
+        """``(M,)`` control cost of the perturbations ``eps`` ``(M, N, m)`` around ``U``."""
         a = 0.5 * (1.0 - 1.0 / self.config.nu)
+        buf = self._scratch
         if self._r_diag:
-            r_eps = eps * self._R_d
+            torch.mul(eps, self._R_d, out=buf)
             r_u = self.U * self._R_d
         else:
-            r_eps = eps @ self._R_t
+            torch.matmul(eps, self._R_t, out=buf)
             r_u = self.U @ self._R_t
-        per_sample = (eps * (r_eps.mul_(a).add_(r_u))).sum(dim=(1, 2))
+        per_sample = buf.mul_(a).add_(r_u).mul_(eps).sum(dim=(1, 2))
         constant = 0.5 * (self.U * r_u).sum()
-        return (per_sample + constant) * self.problem.dt
+        return per_sample.add_(constant).mul_(self.problem.dt)
 
     def _make_plan(
         self,
         x0: torch.Tensor,
-        rollouts: Any,
+        controls: torch.Tensor,
         costs: torch.Tensor,
         weights: torch.Tensor,
         start: float,
@@ -351,7 +399,7 @@ class MPPIController:
         return Plan(
             x0=x0.clone(),
             nominal_controls_t=self.U.clone(),
-            sample_states_t=rollouts.select(idx),
+            sample_controls_t=controls[idx],
             sample_costs_t=costs[idx].clone(),
             sample_weights_t=weights[idx].clone(),
             ess=ess,

@@ -7,11 +7,55 @@ zero mean. The controller is the same for both; only the sampler differs.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import torch
 
 ArrayLike = float | Sequence[float] | np.ndarray
+
+
+class NoiseStreams:
+    """Independent torch generators that fill one buffer in parallel, chunk by chunk.
+
+    ``torch.randn`` runs on one core; splitting the samples into a fixed number of chunks with
+    a generator each lets the chunks fill concurrently (torch releases the GIL) while the draws
+    stay the same for a seed whatever the number of threads.
+
+    Args:
+        device: where the generators live.
+        streams: number of chunks (fixed, so results do not depend on the thread count).
+    """
+
+    _pool: ThreadPoolExecutor | None = None
+
+    def __init__(self, device: torch.device, streams: int = 4) -> None:
+        self.device = torch.device(device)
+        self.generators = [torch.Generator(device=self.device) for _ in range(streams)]
+        self.seed(None)
+
+    def seed(self, seed: int | None) -> None:
+        """Seed every stream from ``seed`` (``None``: fresh entropy)."""
+        children = np.random.SeedSequence(seed).spawn(len(self.generators))
+        for generator, child in zip(self.generators, children, strict=True):
+            generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))
+
+    def normal(self, out: torch.Tensor) -> torch.Tensor:
+        """Fill ``out`` (split along dim 0) with standard normal draws; returns ``out``."""
+        chunks = out.chunk(len(self.generators), dim=0)
+        if self.device.type != "cpu" or out.numel() < 1 << 16:
+            for chunk, generator in zip(chunks, self.generators, strict=False):
+                torch.randn(chunk.shape, generator=generator, out=chunk)
+            return out
+        if NoiseStreams._pool is None:
+            NoiseStreams._pool = ThreadPoolExecutor(max_workers=len(self.generators))
+        jobs = [
+            NoiseStreams._pool.submit(torch.randn, c.shape, generator=g, out=c)
+            for c, g in zip(chunks, self.generators, strict=False)
+        ]
+        for job in jobs:
+            job.result()
+        return out
 
 
 def _as_channel_vector(value: ArrayLike, name: str, control_dim: int | None = None) -> np.ndarray:
@@ -98,14 +142,23 @@ class GaussianSampler:
         """``(m, m)`` covariance of ``du``."""
         return self._cov.copy()
 
+    def standard_normals(self, out: torch.Tensor, streams: NoiseStreams) -> None:
+        """Fill ``out`` with standard draws for the fused kernel (no second factor)."""
+        streams.normal(out)
+
     @property
     def std(self) -> np.ndarray:
         """``(m,)`` per-channel standard deviation of ``du``."""
         return self._std_np.copy()
 
-    def sample(self, out: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    @property
+    def fused(self) -> np.ndarray | None:
+        """``std`` ``(m,)`` for the fused CPU kernel; ``None`` when the channels are correlated."""
+        return self._std_np if self._diagonal else None
+
+    def sample(self, out: torch.Tensor, streams: NoiseStreams) -> torch.Tensor:
         """Fill ``out`` ``(M, N, m)`` with draws and return it."""
-        torch.randn(out.shape, generator=generator, out=out)
+        streams.normal(out)
         if self._diagonal:
             out.mul_(self._std)
         else:
@@ -178,13 +231,27 @@ class NLNSampler:
         """``(m,)`` per-channel standard deviation of ``du``."""
         return np.sqrt(self.variance)
 
-    def sample(self, out: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    @property
+    def fused(self) -> np.ndarray:
+        """``std_n`` ``(m,)``, the scale the fused CPU kernel applies to the normal factor."""
+        return self.std_n
+
+    def standard_normals(self, out: torch.Tensor, streams: NoiseStreams) -> torch.Tensor:
+        """Fill ``out`` with the normal factor's standard draws and return the log-normal factor
+        ``exp(N(mu_ln, sigma_ln^2))`` (same shape), for the fused kernel to multiply."""
+        log_factor = self._log_factor(out, streams)
+        streams.normal(out)
+        return log_factor
+
+    def _log_factor(self, like: torch.Tensor, streams: NoiseStreams) -> torch.Tensor:
+        if self._buffer is None or self._buffer.shape != like.shape:
+            self._buffer = torch.empty_like(like)
+        streams.normal(self._buffer)
+        return self._buffer.mul_(self._std_ln).add_(self._mu_ln).exp_()
+
+    def sample(self, out: torch.Tensor, streams: NoiseStreams) -> torch.Tensor:
         """Fill ``out`` ``(M, N, m)`` with draws and return it."""
-        if self._buffer is None or self._buffer.shape != out.shape:
-            self._buffer = torch.empty_like(out)
-        log_factor = self._buffer
-        torch.randn(out.shape, generator=generator, out=log_factor)
-        log_factor.mul_(self._std_ln).add_(self._mu_ln).exp_()
-        torch.randn(out.shape, generator=generator, out=out)
+        log_factor = self._log_factor(out, streams)
+        streams.normal(out)
         out.mul_(self._std_n).mul_(log_factor)
         return out

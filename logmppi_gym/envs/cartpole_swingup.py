@@ -18,6 +18,20 @@ from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
 from logmppi_gym.planning import Rollouts
 
 
+def build_swing_up_cost(xp: Any, decorate: Any = lambda f: f) -> Any:
+    """``q(x, x_dot, theta, theta_dot, w)`` with ``w = (w_x, w_theta, w_thd, w_xd)``, written
+    with ``xp.cos`` (``math``, ``torch``) and wrapped by ``decorate`` (``numba.njit``)."""
+
+    def q(x: Any, x_dot: Any, theta: Any, theta_dot: Any, w: tuple) -> Any:
+        up = 1.0 + xp.cos(theta)
+        return w[0] * x * x + w[1] * up * up + w[2] * theta_dot * theta_dot + w[3] * x_dot * x_dot
+
+    return decorate(q)
+
+
+_COST = {"math": build_swing_up_cost(math), "torch": build_swing_up_cost(torch)}
+
+
 @dataclass(frozen=True)
 class SwingUpCost:
     """Running cost ``q = w_x x^2 + w_theta (1 + cos theta)^2 + w_thd thd^2 + w_xd xd^2``
@@ -28,14 +42,12 @@ class SwingUpCost:
     w_theta_dot: float = 2.0
     w_x_dot: float = 2.0
 
+    @property
+    def weights(self) -> tuple[float, float, float, float]:
+        return (self.w_x, self.w_theta, self.w_theta_dot, self.w_x_dot)
+
     def __call__(self, x: Any, x_dot: Any, theta: Any, theta_dot: Any, xp: Any = math) -> Any:
-        up = 1.0 + xp.cos(theta)
-        return (
-            self.w_x * x * x
-            + self.w_theta * up * up
-            + self.w_theta_dot * theta_dot * theta_dot
-            + self.w_x_dot * x_dot * x_dot
-        )
+        return _COST[xp.__name__](x, x_dot, theta, theta_dot, self.weights)
 
 
 SWING_UP_COST = SwingUpCost()
@@ -76,7 +88,7 @@ class CartPoleSwingUpEnv(gym.Env):
 
     ## Dynamics
     Point mass at the tip, ``g = 9.81``, cart 1 kg, pole 1 kg, ``l = 1`` m
-    (:class:`~logmppi_gym.models.cartpole.CartPoleParams`), semi-implicit Euler at ``dt = 0.02`` s
+    (:class:`~logmppi_gym.models.cartpole.CartPoleParams`), RK4 at ``dt = 0.02`` s
     (50 Hz). The controller's model is the same function.
 
     ## Rewards
@@ -199,8 +211,9 @@ class CartPoleSwingUpEnv(gym.Env):
 class CartPoleProblem:
     """The cartpole swing-up as a :class:`~logmppi_gym.planning.PlanningProblem`.
 
-    State ``[x, x_dot, theta, theta_dot]``; control ``[F]`` within ``+-max_force``. Rollouts keep
-    one ``(M,)`` tensor per state variable and loop over the horizon only.
+    State ``[x, x_dot, theta, theta_dot]``; control ``[F]`` within ``+-max_force``. On the CPU
+    the costs come from a numba kernel (``use_kernel``); the torch path keeps one ``(M,)`` tensor
+    per state variable, loops over the horizon only, and is the kernel's reference.
     """
 
     name = "cartpole-swingup"
@@ -208,8 +221,12 @@ class CartPoleProblem:
     control_dim = 1
 
     def __init__(
-        self, params: CartPoleParams = CARTPOLE, cost: SwingUpCost = SWING_UP_COST
+        self,
+        params: CartPoleParams = CARTPOLE,
+        cost: SwingUpCost = SWING_UP_COST,
+        use_kernel: bool = True,
     ) -> None:
+        self.use_kernel = use_kernel
         self.params = params
         self.cost = cost
         self.dt = params.dt
@@ -227,6 +244,21 @@ class CartPoleProblem:
         return torch.as_tensor(state, device=self.device, dtype=self.dtype)
 
     def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        if self.use_kernel and controls.device.type == "cpu":
+            from logmppi_gym.envs.cartpole_kernels import swing_up_cost
+
+            cost = torch.empty(controls.shape[0], dtype=controls.dtype)
+            swing_up_cost(
+                tuple(x0.double().tolist()), controls.contiguous().numpy(),
+                self.params.constants, self.cost.weights, cost.numpy(),
+            )  # fmt: skip
+            return Rollouts(
+                cost=cost, recompute=lambda: self.evaluate_reference(x0, controls).states
+            )
+        return self.evaluate_reference(x0, controls)
+
+    def evaluate_reference(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        """The torch path: any device, vectorised over samples, a loop over the horizon."""
         m, n, _ = controls.shape
         kw = {"device": controls.device, "dtype": controls.dtype}
         comps = tuple(torch.empty((m, n + 1), **kw) for _ in range(4))

@@ -2,5 +2,6 @@
 
 from logmppi_gym.models import cartpole, unicycle
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
+from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 
-__all__ = ["CARTPOLE", "CartPoleParams", "cartpole", "unicycle"]
+__all__ = ["CARTPOLE", "JACKAL", "CartPoleParams", "DiffDriveParams", "cartpole", "unicycle"]

@@ -9,8 +9,29 @@ closed form with :func:`rollout` (cumulative sums, no loop over time). Both give
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
+import numpy as np
 import torch
+
+
+@dataclass(frozen=True)
+class DiffDriveParams:
+    """A differential-drive robot: the Jackal of the paper (limits from the authors' code)."""
+
+    v_max: float = 2.0  # [m/s], Jackal limit [code]
+    w_max: float = 1.5  # [rad/s], Jackal limit [code]
+    allow_reverse: bool = False  # v in [0, v_des]: the paper's robot drives forward only
+    footprint_half_size: float = 0.22  # [m], 4 corner points at (+-0.22, +-0.22) [code]
+    dt: float = 0.02  # [s], 50 Hz, Sec. IV-B1
+
+    def footprint_points(self) -> np.ndarray:
+        """``(4, 2)`` body-frame corner points [m] the collision cost checks."""
+        h = self.footprint_half_size
+        return np.array([(h, h), (h, -h), (-h, h), (-h, -h)])
+
+
+JACKAL = DiffDriveParams()
 
 
 def step(

@@ -1,0 +1,163 @@
+"""Goal-directed navigation on a costmap as a :class:`~logmppi_gym.planning.PlanningProblem`.
+
+Cost of a rollout (Sec. IV-B1, Eq. 9, and the authors' code):
+``dt * sum_{k=1..N} [(x_k - x_f)^T Q (x_k - x_f) + 1e7 C_crash(x_k)]``, with
+``Q = Diag(5, 5, 2)`` for ``v_des <= 1`` m/s, else ``Diag(2.5, 2.5, 2)``. The heading error is
+wrapped to ``[-pi, pi)``. Heading target (authors' rule): the robot's current heading while it is
+farther than ``heading_switch_distance`` (0.4 m) from the goal, then the goal's yaw.
+``C_crash`` is 1 when any footprint corner lies on a cell with cost > 0 other than 255 (unknown);
+points off the map count as free. Rollouts are not cut short at a collision.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from logmppi_gym.envs.navigation.costmap import NO_INFORMATION, Costmap
+from logmppi_gym.models import unicycle
+from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
+from logmppi_gym.planning import Rollouts
+
+
+@dataclass(frozen=True)
+class NavigationCost:
+    """Weights of the navigation cost (Sec. IV-B1)."""
+
+    collision_cost: float = 1e7  # per colliding step, Eq. 9
+    heading_switch_distance: float = 0.4  # [m], authors' code
+
+    @staticmethod
+    def state_weights(v_des: float) -> tuple[float, float, float]:
+        """Diagonal of ``Q``: (5, 5, 2) for ``v_des <= 1`` m/s, else (2.5, 2.5, 2) (Sec. IV-B1)."""
+        return (5.0, 5.0, 2.0) if v_des <= 1.0 else (2.5, 2.5, 2.0)
+
+
+class NavigationProblem:
+    """Unicycle with ``[v, w]`` in ``[v_min, v_des] x [-w_max, w_max]`` on a costmap.
+
+    Observations it reads (the navigation envs' Dict): ``pose`` ``(3,)``, ``goal`` ``(3,)``,
+    ``costmap`` ``(1, H, W)`` uint8, ``costmap_origin`` ``(2,)`` [m], ``costmap_resolution``
+    ``(1,)`` [m].
+
+    Args:
+        v_des: desired (maximum) speed [m/s].
+        robot: limits and footprint.
+        cost: cost weights.
+        use_kernel: on the CPU, compute costs with the fused numba kernel
+            (:mod:`~logmppi_gym.envs.navigation.kernels`); ``False`` uses the torch path, which
+            also serves CUDA and is the reference the kernel is tested against.
+    """
+
+    name = "navigation"
+    state_dim = 3
+    control_dim = 2
+
+    def __init__(
+        self,
+        v_des: float,
+        robot: DiffDriveParams = JACKAL,
+        cost: NavigationCost | None = None,
+        use_kernel: bool = True,
+    ) -> None:
+        if not 0 < v_des <= robot.v_max:
+            raise ValueError(f"v_des must be in (0, {robot.v_max}] m/s, got {v_des}")
+        self.v_des = float(v_des)
+        self.robot = robot
+        self.cost = cost or NavigationCost()
+        self.use_kernel = use_kernel
+        self.dt = robot.dt
+        v_min = -v_des if robot.allow_reverse else 0.0
+        self.control_low = np.array([v_min, -robot.w_max])
+        self.control_high = np.array([v_des, robot.w_max])
+        self.q_xy, _, self.q_theta = NavigationCost.state_weights(v_des)
+        self.device, self.dtype = torch.device("cpu"), torch.float32
+        self.goal = np.zeros(3)
+        self.heading_target = 0.0
+        self._mask: torch.Tensor | None = None
+        self._map_key: tuple | None = None
+
+    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
+        self.device, self.dtype = torch.device(device), dtype
+        self._mask, self._map_key = None, None
+
+    def set_costmap(self, costmap: Costmap) -> None:
+        """Use ``costmap`` for the collision cost (an env's obs does this through ``update``)."""
+        data = costmap.data
+        h, w = data.shape
+        # A free border of one cell lets off-map points clamp onto free cells.
+        padded = np.zeros((h + 2, w + 2), dtype=bool)
+        padded[1:-1, 1:-1] = (data > 0) & (data != NO_INFORMATION)
+        self._mask_np = padded.reshape(-1).view(np.uint8)
+        self._mask = torch.as_tensor(padded.reshape(-1), device=self.device)
+        self._map_shape = (h, w)
+        self._origin = (float(costmap.origin[0]), float(costmap.origin[1]))
+        self._resolution = float(costmap.resolution)
+
+    def update(self, obs: dict[str, Any]) -> torch.Tensor:
+        pose = np.asarray(obs["pose"], dtype=np.float64).reshape(3)
+        self.goal = np.asarray(obs["goal"], dtype=np.float64).reshape(3)
+        if "costmap" in obs:
+            data = np.asarray(obs["costmap"]).reshape(np.shape(obs["costmap"])[-2:])
+            origin = np.asarray(obs["costmap_origin"], dtype=np.float64).reshape(2)
+            resolution = float(np.asarray(obs["costmap_resolution"]).reshape(-1)[0])
+            self.set_costmap(Costmap(data.astype(np.uint8, copy=False), origin, resolution))
+        near = math.hypot(*(self.goal[:2] - pose[:2])) <= self.cost.heading_switch_distance
+        self.heading_target = float(self.goal[2]) if near else float(pose[2])
+        return torch.as_tensor(pose, device=self.device, dtype=self.dtype)
+
+    def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        if self.use_kernel and controls.device.type == "cpu" and self._mask is not None:
+            return self._evaluate_kernel(x0, controls)
+        return self.evaluate_reference(x0, controls)
+
+    def _evaluate_kernel(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        from logmppi_gym.envs.navigation.kernels import navigation_cost
+
+        cost = torch.empty(controls.shape[0], dtype=controls.dtype)
+        pose = x0.double().tolist()
+        h, w = self._map_shape
+        navigation_cost(
+            *pose, controls.contiguous().numpy(), self.dt, float(self.goal[0]),
+            float(self.goal[1]), self.heading_target, self.q_xy, self.q_theta, self._mask_np,
+            h, w, *self._origin, self._resolution, self.robot.footprint_half_size,
+            self.cost.collision_cost, cost.numpy(),
+        )  # fmt: skip
+
+        return Rollouts(cost=cost, recompute=lambda: unicycle.rollout(x0, controls, self.dt))
+
+    def evaluate_reference(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        """The torch path: any device, vectorised over samples and time."""
+        xs, ys, ths = unicycle.rollout_components(x0, controls, self.dt)
+        x, y, th = xs[:, 1:], ys[:, 1:], ths[:, 1:]
+        gx, gy = float(self.goal[0]), float(self.goal[1])
+        dth = torch.remainder(th - self.heading_target + math.pi, 2 * math.pi).sub_(math.pi)
+        step_cost = (x - gx).square_().add_((y - gy).square_()).mul_(self.q_xy)
+        step_cost.add_(dth.square_().mul_(self.q_theta))
+        if self._mask is not None:
+            crash = self._collisions(x, y, th)
+            step_cost.add_(crash.to(step_cost.dtype).mul_(self.cost.collision_cost))
+        cost = step_cost.sum(dim=1).mul_(self.dt)
+        return Rollouts(cost=cost, components=(xs, ys, ths))
+
+    def _collisions(self, x: torch.Tensor, y: torch.Tensor, th: torch.Tensor) -> torch.Tensor:
+        """``(M, N)`` bool: any footprint corner on an occupied cell."""
+        h, w = self._map_shape
+        res = self._resolution
+        half = self.robot.footprint_half_size / res
+        c, s = torch.cos(th), torch.sin(th)
+        # Corners (+-h, +-h) rotated by th, in cells: (+-p, +-q) combinations below.
+        p = (c - s).mul_(half)
+        q = (c + s).mul_(half)
+        gx = (x - self._origin[0]).div_(res).add_(1.0)  # +1: the padded border
+        gy = (y - self._origin[1]).div_(res).add_(1.0)
+        crash = torch.zeros(x.shape, dtype=torch.bool, device=x.device)
+        for ox, oy, sx, sy in ((p, q, 1, 1), (q, p, 1, -1), (q, p, -1, 1), (p, q, -1, -1)):
+            col = torch.add(gx, ox, alpha=sx).clamp_(0.0, w + 1.0).long()
+            row = torch.add(gy, oy, alpha=sy).clamp_(0.0, h + 1.0).long()
+            crash |= self._mask[row.mul_(w + 2).add_(col)]
+        return crash

@@ -1,0 +1,34 @@
+import numpy as np
+import pytest
+import torch
+
+import logmppi_gym  # noqa: F401  (registers the env ids)
+from logmppi_gym.planning import DynamicsProblem
+
+DEVICES = [
+    "cpu",
+    pytest.param(
+        "cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA not available")
+    ),
+]
+
+
+def point_mass_problem(goal=(1.0, -0.5), bound=1.0) -> DynamicsProblem:
+    """A 2D single integrator: state (x, y), control (vx, vy) in [-bound, bound]."""
+    g = torch.tensor(goal)
+    dt = 0.05
+
+    def dynamics(x, u):
+        return x + dt * u
+
+    def running_cost(x, u):
+        return ((x - g.to(x)) ** 2).sum(dim=1) * 10.0
+
+    return DynamicsProblem(
+        "point-mass", 2, 2, dt, -bound * np.ones(2), bound * np.ones(2), dynamics, running_cost
+    )
+
+
+@pytest.fixture
+def point_mass():
+    return point_mass_problem()

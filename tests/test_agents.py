@@ -1,0 +1,69 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from logmppi_gym import ENV_IDS, make_agent
+from logmppi_gym.agents import PRESETS, Agent, MPPIAgent
+
+CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
+FAST = {"num_samples": 64, "horizon": 25, "sg_window": 11}
+
+
+def test_every_env_id_is_registered():
+    for env_id in ENV_IDS:
+        assert env_id in gym.registry
+
+
+@pytest.mark.parametrize("name", ["mppi", "log-mppi"])
+def test_make_agent_uses_the_preset(name):
+    agent = make_agent(name, gym.make(CARTPOLE))
+    assert isinstance(agent, MPPIAgent) and isinstance(agent, Agent)
+    preset = PRESETS[("cartpole-swingup", name)]
+    assert agent.config.num_samples == preset["num_samples"] == 1000
+    assert agent.config.horizon == 100
+    assert agent.controller.noise_covariance[0, 0] == pytest.approx(0.283, abs=5e-4)
+    assert agent.controller.R[0, 0] == pytest.approx(0.2333, abs=1e-4)
+
+
+def test_make_agent_overrides_and_errors():
+    env = gym.make(CARTPOLE)
+    agent = make_agent("mppi", env, num_samples=10, lambda_=0.5)
+    assert agent.config.num_samples == 10 and agent.config.lambda_ == 0.5
+    with pytest.raises(ValueError, match="num_sample"):
+        make_agent("mppi", env, num_sample=10)
+    with pytest.raises(ValueError, match="agent name"):
+        make_agent("ilqr", env)
+    with pytest.raises(ValueError, match="planning_problem"):
+        make_agent("mppi", gym.make("Pendulum-v1"))
+
+
+def test_evaluate_policy_runs_with_an_mppi_agent():
+    env = gym.make(CARTPOLE, max_episode_steps=20)
+    agent = make_agent("log-mppi", env, seed=0, **FAST)
+    mean, _ = evaluate_policy(agent, env, n_eval_episodes=2, warn=False)
+    assert np.isfinite(mean) and mean < 0
+
+
+def test_predict_batches_over_vec_envs():
+    venv = DummyVecEnv([lambda: gym.make(CARTPOLE) for _ in range(3)])
+    obs = venv.reset()
+    agent = make_agent("mppi", venv.envs[0], seed=0, **FAST)
+    actions, state = agent.predict(obs, episode_start=np.ones(3, dtype=bool))
+    assert actions.shape == (3, 1) and state is None
+    single, _ = agent.predict(obs[0])
+    assert single.shape == (1,)
+    with pytest.raises(ValueError, match="observation of shape"):
+        agent.predict(np.zeros(7))
+
+
+def test_predict_keeps_one_warm_start_per_env():
+    venv = DummyVecEnv([lambda: gym.make(CARTPOLE) for _ in range(2)])
+    obs = venv.reset()
+    agent = make_agent("mppi", venv.envs[0], seed=0, **FAST)
+    agent.predict(obs, episode_start=np.ones(2, dtype=bool))
+    first = [m.clone() for m in agent._memories]
+    agent.predict(obs, episode_start=np.array([True, False]))
+    assert agent._memories[0].abs().sum() > 0
+    assert not np.array_equal(agent._memories[1].numpy(), first[1].numpy())

@@ -1,0 +1,155 @@
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from gymnasium.utils.passive_env_checker import env_render_passive_checker
+
+from logmppi_gym import make_agent
+from logmppi_gym.envs.cartpole_swingup import CartPoleSwingUpEnv
+from logmppi_gym.models import CARTPOLE, cartpole
+
+ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"
+
+
+def simulate(state, steps, force=0.0):
+    s = tuple(state)
+    out = [s]
+    for _ in range(steps):
+        s = cartpole.step(*s, force, CARTPOLE)
+        out.append(s)
+    return np.array(out)
+
+
+def test_small_angle_period_is_pendulum_period():
+    # Cart free to move: the small-angle period of the point-mass cartpole is
+    # 2 pi sqrt(l m_c / (g (m_c + m_p))); with a heavy cart it tends to 2 pi sqrt(l / g).
+    from dataclasses import replace
+
+    heavy = replace(CARTPOLE, cart_mass=1e6)
+    s = (0.0, 0.0, 0.05, 0.0)
+    thetas = []
+    for _ in range(1000):
+        s = cartpole.step(*s, 0.0, heavy)
+        thetas.append(s[2])
+    thetas = np.array(thetas)
+    crossings = np.where((thetas[:-1] > 0) & (thetas[1:] <= 0))[0]
+    period = np.mean(np.diff(crossings)) * heavy.dt
+    assert period == pytest.approx(2 * math.pi * math.sqrt(1.0 / 9.81), rel=0.01)
+
+
+def test_energy_is_conserved_without_force():
+    traj = simulate((0.0, 0.0, 2.0, 0.0), 600)
+    e = cartpole.energy(traj[:, 1], traj[:, 2], traj[:, 3], CARTPOLE, np)
+    assert np.max(np.abs(e - e[0])) < 0.05 * abs(e[0])
+
+
+def test_upright_is_unstable():
+    traj = simulate((0.0, 0.0, math.pi - 1e-4, 0.0), 300)
+    assert abs(traj[-1, 2] - math.pi) > 0.5
+
+
+def test_checkers_pass():
+    # 'human' needs a display, which CI has not: its render check is left to machines with one.
+    gym_check_env(gym.make(ENV_ID).unwrapped, skip_render_check=True)
+    env = gym.make(ENV_ID, render_mode="rgb_array")
+    env.reset(seed=0)
+    env_render_passive_checker(env)
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    sb3_check_env(CartPoleSwingUpEnv(), warn=True)
+
+
+def test_env_and_model_agree_step_for_step():
+    env = CartPoleSwingUpEnv()
+    env.reset(options={"state": [0.1, -0.2, 0.5, 1.0]})
+    problem = env.planning_problem()
+    problem.bind(torch.device("cpu"), torch.float64)
+    forces = np.random.default_rng(0).uniform(-10, 10, size=50)
+    rollout = problem.evaluate(torch.as_tensor(env.state), torch.as_tensor(forces).view(1, 50, 1))
+    for k, f in enumerate(forces):
+        env.step(np.array([f], dtype=np.float32))
+        np.testing.assert_allclose(
+            env.state, rollout.states[0, k + 1].numpy(), rtol=1e-6, atol=1e-6
+        )
+
+
+def test_reward_is_minus_cost_times_dt():
+    env = CartPoleSwingUpEnv()
+    env.reset()
+    _, reward, terminated, truncated, _ = env.step(np.zeros(1, dtype=np.float32))
+    assert reward == pytest.approx(-1000 * 4 * 0.02, rel=1e-3)
+    assert not terminated and not truncated and isinstance(reward, float)
+
+
+def test_time_limit_and_track_limit():
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    steps = 0
+    truncated = False
+    while not truncated:
+        _, _, terminated, truncated, _ = env.step(np.zeros(1, dtype=np.float32))
+        assert not terminated
+        steps += 1
+    assert steps == 600
+    limited = CartPoleSwingUpEnv(track_limit=0.1)
+    limited.reset(options={"state": [0.0, 10.0, 0.0, 0.0]})
+    assert limited.step(np.zeros(1, dtype=np.float32))[2]
+
+
+def test_same_seed_same_episode():
+    def episode(seed):
+        env = gym.make(ENV_ID)
+        obs, _ = env.reset(seed=seed, options={"low": -0.1, "high": 0.1})
+        agent = make_agent("log-mppi", env, seed=seed, num_samples=64, horizon=30, sg_window=21)
+        out = []
+        for _ in range(10):
+            obs, *_ = env.step(agent.act(obs))
+            out.append(obs)
+        return np.array(out)
+
+    np.testing.assert_array_equal(episode(3), episode(3))
+    assert not np.array_equal(episode(3), episode(4))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"track_limit": -1.0}, "track_limit"), ({"render_mode": "ascii"}, "render_mode")],
+)
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        CartPoleSwingUpEnv(**kwargs)
+
+
+def test_bad_action_and_reset_option():
+    env = CartPoleSwingUpEnv()
+    env.reset()
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.array([np.nan], dtype=np.float32))
+    with pytest.raises(ValueError, match="reset option"):
+        env.reset(options={"angle": 1.0})
+
+
+def test_rgb_render_changes_with_state():
+    env = CartPoleSwingUpEnv(render_mode="rgb_array")
+    env.reset()
+    a = env.render()
+    env.reset(options={"state": [1.0, 0.0, 2.0, 0.0]})
+    b = env.render()
+    assert a.shape == (400, 600, 3) and a.dtype == np.uint8
+    assert np.any(a != b)
+
+
+def test_log_mppi_swings_up_and_holds():
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=0)
+    agent = make_agent("log-mppi", env, seed=0, num_samples=300)
+    thetas = []
+    for _ in range(600):
+        obs, *_ = env.step(agent.act(obs))
+        thetas.append(obs[2])
+    upright_error = np.abs(np.angle(np.exp(1j * (np.array(thetas) - np.pi))))
+    assert np.all(upright_error[-100:] < 0.1), upright_error[-100:].max()
+    assert abs(obs[0]) < 0.1

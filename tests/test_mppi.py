@@ -1,0 +1,249 @@
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+from conftest import DEVICES, point_mass_problem
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from logmppi_gym.agents import MPPIConfig, MPPIController, importance_weights
+from logmppi_gym.planning import DynamicsProblem, Rollouts
+
+
+def small_config(**kw) -> MPPIConfig:
+    base = {
+        "num_samples": 256,
+        "horizon": 20,
+        "lambda_": 0.1,
+        "noise_sigma": 0.3,
+        "sg_window": None,
+        "nu": 1000.0,
+    }
+    return MPPIConfig(**{**base, **kw})
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("sampler", ["gaussian", "nln"])
+def test_drives_point_mass_to_goal(device, sampler):
+    problem = point_mass_problem(goal=(1.0, -0.5))
+    noise = 0.3 if sampler == "gaussian" else 0.05
+    ctrl = MPPIController(
+        problem, small_config(sampler=sampler, noise_sigma=noise, device=device), seed=0
+    )
+    x = np.zeros(2)
+    for _ in range(80):
+        u = ctrl.command(x)
+        assert np.all(np.abs(u) <= 1.0 + 1e-6)
+        x = x + problem.dt * u
+    assert np.linalg.norm(x - [1.0, -0.5]) < 0.05
+
+
+class FixedCosts:
+    """A problem whose rollout costs are given, to test the weighting alone."""
+
+    name, state_dim, control_dim, dt = "fixed", 1, 1, 1.0
+    control_low, control_high = np.array([-1.0]), np.array([1.0])
+
+    def __init__(self, costs):
+        self.costs = torch.as_tensor(costs, dtype=torch.float32)
+
+    def bind(self, device, dtype):
+        pass
+
+    def update(self, obs):
+        return torch.zeros(1)
+
+    def evaluate(self, x0, controls):
+        states = torch.zeros(controls.shape[0], controls.shape[1] + 1, 1)
+        return Rollouts(cost=self.costs.clone(), states=states)
+
+
+def test_tiny_lambda_picks_the_best_sample():
+    m = 64
+    costs = torch.arange(m, 0, -1, dtype=torch.float32) * 10.0  # best: the last sample
+    ctrl = MPPIController(
+        FixedCosts(costs),
+        small_config(
+            num_samples=m,
+            horizon=5,
+            lambda_=1e-6,
+            nu=1.0,
+            control_cost_R=0.0,
+            noise_sigma=0.1,
+            noise_free_sample=False,
+            fused_kernels=False,
+        ),
+        seed=1,
+    )
+    ctrl.optimize(torch.zeros(1))
+    best_noise = ctrl._noise[m - 1].clamp(-1, 1)
+    torch.testing.assert_close(ctrl.U, best_noise)
+
+
+@pytest.mark.parametrize(
+    "costs",
+    [
+        np.full(32, 1e38),
+        np.full(32, np.inf),
+        np.full(32, np.nan),
+        np.r_[np.full(31, np.nan), 5.0],
+        np.r_[-1e38, np.full(31, 1e38)],
+    ],
+)
+def test_all_colliding_or_broken_costs_give_finite_in_bound_controls(costs):
+    ctrl = MPPIController(
+        FixedCosts(costs), small_config(num_samples=32, horizon=5, noise_sigma=4.0), seed=2
+    )
+    u = ctrl.optimize(torch.zeros(1))
+    assert np.all(np.isfinite(u)) and np.all(np.abs(u) <= 1.0)
+    assert np.isfinite(ctrl.plan.ess) and 1.0 <= ctrl.plan.ess <= 32.0
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    costs=st.lists(
+        st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=1, max_size=50
+    ),
+    lam=st.floats(1e-30, 1e30),
+)
+def test_weights_never_overflow_or_nan(costs, lam):
+    w = importance_weights(torch.tensor(costs, dtype=torch.float32), lam)
+    assert torch.all(torch.isfinite(w)) and torch.all(w >= 0)
+    assert float(w.sum()) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("sampler", ["gaussian", "nln"])
+def test_same_seed_same_actions(sampler):
+    def run(seed):
+        ctrl = MPPIController(
+            point_mass_problem(), small_config(sampler=sampler, noise_sigma=0.05), seed=seed
+        )
+        return np.array([ctrl.command(np.array([0.1 * k, 0.0])) for k in range(5)])
+
+    np.testing.assert_array_equal(run(7), run(7))
+    assert not np.array_equal(run(7), run(8))
+
+
+@pytest.mark.parametrize("sampler", ["gaussian", "nln"])
+@pytest.mark.parametrize("clip", [False, True])
+def test_fused_kernel_matches_reference(sampler, clip):
+    """Same noise, same controls: the numba pass and the torch reference agree."""
+
+    def run(fused):
+        cfg = small_config(
+            sampler=sampler,
+            noise_sigma=0.2,
+            clip_perturbation=clip,
+            fused_kernels=fused,
+            dtype="float64",
+            sg_window=11,
+            sg_order=3,
+        )
+        ctrl = MPPIController(point_mass_problem(bound=0.3), cfg, seed=11)
+        out = [ctrl.command(np.array([0.05 * k, -0.02 * k])) for k in range(6)]
+        return np.array(out), ctrl.plan.sample_costs
+
+    (u_fast, c_fast), (u_ref, c_ref) = run(True), run(False)
+    np.testing.assert_allclose(u_fast, u_ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(c_fast, c_ref, rtol=1e-9)
+
+
+def test_noise_free_sample_is_the_nominal_sequence():
+    problem = point_mass_problem()
+    ctrl = MPPIController(problem, small_config(num_plot_rollouts=0), seed=0)
+    ctrl.U.fill_(0.25)
+    du, v, _ = ctrl._sample_and_perturb()
+    assert torch.all(du[0] == 0) and torch.all(v[0] == 0.25)
+    assert torch.any(du[1] != 0)
+
+
+def test_plan_exposes_diagnostics(point_mass):
+    ctrl = MPPIController(point_mass, small_config(num_plot_rollouts=16), seed=0)
+    ctrl.command(np.zeros(2))
+    plan = ctrl.plan
+    assert plan.sample_states.shape == (16, 21, 2)
+    assert plan.sample_costs.shape == plan.sample_weights.shape == (16,)
+    assert plan.sample_weights[0] == plan.sample_weights.max()  # the best goes first
+    assert plan.nominal_states.shape == (21, 2) and plan.nominal_controls.shape == (20, 2)
+    assert 1.0 <= plan.ess <= 256 and plan.iteration_ms > 0
+
+
+def test_shift_warm_starts():
+    ctrl = MPPIController(point_mass_problem(), small_config(), seed=0)
+    ctrl.U.copy_(torch.arange(40, dtype=torch.float32).view(20, 2) / 100)
+    ctrl.shift()
+    assert ctrl.U[0].tolist() == pytest.approx([0.02, 0.03])
+    assert ctrl.U[-1].tolist() == [0.0, 0.0]
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("lambda_", 0.0),
+        ("lambda_", -1.0),
+        ("lambda_", float("nan")),
+        ("num_samples", 0),
+        ("horizon", 2.5),
+        ("sampler", "cauchy"),
+        ("nu", 0.5),
+        ("sg_window", 50),
+        ("sg_window", 51),
+        ("sg_order", 11),
+        ("dtype", "float16"),
+        ("device", "tpu:7"),
+    ],
+)
+def test_bad_config_names_the_parameter(field, value):
+    with pytest.raises(ValueError, match=field):
+        small_config(**{"sg_window": 11, "sg_order": 3, field: value})
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"noise_sigma": [[0.1, 0.0, 0.0]]}, "noise_sigma"),
+        ({"noise_sigma": [0.1, 0.2, 0.3]}, "noise_sigma"),
+        ({"control_cost_R": [1.0, 2.0, 3.0]}, "control_cost_R"),
+        ({"control_cost_R": [[1, 2], [3, 4]]}, "control_cost_R"),
+        ({"sampler": "nln", "noise_sigma": [[0.1, 0.05], [0.05, 0.1]]}, "noise_sigma"),
+        ({"sampler": "nln", "noise_sigma": -0.1}, "noise_sigma"),
+        ({"nln_mu_ln": [1.0, 1.0]}, "nln_"),
+        ({"sampler": "nln", "nln_mu_ln": [1.0, 1.0]}, "nln_"),
+    ],
+)
+def test_bad_shapes_name_the_parameter(kw, match):
+    with pytest.raises(ValueError, match=match):
+        MPPIController(point_mass_problem(), small_config(**kw))
+
+
+def test_explicit_nln_parameters_are_used():
+    cfg = small_config(
+        sampler="nln", noise_sigma=0.01, nln_mu_ln=[0.5, 0.5], nln_sigma_ln_sq=[0.1, 0.2]
+    )
+    ctrl = MPPIController(point_mass_problem(), cfg)
+    expected = 0.01 * np.exp(2 * 0.5 + 2 * np.array([0.1, 0.2]))
+    assert np.diag(ctrl.noise_covariance) == pytest.approx(expected)
+
+
+def test_control_cost_rule_follows_lambda():
+    ctrl = MPPIController(point_mass_problem(), small_config(lambda_=0.4, noise_sigma=[0.04, 0.09]))
+    assert np.diag(ctrl.R) == pytest.approx([0.4 / 0.2, 0.4 / 0.3])
+
+
+def test_user_problem_plugs_in_without_subclassing():
+    problem = DynamicsProblem(
+        "scalar",
+        1,
+        1,
+        0.1,
+        [-2.0],
+        [2.0],
+        dynamics=lambda x, u: x + 0.1 * u,
+        running_cost=lambda x, u: (x[:, 0] - 1.0) ** 2,
+    )
+    ctrl = MPPIController(problem, dataclasses.replace(small_config(noise_sigma=0.5)), seed=0)
+    x = np.zeros(1)
+    for _ in range(60):
+        x = x + 0.1 * ctrl.command(x)
+    assert abs(x[0] - 1.0) < 0.05

@@ -1,0 +1,88 @@
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from logmppi_gym.agents import GaussianSampler, NLNSampler, nln_parameters
+from logmppi_gym.agents.sampling import NoiseStreams
+
+
+def test_nln_parameters_paper_check_numbers():
+    mu, s2, var = nln_parameters(np.sqrt(0.002))
+    assert mu == pytest.approx([1.0226], abs=5e-5)
+    assert s2 == pytest.approx([0.0478], abs=5e-5)
+    assert var == pytest.approx([0.0170], abs=5e-5)
+
+
+def test_nln_parameters_per_channel_navigation():
+    _, _, var = nln_parameters(np.sqrt([0.002, 0.0022]))
+    assert var == pytest.approx([0.0170, 0.0189], abs=2e-4)
+
+
+def test_nln_shared_pair_matches_authors_code():
+    sampler = NLNSampler(np.sqrt([0.002, 0.0022]), 2, shared=True)
+    assert sampler.variance == pytest.approx([0.01708, 0.01878], abs=5e-5)
+
+
+def test_cartpole_sigma_n_gives_paper_sigma_u():
+    assert nln_parameters(np.sqrt(0.0225))[2] == pytest.approx([0.283], abs=5e-4)
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.1, np.nan, [[0.1]]])
+def test_nln_parameters_rejects_bad_std(bad):
+    with pytest.raises(ValueError, match="std_n"):
+        nln_parameters(bad)
+
+
+@settings(max_examples=10, deadline=None)
+@given(var_n=st.floats(0.0005, 0.05), seed=st.integers(0, 2**31 - 1))
+def test_nln_draw_has_formula_mean_and_variance(var_n, seed):
+    sampler = NLNSampler(np.sqrt([var_n]), 1)
+    sampler.bind(torch.device("cpu"), torch.float64)
+    streams = NoiseStreams("cpu")
+    streams.seed(seed)
+    out = torch.empty(400_000, 1, 1, dtype=torch.float64)
+    x = sampler.sample(out, streams).numpy().ravel()
+    var = sampler.variance[0]
+    n = x.size
+    # Sampling error: mean ~ sqrt(var/n); variance ~ sqrt((kurtosis - 1) var^2 / n). The NLN
+    # fourth moment is 3 sigma_n^4 E[Y^4] = 3 sigma_n^4 exp(4 mu + 8 s2).
+    fourth = 3 * var_n**2 * np.exp(4 * sampler.mu_ln[0] + 8 * sampler.sigma_ln_sq[0])
+    assert abs(x.mean()) < 5 * np.sqrt(var / n)
+    assert abs(x.var() - var) < 5 * np.sqrt((fourth - var**2) / n)
+
+
+def test_gaussian_full_covariance_is_sampled():
+    cov = np.array([[0.04, 0.01], [0.01, 0.02]])
+    sampler = GaussianSampler(cov, 2)
+    streams = NoiseStreams("cpu")
+    streams.seed(1)
+    sampler.bind(torch.device("cpu"), torch.float64)
+    x = sampler.sample(torch.empty(200_000, 1, 2, dtype=torch.float64), streams).numpy()
+    assert np.cov(x.reshape(-1, 2).T) == pytest.approx(cov, abs=1e-3)
+
+
+@pytest.mark.parametrize(
+    "cov", [np.zeros((3, 3)), np.ones(3), [[1.0, 2.0], [0.0, 1.0]], [[1.0, 2.0], [2.0, 1.0]]]
+)
+def test_gaussian_rejects_bad_covariance(cov):
+    with pytest.raises(ValueError, match="noise_sigma"):
+        GaussianSampler(cov, 2)
+
+
+def test_noise_streams_are_reproducible_and_thread_count_free():
+    a, b = NoiseStreams("cpu"), NoiseStreams("cpu")
+    a.seed(3)
+    b.seed(3)
+    x, y = torch.empty(5000, 20, 2), torch.empty(5000, 20, 2)
+    a.normal(x)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        b.normal(y)
+    finally:
+        torch.set_num_threads(threads)
+    assert torch.equal(x, y)
+    a.normal(x)
+    assert not torch.equal(x, y)
