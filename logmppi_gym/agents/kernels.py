@@ -39,21 +39,35 @@ def perturb_and_control_cost(
     With ``noise_free_sample``, sample 0 has ``e = 0``.
     """
     num_samples, horizon, dim = normal.shape
+    length = horizon * dim
+    # Flat per-element constants keep the inner loop branch-free, so it vectorises.
+    u = nominal.reshape(length)
+    scale = np.empty(length, dtype=normal.dtype)
+    lo = np.empty(length, dtype=normal.dtype)
+    hi = np.empty(length, dtype=normal.dtype)
+    r = np.empty(length, dtype=normal.dtype)
+    for e in range(length):
+        j = e % dim
+        scale[e], lo[e], hi[e], r[e] = std[j], low[j], high[j], r_diag[j]
+    z = normal.reshape(num_samples, length)
+    f = factor.reshape(num_samples, length)
+    out = controls_out.reshape(num_samples, length)
     for i in numba.prange(num_samples):
+        if noise_free_sample and i == 0:
+            for e in range(length):
+                z[i, e] = 0.0
+                out[i, e] = min(max(u[e], lo[e]), hi[e])
+            cost_out[i] = 0.0
+            continue
         total = 0.0
-        for k in range(horizon):
-            for j in range(dim):
-                u = nominal[k, j]
-                if noise_free_sample and i == 0:
-                    d = 0.0
-                elif use_factor:
-                    d = std[j] * normal[i, k, j] * factor[i, k, j]
-                else:
-                    d = std[j] * normal[i, k, j]
-                v = min(max(u + d, low[j]), high[j])
-                controls_out[i, k, j] = v
-                if clip_perturbation:
-                    d = v - u
-                normal[i, k, j] = d
-                total += r_diag[j] * (quad * d * d + u * d)
+        for e in range(length):
+            d = scale[e] * z[i, e]
+            if use_factor:
+                d *= f[i, e]
+            v = min(max(u[e] + d, lo[e]), hi[e])
+            out[i, e] = v
+            if clip_perturbation:
+                d = v - u[e]
+            z[i, e] = d
+            total += r[e] * (quad * d * d + u[e] * d)
         cost_out[i] = total

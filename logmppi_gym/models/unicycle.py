@@ -17,18 +17,23 @@ import torch
 
 @dataclass(frozen=True)
 class DiffDriveParams:
-    """A differential-drive robot: the Jackal of the paper (limits from the authors' code)."""
+    """A differential-drive robot: the Jackal of the paper (limits from the authors' code).
+
+    The authors' controller checks 4 points at 0.22 m from the centre, ahead, behind, left and
+    right (``footprint`` 0.22 [code]); the body is taken as the disc through them.
+    """
 
     v_max: float = 2.0  # [m/s], Jackal limit [code]
     w_max: float = 1.5  # [rad/s], Jackal limit [code]
-    allow_reverse: bool = False  # v in [0, v_des]: the paper's robot drives forward only
-    footprint_half_size: float = 0.22  # [m], 4 corner points at (+-0.22, +-0.22) [code]
+    # The authors' kinematics clamp v to [-v_max, v_max]: the robot may back up.
+    allow_reverse: bool = True
+    footprint_radius: float = 0.22  # [m], [code]
     dt: float = 0.02  # [s], 50 Hz, Sec. IV-B1
 
     def footprint_points(self) -> np.ndarray:
-        """``(4, 2)`` body-frame corner points [m] the collision cost checks."""
-        h = self.footprint_half_size
-        return np.array([(h, h), (h, -h), (-h, h), (-h, -h)])
+        """``(4, 2)`` body-frame points [m] the collision cost checks: front, back, left, right."""
+        r = self.footprint_radius
+        return np.array([(r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)])
 
 
 JACKAL = DiffDriveParams()

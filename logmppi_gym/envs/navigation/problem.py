@@ -5,8 +5,10 @@ Cost of a rollout (Sec. IV-B1, Eq. 9, and the authors' code):
 ``Q = Diag(5, 5, 2)`` for ``v_des <= 1`` m/s, else ``Diag(2.5, 2.5, 2)``. The heading error is
 wrapped to ``[-pi, pi)``. Heading target (authors' rule): the robot's current heading while it is
 farther than ``heading_switch_distance`` (0.4 m) from the goal, then the goal's yaw.
-``C_crash`` is 1 when any footprint corner lies on a cell with cost > 0 other than 255 (unknown);
-points off the map count as free. Rollouts are not cut short at a collision.
+``C_crash`` is 1 when any of the 4 footprint points (ahead, behind, left and right of the centre
+at the footprint radius, 0.22 m) lies on a cell with cost > 0 other than 255 (unknown); points
+off the map count as free. (The authors' code rotates these points by ``-theta``; we rotate by
+``theta``.) Rollouts are not cut short at a collision.
 """
 
 from __future__ import annotations
@@ -124,7 +126,7 @@ class NavigationProblem:
         navigation_cost(
             *pose, controls.contiguous().numpy(), self.dt, float(self.goal[0]),
             float(self.goal[1]), self.heading_target, self.q_xy, self.q_theta, self._mask_np,
-            h, w, *self._origin, self._resolution, self.robot.footprint_half_size,
+            h, w, *self._origin, self._resolution, self.robot.footprint_radius,
             self.cost.collision_cost, cost.numpy(),
         )  # fmt: skip
 
@@ -145,18 +147,17 @@ class NavigationProblem:
         return Rollouts(cost=cost, components=(xs, ys, ths))
 
     def _collisions(self, x: torch.Tensor, y: torch.Tensor, th: torch.Tensor) -> torch.Tensor:
-        """``(M, N)`` bool: any footprint corner on an occupied cell."""
+        """``(M, N)`` bool: any footprint point on an occupied cell."""
         h, w = self._map_shape
         res = self._resolution
-        half = self.robot.footprint_half_size / res
-        c, s = torch.cos(th), torch.sin(th)
-        # Corners (+-h, +-h) rotated by th, in cells: (+-p, +-q) combinations below.
-        p = (c - s).mul_(half)
-        q = (c + s).mul_(half)
+        r_cells = self.robot.footprint_radius / res
+        # Points ahead, behind, left and right, in cells: (+-a, +-b) combinations below.
+        a = torch.cos(th).mul_(r_cells)
+        b = torch.sin(th).mul_(r_cells)
         gx = (x - self._origin[0]).div_(res).add_(1.0)  # +1: the padded border
         gy = (y - self._origin[1]).div_(res).add_(1.0)
         crash = torch.zeros(x.shape, dtype=torch.bool, device=x.device)
-        for ox, oy, sx, sy in ((p, q, 1, 1), (q, p, 1, -1), (q, p, -1, 1), (p, q, -1, -1)):
+        for ox, oy, sx, sy in ((a, b, 1, 1), (a, b, -1, -1), (b, a, -1, 1), (b, a, 1, -1)):
             col = torch.add(gx, ox, alpha=sx).clamp_(0.0, w + 1.0).long()
             row = torch.add(gy, oy, alpha=sy).clamp_(0.0, h + 1.0).long()
             crash |= self._mask[row.mul_(w + 2).add_(col)]

@@ -1,0 +1,154 @@
+"""The ``logmppi-gym`` command."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation import cartpole_experiment as ce
+    from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
+
+    configs = [c for c in ce.paper_configs() if c.num_samples == 1000 and c.sigma_u is None]
+    print(f"Cartpole swing-up, MPPI vs log-MPPI (Sigma_u = 0.283, M = 1000), seed {args.seed}")
+    records = [ce.run_episode(c, args.seed, ce.SwingUpTolerance()) for c in configs]
+    print(cartpole_table(records))
+    out = Path(args.out)
+    cartpole_figure(records, out / "cartpole.png")
+    print(f"figure: {out / 'cartpole.png'}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation import bench
+
+    cases = args.cases.split(",") if args.cases else list(bench.CASES)
+    bench.run(cases, args.schemes.split(","), args.repeats, args.warmup, args.device, args.threads)
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.experiment == "cartpole":
+        from logmppi_gym.evaluation import cartpole_experiment as ce
+        from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
+
+        out = Path(args.out or "docs/results/cartpole")
+        records = ce.run(out, seeds=range(args.seeds), progress=not args.quiet)
+        command = _command()
+        table = cartpole_table(records)
+        (out / "table.md").write_text(
+            f"# Cartpole swing-up (paper Sec. IV-A, Fig. 5)\n\nMade by `{command}`.\n"
+            f"Converged: |x| < {ce.SwingUpTolerance().x} m and |theta - pi| < "
+            f"{ce.SwingUpTolerance().theta} rad from that time to the end of the 12 s episode.\n\n"
+            + table
+        )
+        cartpole_figure(records, out / "fig5.png")
+        print(table)
+        print(f"wrote {out / 'table.md'}, {out / 'fig5.png'}, {out / 'episodes.jsonl'}")
+        return 0
+    if args.experiment == "table1":
+        from logmppi_gym.envs.navigation.scenarios import TABLE1_PAPER
+        from logmppi_gym.evaluation import table1
+        from logmppi_gym.evaluation.report import navigation_table
+
+        out = Path(args.out or "docs/results/table1")
+        scenarios = ["scenario1"] if args.scenario1 else ["scenario2", "scenario3", "scenario4"]
+        if args.scenarios:
+            scenarios = args.scenarios.split(",")
+        records = table1.run(out, scenarios, args.tasks, args.workers, progress=not args.quiet)
+        table = navigation_table(records)
+        paper = "\n".join(
+            f"| {name} | {p['tasks']} | {p['mppi']} | {p['log-mppi']} |"
+            for name, p in TABLE1_PAPER.items()
+            if name in scenarios
+        )
+        (out / "table.md").write_text(
+            f"# Table I: known-map cluttered worlds\n\nMade by `{_command()}`.\n\n{table}\n"
+            "The paper's (Table I):\n\n| scenario | tasks | MPPI | log-MPPI |\n|---|---|---|---|\n"
+            f"{paper}\n"
+        )
+        print(table)
+        print(f"wrote {out / 'table.md'}, {out / 'episodes.jsonl'}")
+        return 0
+    raise AssertionError(args.experiment)
+
+
+def _command() -> str:
+    return "logmppi-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    import json
+
+    from logmppi_gym.evaluation.report import navigation_table
+    from logmppi_gym.evaluation.runner import run_specs, specs_for
+
+    env_kwargs = json.loads(args.env_kwargs) if args.env_kwargs else {}
+    agents = args.agents.split(",")
+    specs = specs_for(args.env, agents, args.tasks, args.base_seed, env_kwargs, group=args.group)
+    out = Path(args.out)
+    records = run_specs(
+        specs, out / "episodes.jsonl", workers=args.workers, progress=not args.quiet
+    )
+    table = navigation_table(records)
+    (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
+    print(table)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="logmppi-gym", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="MPPI vs log-MPPI on one episode, with a table and a figure")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--out", default="demo-output", help="folder for the figure")
+    demo.set_defaults(func=_cmd_demo)
+
+    bench = sub.add_parser("bench", help="controller timings, one JSON line per case")
+    bench.add_argument("--cases", default="", help="comma-separated; default all")
+    bench.add_argument("--schemes", default="mppi,log-mppi")
+    bench.add_argument("--repeats", type=int, default=50)
+    bench.add_argument("--warmup", type=int, default=5)
+    bench.add_argument("--device", default="cpu")
+    bench.add_argument("--threads", type=int, default=None)
+    bench.set_defaults(func=_cmd_bench)
+
+    rep = sub.add_parser("reproduce", help="run one of the paper's experiments (resumable)")
+    rep.add_argument("experiment", choices=["cartpole", "table1"])
+    rep.add_argument("--seeds", type=int, default=20, help="cartpole: seeds 0..N-1 per config")
+    rep.add_argument("--tasks", type=int, default=50, help="table1: worlds per scenario")
+    rep.add_argument("--workers", type=int, default=1, help="table1: worker processes")
+    rep.add_argument("--scenario1", action="store_true", help="table1: the lambda/Sigma sweep")
+    rep.add_argument("--scenarios", default="", help="table1: e.g. scenario2,scenario3")
+    rep.add_argument("--out", default=None, help="output folder (default docs/results/NAME)")
+    rep.add_argument("--quiet", action="store_true")
+    rep.set_defaults(func=_cmd_reproduce)
+
+    ev = sub.add_parser("evaluate", help="agents x seeded tasks on one env (resumable)")
+    ev.add_argument("--env", required=True, help="env id, e.g. logmppi_gym/ClutteredNav-v0")
+    ev.add_argument("--agents", default="mppi,log-mppi")
+    ev.add_argument("--tasks", type=int, default=10)
+    ev.add_argument("--base-seed", type=int, default=0)
+    ev.add_argument("--workers", type=int, default=1)
+    ev.add_argument("--env-kwargs", default="", help="JSON, e.g. '{\"obstacle_spacing\": 1.5}'")
+    ev.add_argument("--group", default="", help="label stored with the records")
+    ev.add_argument("--out", required=True)
+    ev.add_argument("--quiet", action="store_true")
+    ev.set_defaults(func=_cmd_evaluate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    for name in ("seeds", "tasks", "workers"):
+        if getattr(args, name, 1) < 1:
+            raise SystemExit(f"--{name} must be >= 1, got {getattr(args, name)}")
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

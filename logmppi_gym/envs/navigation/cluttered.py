@@ -1,0 +1,102 @@
+"""ClutteredNav-v0: the known-map cluttered worlds of the paper's Table I."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
+from logmppi_gym.envs.navigation.worlds import PoissonForestGenerator, World
+from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
+
+
+class ClutteredNavEnv(NavigationEnv):
+    """
+    ## Description
+    A differential-drive robot (the paper's Jackal) drives from (0, 0, 0) to (50, 50) through a
+    50 m x 50 m world of round obstacles placed by Poisson-disk sampling, with the map known
+    (Mohamed, Yin, Liu, RA-L 2022, Sec. IV-B, Table I). ``reset(seed=s)`` draws the world.
+
+    ## Action Space
+    ``Box([-v_des, -1.5], [v_des, 1.5], (2,), float32)``:
+
+    | Num | Action            | Min            | Max   | Unit  |
+    |-----|-------------------|----------------|-------|-------|
+    | 0   | linear speed v    | -v_des         | v_des | m/s   |
+    | 1   | angular speed w   | -1.5           | 1.5   | rad/s |
+
+    Reverse is allowed, as in the authors' controller, which clamps v to [-v_max, v_max]
+    (``DiffDriveParams(allow_reverse=False)`` makes the bound 0). An action outside the box is
+    saturated at the robot's limits; a non-finite action raises ``ValueError``.
+
+    ## Observation Space
+    ``Dict``:
+
+    | Key                | Shape, dtype    | Meaning                                        |
+    |--------------------|-----------------|------------------------------------------------|
+    | pose               | (3,) float32    | x, y [m], heading [rad] wrapped to [-pi, pi)   |
+    | velocity           | (2,) float32    | last applied v [m/s], w [rad/s]                |
+    | goal               | (3,) float32    | current goal x, y [m], heading [rad]           |
+    | costmap            | (1, H, W) uint8 | robot-centred window of the known map          |
+    | costmap_origin     | (2,) float32    | world position of the window's (0, 0) corner   |
+    | costmap_resolution | (1,) float32    | cell side [m], 0.05                            |
+
+    Costmap values are costmap_2d's: 0 free, 1-252 inflated, 253 inscribed, 254 lethal.
+    Rows of the costmap grow with y, columns with x. The window (``H = W = 2 (5 v_des + 1) /
+    0.05`` cells: 340 at v_des = 1.5) covers every obstacle a 5 s horizon at v_des can reach; it
+    is snapped to the global grid. Inflation follows costmap_2d: 254 inside obstacles, 253
+    within 0.22 m (the footprint's inscribed radius), ``252 exp(-10 (d - 0.22))`` up to 0.23 m.
+
+    ## Dynamics
+    Unicycle, explicit Euler at dt = 0.02 s: ``x += dt v cos th, y += dt v sin th, th += dt w``.
+
+    ## Rewards
+    ``progress (d_prev - d) + 10 [goal reached] - 50 [collision] - 0.01`` per step, ``d`` the
+    distance to the current goal [m]; the terms are in ``info["reward_terms"]``.
+
+    ## Starting State
+    Pose (0, 0, 0), at rest. Obstacles: centres at least ``obstacle_spacing`` apart (1.5, 2 or
+    3 m; default 2), radius 0.25 m (our choice, the paper gives none), none within 1 m (plus
+    radius) of the start or the goal.
+
+    ## Episode End
+    Terminated on a collision (the robot's disc of radius 0.22 m, the authors' footprint,
+    overlaps an obstacle, checked exactly every step; ``info["collision"] = True``) or when the
+    goal is reached within 0.3 m (``info["is_success"] = True``; heading is not required).
+    Truncated after ``time_limit`` seconds (default 150 s).
+
+    ## Arguments
+    ``gym.make("logmppi_gym/ClutteredNav-v0", obstacle_spacing=2.0, v_des=1.5,
+    obstacle_radius=0.25, time_limit=150.0, render_mode=None, ...)``.
+    """
+
+    def __init__(
+        self,
+        obstacle_spacing: float = 2.0,
+        v_des: float = 1.5,
+        obstacle_radius: float = 0.25,
+        world_size: float = 50.0,
+        time_limit: float = 150.0,
+        robot: DiffDriveParams = JACKAL,
+        costmap: CostmapConfig | None = None,
+        reward: RewardConfig | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if not world_size > 2.0:
+            raise ValueError(f"world_size must be > 2 m, got {world_size}")
+        goal = (world_size, world_size, 0.0)
+        self.generator = PoissonForestGenerator(
+            bounds=(0.0, 0.0, world_size, world_size),
+            obstacle_spacing=obstacle_spacing,
+            obstacle_radius=obstacle_radius,
+            keep_clear=(((0.0, 0.0), 1.0), ((world_size, world_size), 1.0)),
+        )
+        super().__init__(v_des=v_des, mission=Mission(goals=(goal,)), robot=robot,
+                         costmap=costmap, reward=reward, time_limit=time_limit,
+                         render_mode=render_mode)  # fmt: skip
+
+    def _make_world(self) -> World:
+        return self.generator(self.np_random)
+
+    def __repr__(self) -> str:
+        g: Any = self.generator
+        return f"ClutteredNavEnv(obstacle_spacing={g.obstacle_spacing}, v_des={self.v_des})"

@@ -1,0 +1,24 @@
+"""Named env settings of the paper's experiments (kwargs for ``gym.make``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+# Table I, Sec. IV-B2: 50 m x 50 m known-map worlds, start (0, 0, 0), goal (50, 50, 0).
+TABLE1: dict[str, dict[str, Any]] = {
+    "scenario1": {"obstacle_spacing": 2.0, "v_des": 1.5},  # lambda / Sigma_u sweep
+    "scenario2": {"obstacle_spacing": 1.5, "v_des": 1.5},
+    "scenario3": {"obstacle_spacing": 2.0, "v_des": 1.5},
+    "scenario4": {"obstacle_spacing": 3.0, "v_des": 2.0},
+}
+
+# The paper's success rates, (MPPI, log-MPPI), and tasks: for tables that show both.
+TABLE1_PAPER: dict[str, dict[str, Any]] = {
+    "scenario1": {"tasks": 100, "mppi": "48 %", "log-mppi": "61 %"},
+    "scenario2": {"tasks": 50, "mppi": "84 % (l_av 76.52, N_lmin 9/40, v_av 1.27 ± 0.18)",
+                  "log-mppi": "96 % (75.19, 31/40, 1.34 ± 0.12)"},
+    "scenario3": {"tasks": 50, "mppi": "92 % (76.19, 13/46, 1.32 ± 0.14)",
+                  "log-mppi": "100 % (75.29, 33/46, 1.33 ± 0.11)"},
+    "scenario4": {"tasks": 50, "mppi": "100 % (72.17, 21/50, 1.82 ± 0.039)",
+                  "log-mppi": "100 % (72.09, 29/50, 1.84 ± 0.037)"},
+}  # fmt: skip

@@ -1,0 +1,63 @@
+"""Matplotlib view of a navigation env: obstacles, robot footprint, path, goals, costmap."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from matplotlib.collections import PatchCollection
+from matplotlib.patches import Circle
+
+from logmppi_gym.envs.rendering import Canvas
+
+
+class NavigationViewer:
+    """Draws the world once per reset and updates the moving artists every frame."""
+
+    def __init__(self, width: int = 600, height: int = 600, view: float = 16.0) -> None:
+        self.canvas = Canvas(width, height)
+        self.ax = self.canvas.figure.add_axes((0.06, 0.06, 0.9, 0.9))
+        self.ax.set_aspect("equal")
+        self.view = view
+        self._world_id: int | None = None
+        self._costmap = self.ax.imshow(np.zeros((2, 2)), cmap="Purples", vmin=0, vmax=254,
+                                       alpha=0.5, origin="lower", zorder=0)  # fmt: skip
+        (self._path,) = self.ax.plot([], [], color="tab:blue", lw=1.5, zorder=3)
+        self._robot = self.ax.add_patch(Circle((0, 0), 0.22, color="tab:orange", zorder=5))
+        (self._heading,) = self.ax.plot([], [], color="k", lw=1.5, zorder=6)
+        (self._goals,) = self.ax.plot([], [], "*", color="tab:green", ms=14, zorder=4)
+        self._label = self.ax.text(0.01, 0.99, "", transform=self.ax.transAxes, va="top",
+                                   family="monospace", fontsize=9)  # fmt: skip
+        self._obstacles: PatchCollection | None = None
+
+    def draw(self, env: Any) -> None:
+        world = env.world
+        if id(world) != self._world_id:
+            if self._obstacles is not None:
+                self._obstacles.remove()
+            circles = [Circle(c, r) for c, r in zip(world.centers, world.radii, strict=True)]
+            self._obstacles = PatchCollection(circles, color="tab:red", zorder=2)
+            self.ax.add_collection(self._obstacles)
+            self._world_id = id(world)
+        cm = env.local_costmap()
+        h, w = cm.shape
+        self._costmap.set_data(cm.data)
+        self._costmap.set_extent((cm.origin[0], cm.origin[0] + w * cm.resolution,
+                                  cm.origin[1], cm.origin[1] + h * cm.resolution))  # fmt: skip
+        path = np.asarray(env.path)
+        self._path.set_data(path[:, 0], path[:, 1])
+        x, y, th = env.pose
+        r = env.robot.footprint_radius
+        self._robot.set_center((x, y))
+        self._robot.set_radius(r)
+        self._heading.set_data([x, x + r * math.cos(th)], [y, y + r * math.sin(th)])
+        goals = np.array([g[:2] for g in env.mission.goals])
+        self._goals.set_data(goals[:, 0], goals[:, 1])
+        half = self.view / 2
+        self.ax.set_xlim(x - half, x + half)
+        self.ax.set_ylim(y - half, y + half)
+        v, wz = env.velocity
+        self._label.set_text(
+            f"t={env.steps * env.robot.dt:6.2f} s  v={v:4.2f} m/s  w={wz:+5.2f} rad/s"
+        )

@@ -1,0 +1,113 @@
+"""The paper's cartpole swing-up experiment (Sec. IV-A, Fig. 5), as configurations x seeds."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from logmppi_gym.agents import make_agent
+from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
+from logmppi_gym.evaluation.records import RecordWriter, pending, read_records
+
+ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"
+SIGMA_U = 0.283  # Fig. 5a/b: the same noise variance for both schemes
+DEFAULT_TOLERANCE = SwingUpTolerance()
+
+
+@dataclass(frozen=True)
+class CartPoleConfig:
+    """One line of the experiment: a scheme, a sample count and (MPPI only) a noise variance."""
+
+    name: str
+    scheme: str
+    num_samples: int
+    sigma_u: float | None = None  # MPPI's Sigma_u; None keeps the preset (0.283)
+    panel: str = "a"  # the Fig. 5 panel it belongs to
+
+    def overrides(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"num_samples": self.num_samples}
+        if self.sigma_u is not None:
+            out["noise_sigma"] = self.sigma_u
+        return out
+
+
+def paper_configs() -> list[CartPoleConfig]:
+    """Fig. 5: (a) both schemes at Sigma_u = 0.283, M = 1000; (b) the same at M = 5; (c) MPPI at
+    M = 1000 with Sigma_u 25 %, 50 %, 73 % and 100 % larger."""
+    configs = [
+        CartPoleConfig("log-MPPI M=1000", "log-mppi", 1000, None, "a"),
+        CartPoleConfig("MPPI M=1000", "mppi", 1000, None, "a"),
+        CartPoleConfig("log-MPPI M=5", "log-mppi", 5, None, "b"),
+        CartPoleConfig("MPPI M=5", "mppi", 5, None, "b"),
+    ]
+    for increase in (25, 50, 73, 100):
+        sigma = round(SIGMA_U * (1 + increase / 100), 4)
+        configs.append(
+            CartPoleConfig(f"MPPI M=1000 Sigma_u={sigma} (+{increase}%)", "mppi", 1000, sigma, "c")
+        )
+    return configs
+
+
+def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dict[str, Any]:
+    """One 12 s episode; the seed fixes the env and the controller's noise."""
+    env = gym.make(ENV_ID)
+    obs, _ = env.reset(seed=seed)
+    agent = make_agent(config.scheme, env, seed=seed, **config.overrides())
+    xs, thetas, forces, costs, iter_ms = [float(obs[0])], [float(obs[2])], [], [], []
+    truncated = terminated = False
+    while not (terminated or truncated):
+        action = agent.act(obs)
+        iter_ms.append(agent.plan.iteration_ms)
+        obs, _, terminated, truncated, info = env.step(action)
+        xs.append(float(obs[0]))
+        thetas.append(float(obs[2]))
+        forces.append(float(info["force"]))
+        costs.append(float(info["cost"]))
+    dt = env.unwrapped.params.dt
+    env.close()
+    return {
+        "config": config.name,
+        "panel": config.panel,
+        "scheme": config.scheme,
+        "num_samples": config.num_samples,
+        "sigma_u": float(agent.controller.noise_covariance[0, 0]),
+        "seed": seed,
+        **swing_up_metrics(np.array(xs), np.array(thetas), dt, tol),
+        "mean_cost": float(np.mean(costs)),
+        "controller_ms_median": float(np.median(iter_ms)),
+        "dt": dt,
+        "x": [round(v, 5) for v in xs],
+        "theta": [round(v, 5) for v in thetas],
+        "force": [round(v, 4) for v in forces],
+    }
+
+
+def run(
+    out_dir: str | Path,
+    seeds: Sequence[int] = tuple(range(20)),
+    configs: Sequence[CartPoleConfig] | None = None,
+    tol: SwingUpTolerance = DEFAULT_TOLERANCE,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Run every (config, seed) not yet in ``out_dir/episodes.jsonl``; return all records."""
+    configs = list(configs or paper_configs())
+    path = Path(out_dir) / "episodes.jsonl"
+    keys = [(c.name, s) for c in configs for s in seeds]
+    todo = list(pending(keys, read_records(path), ("config", "seed")))
+    by_name = {c.name: c for c in configs}
+    start = time.perf_counter()
+    with RecordWriter(path) as writer:
+        for name, seed in tqdm(todo, desc="cartpole episodes", disable=not progress):
+            writer.write(run_episode(by_name[name], seed, tol))
+    wanted = {c.name for c in configs}
+    records = [r for r in read_records(path) if r["config"] in wanted and r["seed"] in set(seeds)]
+    if progress and todo:
+        print(f"{len(todo)} episodes in {time.perf_counter() - start:.0f} s")
+    return records

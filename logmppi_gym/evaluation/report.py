@@ -1,0 +1,136 @@
+"""Tables (Markdown) and figures (matplotlib, Agg) from episode records."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+
+def _fmt(values: Sequence[float | None], digits: int = 2) -> str:
+    vals = np.array([v for v in values if v is not None], dtype=float)
+    if vals.size == 0:
+        return "-"
+    return f"{vals.mean():.{digits}f} ± {vals.std():.{digits}f}"
+
+
+def _median_iqr(values: Sequence[float | None], digits: int = 2) -> str:
+    vals = np.array([v for v in values if v is not None], dtype=float)
+    if vals.size == 0:
+        return "-"
+    q1, q2, q3 = np.percentile(vals, [25, 50, 75])
+    return f"{q2:.{digits}f} [{q1:.{digits}f}, {q3:.{digits}f}]"
+
+
+def group(
+    records: Sequence[dict[str, Any]], key: str = "config"
+) -> dict[str, list[dict[str, Any]]]:
+    """Records by ``key``, in first-seen order."""
+    out: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        out.setdefault(r[key], []).append(r)
+    return out
+
+
+def cartpole_table(records: Sequence[dict[str, Any]]) -> str:
+    """The cartpole results as a Markdown table, one row per configuration."""
+    lines = [
+        "| configuration | Sigma_u | episodes | converged | convergence time [s], median [IQR] | "
+        "final abs x [cm] | overshoot past pi [rad] | mean cost q | controller ms |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, rs in group(records).items():
+        conv = sum(r["converged"] for r in rs)
+        lines.append(
+            f"| {name} | {rs[0]['sigma_u']:.3f} | {len(rs)} | {conv}/{len(rs)} | "
+            f"{_median_iqr([r['convergence_time_s'] for r in rs])} | "
+            f"{_fmt([100 * r['final_abs_x_m'] for r in rs], 1)} | "
+            f"{_fmt([r['overshoot_rad'] for r in rs], 3)} | "
+            f"{_fmt([r['mean_cost'] for r in rs], 0)} | "
+            f"{np.median([r['controller_ms_median'] for r in rs]):.1f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def cartpole_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
+    """Fig. 5 of the paper: x, theta and u over time per panel, mean with a 10-90 % band over
+    seeds (mirrored so that every seed swings up to +pi)."""
+    panels = {"a": "(a) Sigma_u = 0.283, M = 1000", "b": "(b) Sigma_u = 0.283, M = 5",
+              "c": "(c) MPPI, larger Sigma_u, M = 1000"}  # fmt: skip
+    by_panel = group(records, "panel")
+    cols = [p for p in panels if p in by_panel]
+    fig = Figure(figsize=(5 * len(cols), 8), dpi=100)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(3, len(cols), squeeze=False, sharex=True)
+    quantities = (("x", "x [m]"), ("theta", "theta [rad]"), ("force", "u [N]"))
+    for j, panel in enumerate(cols):
+        axes[0, j].set_title(panels[panel])
+        for name, rs in group(by_panel[panel]).items():
+            dt = rs[0]["dt"]
+            # The system is mirror-symmetric, (x, theta, u) -> (-x, -theta, -u): fold the seeds
+            # that swung up through -pi onto +pi so that all seeds overlay.
+            sign = np.array([1.0 if r["theta"][-1] >= 0 else -1.0 for r in rs])[:, None]
+            for i, (key, label) in enumerate(quantities):
+                data = sign * np.array([r[key] for r in rs])
+                t = np.arange(data.shape[1]) * dt
+                mean = data.mean(axis=0)
+                lo, hi = np.percentile(data, [10, 90], axis=0)
+                (line,) = axes[i, j].plot(t, mean, lw=1.5, label=name)
+                axes[i, j].fill_between(t, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+                axes[i, j].set_ylabel(label)
+        axes[1, j].axhline(np.pi, color="k", ls=":", lw=1)
+        axes[0, j].legend(fontsize=7)
+        axes[2, j].set_xlabel("t [s]")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+
+
+def navigation_table(records: Sequence[dict[str, Any]]) -> str:
+    """The paper's Table I metrics per group (scenario) and agent, as Markdown.
+
+    N_T tasks, S_T successes, S_R success rate; l_av the mean path length and N_lmin the number
+    of tasks where that agent's path was the shortest, both over the tasks that *every* agent of
+    the group solved; v_av the mean +- std of the speed over all steps of those episodes.
+    """
+    lines = [
+        "| scenario | agent | N_T | S_T | S_R | l_av [m] (N_lmin / common) | v_av [m/s] | "
+        "collisions | timeouts | controller ms, median (p95) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for grp, rs in group(records, "group").items():
+        by_agent = group(rs, "agent")
+        solved = [{r["seed"] for r in a if r["is_success"]} for a in by_agent.values()]
+        common = set.intersection(*solved) if solved else set()
+        shortest: dict[str, int] = dict.fromkeys(by_agent, 0)
+        for seed in common:
+            lengths = {a: next(r["path_length_m"] for r in ar if r["seed"] == seed)
+                       for a, ar in by_agent.items()}  # fmt: skip
+            shortest[min(lengths, key=lengths.get)] += 1
+        for agent, ar in by_agent.items():
+            ok = [r for r in ar if r["seed"] in common]
+            n, succ = len(ar), sum(r["is_success"] for r in ar)
+            l_av = f"{np.mean([r['path_length_m'] for r in ok]):.2f}" if ok else "-"
+            if ok:
+                steps = np.array([r["steps"] for r in ok], dtype=float)
+                means = np.array([r["mean_speed_mps"] for r in ok])
+                stds = np.array([r["speed_std_mps"] for r in ok])
+                mean = float(np.sum(steps * means) / steps.sum())
+                var = float(np.sum(steps * (stds**2 + (means - mean) ** 2)) / steps.sum())
+                v_av = f"{mean:.2f} ± {np.sqrt(var):.2f}"
+            else:
+                v_av = "-"
+            collisions = sum(r["outcome"] == "collision" for r in ar)
+            timeouts = sum(r["outcome"] == "timeout" for r in ar)
+            ms = np.median([r["controller_ms_median"] for r in ar])
+            p95 = np.median([r["controller_ms_p95"] for r in ar])
+            lines.append(
+                f"| {grp} | {agent} | {n} | {succ} | {100 * succ / n:.0f} % | "
+                f"{l_av} ({shortest[agent]}/{len(common)}) | {v_av} | {collisions} | {timeouts} | "
+                f"{ms:.1f} ({p95:.1f}) |"
+            )
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,171 @@
+"""Agents x tasks on seeded episodes, in worker processes, one JSON line per finished episode.
+
+Task ``i`` of a run uses seed ``base_seed + i`` for both the env (``reset(seed=...)``, which draws
+the world) and the agent (``agent.reset(seed=...)``), so every scheme meets the same worlds.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from logmppi_gym.evaluation.records import RecordWriter, pending, read_records
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode to run: an env, its seed, and an agent with overrides."""
+
+    env_id: str
+    seed: int
+    agent: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    agent_kwargs: dict[str, Any] = field(default_factory=dict)
+    group: str = ""  # a label (e.g. the scenario) stored with the record
+
+    @property
+    def key(self) -> tuple:
+        return (self.group, self.agent, self.seed)
+
+
+def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
+    """Run one episode with a ``make_agent`` agent and return its record."""
+    import gymnasium as gym
+
+    import logmppi_gym  # noqa: F401  (registers the env ids in a fresh worker)
+    from logmppi_gym.agents import make_agent
+
+    env = gym.make(spec.env_id, **spec.env_kwargs)
+    obs, info = env.reset(seed=spec.seed)
+    agent = make_agent(spec.agent, env, seed=spec.seed, **spec.agent_kwargs)
+    terminated = truncated = False
+    speeds, iter_ms, xy = [], [], []
+    start = time.perf_counter()
+    while not (terminated or truncated):
+        action = agent.act(obs)
+        iter_ms.append(agent.plan.iteration_ms)
+        obs, _, terminated, truncated, info = env.step(action)
+        speeds.append(float(info["speed"]))
+        xy.append([round(float(obs["pose"][0]), 3), round(float(obs["pose"][1]), 3)])
+    env.close()
+    outcome = "success" if info["is_success"] else "collision" if info["collision"] else "timeout"
+    return {
+        "group": spec.group,
+        "env_id": spec.env_id,
+        "env_kwargs": spec.env_kwargs,
+        "agent": spec.agent,
+        "agent_kwargs": spec.agent_kwargs,
+        "seed": spec.seed,
+        "outcome": outcome,
+        "is_success": bool(info["is_success"]),
+        "goals_reached": int(info["goals_reached"]),
+        "steps": len(speeds),
+        "path_length_m": float(info["path_length"]),
+        "mean_speed_mps": float(np.mean(speeds)) if speeds else 0.0,
+        "speed_std_mps": float(np.std(speeds)) if speeds else 0.0,
+        "controller_ms_median": float(np.median(iter_ms)),
+        "controller_ms_p95": float(np.percentile(iter_ms, 95)),
+        "wall_s": time.perf_counter() - start,
+        "path": xy[::10],
+    }
+
+
+def _init_worker(threads: int) -> None:
+    import torch
+
+    torch.set_num_threads(threads)
+    try:
+        import numba
+
+        numba.set_num_threads(threads)
+    except (ImportError, ValueError):
+        pass
+
+
+def run_specs(
+    specs: Sequence[EpisodeSpec],
+    out_path: str | Path,
+    workers: int = 1,
+    threads_per_worker: int | None = None,
+    progress: bool = True,
+    episode_fn: Callable[[EpisodeSpec], dict[str, Any]] = run_episode,
+) -> list[dict[str, Any]]:
+    """Run the specs not yet recorded in ``out_path`` and return every matching record.
+
+    With ``workers > 1`` episodes run in that many processes (``threads_per_worker`` torch and
+    numba threads each, default ``cpu_count // workers``); each finished episode is written at
+    once, so an interrupted run resumes where it stopped.
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    out_path = Path(out_path)
+    done = read_records(out_path)
+    todo = list(pending([s.key for s in specs], done, ("group", "agent", "seed")))
+    by_key = {s.key: s for s in specs}
+    threads = threads_per_worker or max((os.cpu_count() or 1) // workers, 1)
+    bar = tqdm(total=len(todo), desc="episodes", disable=not progress)
+    with RecordWriter(out_path) as writer:
+        if workers == 1:
+            _init_worker(threads)
+            for key in todo:
+                writer.write(episode_fn(by_key[key]))
+                bar.update()
+        else:
+            with ProcessPoolExecutor(
+                workers, initializer=_init_worker, initargs=(threads,)
+            ) as pool:
+                queue = iter(todo)
+                running = {pool.submit(episode_fn, by_key[k]) for k in _take(queue, workers)}
+                while running:
+                    finished, running = wait(running, return_when=FIRST_COMPLETED)
+                    for fut in finished:
+                        writer.write(fut.result())
+                        bar.update()
+                        running |= {pool.submit(episode_fn, by_key[k]) for k in _take(queue, 1)}
+    bar.close()
+    keys = set(by_key)
+    return [r for r in read_records(out_path) if (r["group"], r["agent"], r["seed"]) in keys]
+
+
+def _take(it: Iterable, n: int) -> list:
+    out = []
+    for _ in range(n):
+        try:
+            out.append(next(it))
+        except StopIteration:
+            break
+    return out
+
+
+def specs_for(
+    env_id: str,
+    agents: Sequence[str],
+    tasks: int,
+    base_seed: int = 0,
+    env_kwargs: dict[str, Any] | None = None,
+    agent_kwargs: dict[str, dict[str, Any]] | None = None,
+    group: str = "",
+) -> list[EpisodeSpec]:
+    """Every agent on tasks ``0..tasks-1`` (seeds ``base_seed + i``), task-major order."""
+    if tasks < 1:
+        raise ValueError(f"tasks must be >= 1, got {tasks}")
+    return [
+        EpisodeSpec(
+            env_id,
+            base_seed + i,
+            a,
+            dict(env_kwargs or {}),
+            dict((agent_kwargs or {}).get(a, {})),
+            group,
+        )
+        for i in range(tasks)
+        for a in agents
+    ]

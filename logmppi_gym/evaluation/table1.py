@@ -1,0 +1,60 @@
+"""The paper's Table I: MPPI vs log-MPPI in random known-map cluttered worlds."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from logmppi_gym.envs.navigation.scenarios import TABLE1
+from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs, specs_for
+
+ENV_ID = "logmppi_gym/ClutteredNav-v0"
+AGENTS = ("mppi", "log-mppi")
+# Scenario 1 ranges (Sec. IV-B2): lambda in [0.01, 10], Sigma_u in [0.0004, 0.16].
+SWEEP_LAMBDA = (0.01, 10.0)
+SWEEP_SIGMA = (0.0004, 0.16)
+
+
+def sweep_settings(task: int) -> dict[str, float]:
+    """Scenario 1's (lambda, Sigma) for one task, log-uniform in the paper's ranges, seeded by
+    the task index. The same value is MPPI's Sigma_u and log-MPPI's Sigma_n (the paper does not
+    say which variance it swept for log-MPPI)."""
+    rng = np.random.default_rng(10_000 + task)
+    lam = float(np.exp(rng.uniform(*np.log(SWEEP_LAMBDA))))
+    sigma = float(np.exp(rng.uniform(*np.log(SWEEP_SIGMA))))
+    return {"lambda_": round(lam, 5), "noise_sigma": round(sigma, 6)}
+
+
+def specs(scenarios: Sequence[str], tasks: int, base_seed: int = 0) -> list[EpisodeSpec]:
+    """Episodes of each scenario; task ``i`` is world seed ``base_seed + i`` for both agents."""
+    out: list[EpisodeSpec] = []
+    for name in scenarios:
+        if name not in TABLE1:
+            raise ValueError(f"scenario must be one of {sorted(TABLE1)}, got {name!r}")
+        if name == "scenario1":
+            for i in range(tasks):
+                sweep = sweep_settings(i)
+                out += [EpisodeSpec(ENV_ID, base_seed + i, a, dict(TABLE1[name]), dict(sweep), name)
+                        for a in AGENTS]  # fmt: skip
+        else:
+            out += specs_for(ENV_ID, AGENTS, tasks, base_seed, TABLE1[name], group=name)
+    return out
+
+
+def run(
+    out_dir: str | Path,
+    scenarios: Sequence[str] = ("scenario2", "scenario3", "scenario4"),
+    tasks: int = 50,
+    workers: int = 1,
+    progress: bool = True,
+    agent_kwargs: dict[str, Any] | None = None,
+) -> list[dict[str, Any]]:
+    """Run (or resume) the scenarios; records go to ``out_dir/episodes.jsonl``."""
+    todo = specs(scenarios, tasks)
+    if agent_kwargs:
+        todo = [EpisodeSpec(s.env_id, s.seed, s.agent, s.env_kwargs,
+                            {**s.agent_kwargs, **agent_kwargs}, s.group) for s in todo]  # fmt: skip
+    return run_specs(todo, Path(out_dir) / "episodes.jsonl", workers=workers, progress=progress)

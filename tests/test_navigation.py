@@ -1,0 +1,202 @@
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from gymnasium.utils.passive_env_checker import env_render_passive_checker
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from logmppi_gym import make_agent
+from logmppi_gym.envs.navigation import (
+    ClutteredNavEnv,
+    Costmap,
+    NavigationProblem,
+    PoissonForestGenerator,
+    inflate,
+    inflation_cost,
+)
+from logmppi_gym.envs.navigation.env import footprint_hits_circles
+from logmppi_gym.models import unicycle
+
+ENV_ID = "logmppi_gym/ClutteredNav-v0"
+SMALL = {"world_size": 10.0, "obstacle_spacing": 3.0}
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 10_000), spacing=st.sampled_from([1.5, 2.0, 3.0]))
+def test_generator_keeps_spacing_and_clear_start_goal(seed, spacing):
+    gen = PoissonForestGenerator(
+        bounds=(0, 0, 15, 15), obstacle_spacing=spacing, keep_clear=(((0, 0), 1.0), ((15, 15), 1.0))
+    )
+    world = gen(np.random.default_rng(seed))
+    c = world.centers
+    assert world.num_obstacles > 0
+    d = np.hypot(*(c[:, None, :] - c[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    assert d.min() >= spacing
+    for p in [(0, 0), (15, 15)]:
+        assert np.all(np.hypot(c[:, 0] - p[0], c[:, 1] - p[1]) - world.radii > 1.0)
+    assert np.all((c >= 0) & (c < 15))
+
+
+def test_generator_is_deterministic_by_seed():
+    gen = PoissonForestGenerator(bounds=(0, 0, 10, 10))
+    a, b, c = (gen(np.random.default_rng(s)) for s in (1, 1, 2))
+    np.testing.assert_array_equal(a.centers, b.centers)
+    assert a.centers.shape != c.centers.shape or not np.array_equal(a.centers, c.centers)
+
+
+@pytest.mark.parametrize(
+    ("position", "center", "radius", "hit"),
+    [
+        ((0, 0), (0.5, 0.0), 0.279, False),  # the robot's disc ends at 0.22, the obstacle at 0.221
+        ((0, 0), (0.5, 0.0), 0.281, True),
+        ((0, 0), (0.3, 0.4), 0.279, False),  # 0.5 m apart along a diagonal
+        ((0, 0), (0.3, 0.4), 0.281, True),
+        ((1, 2), (1.0, 2.0), 0.01, True),
+    ],
+)
+def test_collision_is_exact(position, center, radius, hit):
+    assert footprint_hits_circles(position, 0.22, np.array([center]), np.array([radius])) is hit
+
+
+def test_inflation_matches_costmap_2d_formula():
+    lethal = np.zeros((41, 41), dtype=bool)
+    lethal[20, 20] = True
+    res = 0.05
+    cost = inflate(lethal, res, 0.1, 0.5, 3.0)
+    rows, cols = np.indices(lethal.shape)
+    d = np.hypot(rows - 20, cols - 20) * res
+    expected = np.where(d <= 0.5, np.floor(252 * np.exp(-3.0 * (d - 0.1))), 0)
+    expected = np.where(d <= 0.1, 253, expected)
+    expected[20, 20] = 254
+    np.testing.assert_array_equal(cost, expected.astype(np.uint8))
+    assert inflation_cost(np.array([0.0, 0.05, 0.6]), 0.1, 0.5, 3.0).tolist() == [254, 253, 0]
+
+
+def test_env_and_model_agree():
+    env = ClutteredNavEnv(**SMALL)
+    env.reset(seed=0)
+    controls = np.column_stack([np.full(100, 0.8), np.linspace(-1, 1, 100)])
+    states = unicycle.rollout(
+        torch.tensor(env.pose, dtype=torch.float64),
+        torch.as_tensor(controls).unsqueeze(0),
+        env.robot.dt,
+    )[0].numpy()
+    for k, u in enumerate(controls):
+        env.step(u.astype(np.float32))
+        np.testing.assert_allclose(env.pose, states[k + 1], atol=1e-9)
+
+
+def _problem_with_map(use_kernel):
+    data = np.zeros((40, 40), dtype=np.uint8)
+    data[20, 30] = 254  # the cell [1.5, 1.55) x [1.0, 1.05) with origin (0, 0) and 0.05 m cells
+    data[5, 5] = 255  # unknown: free for the controller
+    p = NavigationProblem(1.5, use_kernel=use_kernel)
+    p.set_costmap(Costmap(data, np.zeros(2), 0.05))
+    p.goal = np.array([3.0, 1.0, 0.0])
+    p.heading_target = 0.0
+    return p
+
+
+@pytest.mark.parametrize("use_kernel", [True, False])
+@pytest.mark.parametrize(
+    ("pose", "crash"),
+    [
+        ((1.30, 1.02, 0.0), True),  # front point (1.52, 1.02) on the lethal cell
+        ((1.30, 1.02, 0.3), False),
+        ((1.52, 0.80, math.pi / 2), True),  # turned: the front point is on it again
+        ((1.74, 1.02, 0.0), True),  # back point
+        ((1.52, 1.24, 0.0), True),  # right point
+        ((0.03, 0.27, 0.0), False),  # front point (0.25, 0.27) on the unknown cell
+        ((-5.0, -5.0, 0.0), False),  # off the map
+    ],
+)
+def test_footprint_lookup_on_hand_made_map(use_kernel, pose, crash):
+    p = _problem_with_map(use_kernel)
+    # One zero-speed step keeps the robot at the pose: the cost is the step's cost.
+    controls = torch.zeros(1, 1, 2)
+    cost = float(p.evaluate(torch.tensor(pose), controls).cost[0])
+    state = p.q_xy * ((pose[0] - 3.0) ** 2 + (pose[1] - 1.0) ** 2) + p.q_theta * pose[2] ** 2
+    assert cost == pytest.approx((state + (1e7 if crash else 0.0)) * p.dt, rel=1e-4)
+
+
+def test_kernel_matches_reference_cost():
+    env = ClutteredNavEnv(world_size=10.0, obstacle_spacing=1.5)
+    env.reset(seed=3)
+    env.pose = (5.0, 5.0, 0.5)  # amid the obstacles
+    obs = env._observation()
+    fast, ref = NavigationProblem(1.5), NavigationProblem(1.5, use_kernel=False)
+    for p in (fast, ref):
+        p.bind(torch.device("cpu"), torch.float64)
+    x0 = fast.update(obs)
+    ref.update(obs)
+    g = torch.Generator().manual_seed(0)
+    v = torch.rand(500, 200, 2, generator=g, dtype=torch.float64) * torch.tensor(
+        [1.5, 3.0]
+    ) - torch.tensor([0.0, 1.5])
+    a, b = fast.evaluate(x0, v).cost, ref.evaluate(x0, v).cost
+    torch.testing.assert_close(a, b, rtol=1e-9, atol=1e-6)
+    assert (a > 1e5).any()  # some rollouts hit obstacles
+
+
+def test_checkers_pass():
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(ENV_ID, **SMALL)
+    gym_check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(ClutteredNavEnv(**SMALL), warn=True)
+    env = gym.make(ENV_ID, render_mode="rgb_array", **SMALL)
+    env.reset(seed=0)
+    env_render_passive_checker(env)
+
+
+def test_observation_and_info():
+    env = gym.make(ENV_ID, **SMALL)
+    obs, info = env.reset(seed=0)
+    assert obs["costmap"].shape == (1, 340, 340) and obs["costmap"].dtype == np.uint8
+    assert obs["goal"].tolist() == [10.0, 10.0, 0.0]
+    assert info["is_success"] is False
+    obs, reward, _terminated, _truncated, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
+    assert set(info["reward_terms"]) == {"progress", "goal", "collision", "time"}
+    assert reward == pytest.approx(sum(info["reward_terms"].values()))
+    assert info["path_length"] == pytest.approx(0.02)
+
+
+def test_collision_terminates():
+    env = ClutteredNavEnv(**SMALL)
+    env.reset(seed=0)
+    c = env.world.centers[np.argmin(np.hypot(*env.world.centers.T))]
+    heading = math.atan2(c[1], c[0])
+    env.pose = (0.0, 0.0, heading)
+    for _ in range(2000):
+        _, reward, terminated, _, info = env.step(np.array([1.5, 0.0], dtype=np.float32))
+        if terminated:
+            break
+    assert info["collision"] and not info["is_success"] and reward < -40
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"obstacle_spacing": 0.0}, "obstacle_spacing"),
+        ({"v_des": 3.0}, "v_des"),
+        ({"obstacle_radius": 2.0}, "obstacle_radius"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ClutteredNavEnv(**kwargs)
+
+
+def test_log_mppi_reaches_the_goal_in_a_small_world():
+    env = gym.make(ENV_ID, **SMALL)
+    obs, _ = env.reset(seed=1)
+    agent = make_agent("log-mppi", env, seed=1, num_samples=500, horizon=150)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(agent.act(obs))
+    assert info["is_success"], info
