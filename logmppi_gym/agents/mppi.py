@@ -24,7 +24,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from logmppi_gym.agents.sampling import GaussianSampler, NLNSampler, NoiseStreams
+from logmppi_gym.agents.sampling import (
+    GaussianSampler,
+    NLNSampler,
+    NoiseStreams,
+    as_channel_vector,
+)
 from logmppi_gym.agents.smoothing import SavitzkyGolay, check_savgol
 from logmppi_gym.planning import PlanningProblem
 
@@ -221,15 +226,7 @@ def _control_cost_matrix(config: MPPIConfig, sampler: Any, control_dim: int) -> 
         return np.diag(config.control_cost_scale * config.lambda_ / std_n)
     r = np.asarray(config.control_cost_R, dtype=np.float64)
     if r.ndim <= 1:
-        r = np.atleast_1d(r)
-        if r.shape == (1,):
-            r = np.full(control_dim, r[0])
-        if r.shape != (control_dim,):
-            raise ValueError(
-                f"control_cost_R must be a scalar, ({control_dim},) or ({control_dim}, "
-                f"{control_dim}), got shape {r.shape}"
-            )
-        r = np.diag(r)
+        r = np.diag(as_channel_vector(r, "control_cost_R", control_dim))
     if r.shape != (control_dim, control_dim):
         raise ValueError(f"control_cost_R must be ({control_dim}, {control_dim}), got {r.shape}")
     if not np.allclose(r, r.T) or np.any(np.linalg.eigvalsh(r) < 0):

@@ -58,7 +58,7 @@ class NoiseStreams:
         return out
 
 
-def _as_channel_vector(value: ArrayLike, name: str, control_dim: int | None = None) -> np.ndarray:
+def as_channel_vector(value: ArrayLike, name: str, control_dim: int | None = None) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(value, dtype=np.float64))
     if arr.ndim != 1:
         raise ValueError(
@@ -91,7 +91,7 @@ def nln_parameters(std_n: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray
         ``(mu_ln, sigma_ln_sq, var_nln)``, each ``(m,)`` float64: the log-normal's underlying
         mean and variance, and the resulting NLN variance ``sigma_n^2 exp(2 mu_ln + 2 sigma_ln^2)``.
     """
-    std = _as_channel_vector(std_n, "std_n")
+    std = as_channel_vector(std_n, "std_n")
     if np.any(std <= 0):
         raise ValueError(f"std_n must be > 0, got {std}")
     mu_ln = np.exp(std / 2.0)
@@ -114,7 +114,7 @@ class GaussianSampler:
     def __init__(self, covariance: ArrayLike, control_dim: int) -> None:
         cov = np.asarray(covariance, dtype=np.float64)
         if cov.ndim <= 1:
-            cov = np.diag(_as_channel_vector(cov, "noise_sigma", control_dim))
+            cov = np.diag(as_channel_vector(cov, "noise_sigma", control_dim))
         if cov.shape != (control_dim, control_dim):
             raise ValueError(
                 f"noise_sigma must be a scalar, ({control_dim},) or ({control_dim}, {control_dim}),"
@@ -189,7 +189,7 @@ class NLNSampler:
         sigma_ln_sq: ArrayLike | None = None,
         shared: bool = False,
     ) -> None:
-        std = _as_channel_vector(std_n, "noise_sigma (std of the normal factor)", control_dim)
+        std = as_channel_vector(std_n, "noise_sigma (std of the normal factor)", control_dim)
         if np.any(std <= 0):
             raise ValueError(f"noise_sigma must be > 0 per channel, got variances {std**2}")
         if (mu_ln is None) != (sigma_ln_sq is None):
@@ -200,8 +200,8 @@ class NLNSampler:
         else:
             if shared:
                 raise ValueError("nln_shared applies only to the paper's rule, not explicit values")
-            mu = _as_channel_vector(mu_ln, "nln_mu_ln", control_dim)
-            s2 = _as_channel_vector(sigma_ln_sq, "nln_sigma_ln_sq", control_dim)
+            mu = as_channel_vector(mu_ln, "nln_mu_ln", control_dim)
+            s2 = as_channel_vector(sigma_ln_sq, "nln_sigma_ln_sq", control_dim)
             if np.any(s2 < 0):
                 raise ValueError(f"nln_sigma_ln_sq must be >= 0, got {s2}")
         self.control_dim = control_dim

@@ -12,7 +12,7 @@ import torch
 from gymnasium import spaces
 from matplotlib.patches import Rectangle
 
-from logmppi_gym.envs.rendering import Canvas, check_render_mode
+from logmppi_gym.envs.rendering import Canvas, check_render_mode, present
 from logmppi_gym.models import cartpole
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
 from logmppi_gym.planning import Rollouts
@@ -197,10 +197,7 @@ class CartPoleSwingUpEnv(gym.Env):
         if self._viewer is None:
             self._viewer = _CartPoleViewer(self.params)
         self._viewer.update(self.state, self._last_force)
-        if self.render_mode == "human":
-            self._viewer.canvas.show()
-            return None
-        return self._viewer.canvas.rgb()
+        return present(self._viewer.canvas, self.render_mode)
 
     def close(self) -> None:
         if self._viewer is not None:

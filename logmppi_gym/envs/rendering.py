@@ -61,3 +61,12 @@ class Canvas:
 
             plt.close(self._window[0])
             self._window = None
+
+
+def present(canvas: Canvas, render_mode: str | None) -> np.ndarray | None:
+    """What ``env.render()`` returns for ``render_mode``: the frame, or ``None`` after showing it
+    in a window (``"human"``)."""
+    if render_mode == "human":
+        canvas.show()
+        return None
+    return canvas.rgb()

@@ -6,6 +6,7 @@ the world) and the agent (``agent.reset(seed=...)``), so every scheme meets the 
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -119,8 +120,10 @@ def run_specs(
                 writer.write(episode_fn(by_key[key]))
                 bar.update()
         else:
+            # "spawn": forked children inherit the parent's OpenMP thread pools, which then crawl.
+            ctx = multiprocessing.get_context("spawn")
             with ProcessPoolExecutor(
-                workers, initializer=_init_worker, initargs=(threads,)
+                workers, mp_context=ctx, initializer=_init_worker, initargs=(threads,)
             ) as pool:
                 queue = iter(todo)
                 running = {pool.submit(episode_fn, by_key[k]) for k in _take(queue, workers)}

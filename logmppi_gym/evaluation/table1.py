@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from logmppi_gym.envs.navigation.scenarios import TABLE1
-from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs, specs_for
+from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs
 
 ENV_ID = "logmppi_gym/ClutteredNav-v0"
 AGENTS = ("mppi", "log-mppi")
@@ -29,18 +29,22 @@ def sweep_settings(task: int) -> dict[str, float]:
 
 
 def specs(scenarios: Sequence[str], tasks: int, base_seed: int = 0) -> list[EpisodeSpec]:
-    """Episodes of each scenario; task ``i`` is world seed ``base_seed + i`` for both agents."""
-    out: list[EpisodeSpec] = []
+    """Episodes of each scenario; task ``i`` is world seed ``base_seed + i`` for both agents.
+
+    Ordered task by task across the scenarios, so a run stopped early has covered every
+    scenario about equally.
+    """
     for name in scenarios:
         if name not in TABLE1:
             raise ValueError(f"scenario must be one of {sorted(TABLE1)}, got {name!r}")
-        if name == "scenario1":
-            for i in range(tasks):
-                sweep = sweep_settings(i)
-                out += [EpisodeSpec(ENV_ID, base_seed + i, a, dict(TABLE1[name]), dict(sweep), name)
-                        for a in AGENTS]  # fmt: skip
-        else:
-            out += specs_for(ENV_ID, AGENTS, tasks, base_seed, TABLE1[name], group=name)
+    if tasks < 1:
+        raise ValueError(f"tasks must be >= 1, got {tasks}")
+    out: list[EpisodeSpec] = []
+    for i in range(tasks):
+        for name in scenarios:
+            sweep = sweep_settings(i) if name == "scenario1" else {}
+            out += [EpisodeSpec(ENV_ID, base_seed + i, a, dict(TABLE1[name]), dict(sweep), name)
+                    for a in AGENTS]  # fmt: skip
     return out
 
 

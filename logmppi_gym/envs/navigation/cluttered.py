@@ -62,11 +62,12 @@ class ClutteredNavEnv(NavigationEnv):
     Terminated on a collision (the robot's disc of radius 0.22 m, the authors' footprint,
     overlaps an obstacle, checked exactly every step; ``info["collision"] = True``) or when the
     goal is reached within 0.3 m (``info["is_success"] = True``; heading is not required).
-    Truncated after ``time_limit`` seconds (default 150 s).
+    Truncated after ``time_limit`` seconds (default 100 s, twice the straight route at
+    1.5 m/s).
 
     ## Arguments
     ``gym.make("logmppi_gym/ClutteredNav-v0", obstacle_spacing=2.0, v_des=1.5,
-    obstacle_radius=0.25, time_limit=150.0, render_mode=None, ...)``.
+    obstacle_radius=0.25, time_limit=100.0, render_mode=None, ...)``.
     """
 
     def __init__(
@@ -75,7 +76,7 @@ class ClutteredNavEnv(NavigationEnv):
         v_des: float = 1.5,
         obstacle_radius: float = 0.25,
         world_size: float = 50.0,
-        time_limit: float = 150.0,
+        time_limit: float = 100.0,
         robot: DiffDriveParams = JACKAL,
         costmap: CostmapConfig | None = None,
         reward: RewardConfig | None = None,

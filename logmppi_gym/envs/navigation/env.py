@@ -15,7 +15,7 @@ from gymnasium import spaces
 from logmppi_gym.envs.navigation.costmap import Costmap, inflate, rasterize_circles
 from logmppi_gym.envs.navigation.problem import NavigationCost, NavigationProblem
 from logmppi_gym.envs.navigation.worlds import World
-from logmppi_gym.envs.rendering import check_render_mode
+from logmppi_gym.envs.rendering import check_render_mode, present
 from logmppi_gym.models import unicycle
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 
@@ -309,10 +309,7 @@ class NavigationEnv(gym.Env):
         if self._viewer is None:
             self._viewer = NavigationViewer()
         self._viewer.draw(self)
-        if self.render_mode == "human":
-            self._viewer.canvas.show()
-            return None
-        return self._viewer.canvas.rgb()
+        return present(self._viewer.canvas, self.render_mode)
 
     def close(self) -> None:
         if self._viewer is not None:
