@@ -247,7 +247,7 @@ class NLNSampler:
         if self._buffer is None or self._buffer.shape != like.shape:
             self._buffer = torch.empty_like(like)
         streams.normal(self._buffer)
-        return self._buffer.mul_(self._std_ln).add_(self._mu_ln).exp_()
+        return torch.addcmul(self._mu_ln, self._buffer, self._std_ln, out=self._buffer).exp_()
 
     def sample(self, out: torch.Tensor, streams: NoiseStreams) -> torch.Tensor:
         """Fill ``out`` ``(M, N, m)`` with draws and return it."""
