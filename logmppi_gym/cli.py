@@ -76,6 +76,24 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     raise AssertionError(args.experiment)
 
 
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation.figures import figure3, figure4
+    from logmppi_gym.evaluation.records import read_records
+    from logmppi_gym.evaluation.report import cartpole_figure
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    figure3(out / "fig3.png")
+    figure4(out / "fig4.png")
+    made = ["fig3.png", "fig4.png"]
+    cartpole = read_records(Path(args.results) / "cartpole" / "episodes.jsonl")
+    if cartpole:
+        cartpole_figure(cartpole, out / "fig5.png")
+        made.append("fig5.png")
+    print(f"wrote {', '.join(str(out / m) for m in made)}")
+    return 0
+
+
 def _command() -> str:
     return "logmppi-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])
 
@@ -127,6 +145,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default=None, help="output folder (default docs/results/NAME)")
     rep.add_argument("--quiet", action="store_true")
     rep.set_defaults(func=_cmd_reproduce)
+
+    fig = sub.add_parser("figures", help="the paper's figures (Fig. 5 from the cartpole records)")
+    fig.add_argument("--out", default="docs/figures")
+    fig.add_argument("--results", default="docs/results", help="where reproduce wrote records")
+    fig.set_defaults(func=_cmd_figures)
 
     ev = sub.add_parser("evaluate", help="agents x seeded tasks on one env (resumable)")
     ev.add_argument("--env", required=True, help="env id, e.g. logmppi_gym/ClutteredNav-v0")

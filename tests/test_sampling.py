@@ -86,3 +86,20 @@ def test_noise_streams_are_reproducible_and_thread_count_free():
     assert torch.equal(x, y)
     a.normal(x)
     assert not torch.equal(x, y)
+
+
+def test_nln_pdf_is_a_density_matching_the_sampler():
+    import scipy.integrate
+
+    from logmppi_gym.evaluation.figures import nln_pdf
+
+    std = np.sqrt(0.002)
+    mu, s2, var = (float(v[0]) for v in nln_parameters(std))
+    total = scipy.integrate.quad(lambda z: nln_pdf(np.array([z]), std, mu, np.sqrt(s2))[0], -2, 2)[
+        0
+    ]
+    second = scipy.integrate.quad(
+        lambda z: z * z * nln_pdf(np.array([z]), std, mu, np.sqrt(s2))[0], -2, 2
+    )[0]
+    assert total == pytest.approx(1.0, abs=1e-4)
+    assert second == pytest.approx(var, rel=1e-3)
