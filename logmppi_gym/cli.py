@@ -106,7 +106,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
     env_kwargs = json.loads(args.env_kwargs) if args.env_kwargs else {}
     agents = args.agents.split(",")
-    specs = specs_for(args.env, agents, args.tasks, args.base_seed, env_kwargs, group=args.group)
+    group = args.group or args.env
+    specs = specs_for(args.env, agents, args.tasks, args.base_seed, env_kwargs, group=group)
     out = Path(args.out)
     records = run_specs(
         specs, out / "episodes.jsonl", workers=args.workers, progress=not args.quiet
