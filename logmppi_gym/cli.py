@@ -9,16 +9,28 @@ from pathlib import Path
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from logmppi_gym.evaluation import cartpole_experiment as ce
-    from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
-
-    configs = [c for c in ce.paper_configs() if c.num_samples == 1000 and c.sigma_u is None]
-    print(f"Cartpole swing-up, MPPI vs log-MPPI (Sigma_u = 0.283, M = 1000), seed {args.seed}")
-    records = [ce.run_episode(c, args.seed, ce.SwingUpTolerance()) for c in configs]
-    print(cartpole_table(records))
     out = Path(args.out)
-    cartpole_figure(records, out / "cartpole.png")
-    print(f"figure: {out / 'cartpole.png'}")
+    if args.task == "cartpole":
+        from logmppi_gym.evaluation import cartpole_experiment as ce
+        from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
+
+        configs = [c for c in ce.paper_configs() if c.num_samples == 1000 and c.sigma_u is None]
+        print(f"Cartpole swing-up, MPPI vs log-MPPI (Sigma_u = 0.283, M = 1000), seed {args.seed}")
+        records = [ce.run_episode(c, args.seed, ce.DEFAULT_TOLERANCE) for c in configs]
+        print(cartpole_table(records))
+        cartpole_figure(records, out / "cartpole.png")
+        print(f"figure: {out / 'cartpole.png'}")
+        return 0
+    from logmppi_gym.evaluation import demo
+
+    kwargs = {"obstacle_spacing": args.spacing, "world_size": args.world_size}
+    print(
+        f"MPPI vs log-MPPI in a {args.world_size:g} m x {args.world_size:g} m world, obstacles "
+        f"{args.spacing:g} m apart, seed {args.seed} (the paper's controllers, M = 2500, N = 250)"
+    )
+    runs = demo.run(out, seed=args.seed, frame_every=args.frame_every, **kwargs)
+    print(demo.table(runs))
+    print(f"wrote {out / 'fig6.png'}, {out / 'mppi.gif'}, {out / 'log-mppi.gif'}")
     return 0
 
 
@@ -122,9 +134,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="logmppi-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    demo = sub.add_parser("demo", help="MPPI vs log-MPPI on one episode, with a table and a figure")
+    demo = sub.add_parser("demo", help="MPPI vs log-MPPI on one world: table, figure, GIFs")
+    demo.add_argument("--task", choices=["navigation", "cartpole"], default="navigation")
     demo.add_argument("--seed", type=int, default=0)
-    demo.add_argument("--out", default="demo-output", help="folder for the figure")
+    demo.add_argument("--world-size", type=float, default=50.0, help="navigation: side [m]")
+    demo.add_argument("--spacing", type=float, default=2.0, help="navigation: obstacle spacing [m]")
+    demo.add_argument("--frame-every", type=int, default=25, help="navigation: GIF frame period")
+    demo.add_argument("--out", default="demo-output", help="output folder")
     demo.set_defaults(func=_cmd_demo)
 
     bench = sub.add_parser("bench", help="controller timings, one JSON line per case")
