@@ -101,12 +101,19 @@ def save_gif(frames: list[np.ndarray], path: str | Path, fps: int) -> None:
     images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 
-def run(out_dir: str | Path, seed: int = 0, frame_every: int = 25, **env_kwargs: Any) -> list[dict]:
+def run(
+    out_dir: str | Path,
+    seed: int = 0,
+    frame_every: int = 25,
+    agent_overrides: dict[str, Any] | None = None,
+    **env_kwargs: Any,
+) -> list[dict]:
     """Both schemes on world ``seed``; writes ``fig6.png``, ``<scheme>.gif`` and
     ``table.md`` to ``out_dir`` and returns the runs."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    runs = [run_scheme(s, seed, env_kwargs, frame_every) for s in ("mppi", "log-mppi")]
+    overrides = agent_overrides or {}
+    runs = [run_scheme(s, seed, env_kwargs, frame_every, **overrides) for s in ("mppi", "log-mppi")]
     (out / "table.md").write_text(table(runs))
     trajectories_figure(runs, out / "fig6.png")
     for r in runs:
