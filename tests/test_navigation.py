@@ -200,3 +200,16 @@ def test_log_mppi_reaches_the_goal_in_a_small_world():
     while not (terminated or truncated):
         obs, _, terminated, truncated, info = env.step(agent.act(obs))
     assert info["is_success"], info
+
+
+def test_attached_plan_shows_up_in_the_frame():
+    env = gym.make(ENV_ID, render_mode="rgb_array", **SMALL)
+    obs, _ = env.reset(seed=1)
+    agent = make_agent("log-mppi", env, seed=1, num_samples=100, horizon=100, num_plot_rollouts=16)
+    for _ in range(40):  # get the robot moving, so the rollouts reach out of its disc
+        obs, *_ = env.step(agent.act(obs))
+    before = env.render()
+    env.unwrapped.attach_plan(agent.plan)
+    after = env.render()
+    assert before.shape == after.shape == (600, 600, 3) and before.dtype == np.uint8
+    assert np.any(before != after)

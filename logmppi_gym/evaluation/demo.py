@@ -36,6 +36,7 @@ def run_scheme(
         path.append(tuple(obs["pose"][:2]))
         speeds.append(float(info["speed"]))
         if frame_every and len(speeds) % frame_every == 0:
+            env.unwrapped.attach_plan(agent.plan)
             frames.append(env.render())
     world = env.unwrapped.world
     env.close()

@@ -156,6 +156,7 @@ class NavigationEnv(gym.Env):
             }
         )
         self.world: World | None = None
+        self.plan: Any = None
         self._viewer: Any = None
 
     # -- to override -------------------------------------------------------------------------
@@ -170,6 +171,7 @@ class NavigationEnv(gym.Env):
         if options:
             raise ValueError(f"unknown reset option(s) {sorted(options)}; this env takes none")
         self.world = self._make_world()
+        self.plan = None
         self._build_global_costmap()
         self.pose = tuple(float(v) for v in self.mission.start)
         self.velocity = (0.0, 0.0)
@@ -220,6 +222,11 @@ class NavigationEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._observation(), float(sum(parts.values())), terminated, truncated, info
+
+    def attach_plan(self, plan: Any) -> None:
+        """Show a controller's plan (``agent.plan``: nominal trajectory, sampled rollouts and
+        their weights) in the next frames; ``None`` hides it."""
+        self.plan = plan
 
     def planning_problem(self) -> NavigationProblem:
         """The navigation task for a controller: this robot, ``v_des`` and the paper's cost."""

@@ -6,7 +6,7 @@ import math
 from typing import Any
 
 import numpy as np
-from matplotlib.collections import PatchCollection
+from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.patches import Circle
 
 from logmppi_gym.envs.rendering import Canvas
@@ -30,6 +30,9 @@ class NavigationViewer:
         self._label = self.ax.text(0.01, 0.99, "", transform=self.ax.transAxes, va="top",
                                    family="monospace", fontsize=9)  # fmt: skip
         self._obstacles: PatchCollection | None = None
+        self._rollouts = LineCollection([], cmap="viridis", linewidths=0.6, alpha=0.6, zorder=3)
+        self.ax.add_collection(self._rollouts)
+        (self._nominal,) = self.ax.plot([], [], color="tab:cyan", lw=2.0, zorder=4)
 
     def draw(self, env: Any) -> None:
         world = env.world
@@ -52,6 +55,18 @@ class NavigationViewer:
         self._robot.set_center((x, y))
         self._robot.set_radius(r)
         self._heading.set_data([x, x + r * math.cos(th)], [y, y + r * math.sin(th)])
+        plan = getattr(env, "plan", None)
+        if plan is not None:
+            # Sampled rollouts coloured by weight (light: low, dark: high), as the paper's Fig. 4.
+            states = plan.sample_states
+            self._rollouts.set_segments([st[:, :2] for st in states])
+            w = plan.sample_weights
+            self._rollouts.set_array(np.log10(np.maximum(w, 1e-12)))
+            nominal = plan.nominal_states
+            self._nominal.set_data(nominal[:, 0], nominal[:, 1])
+        else:
+            self._rollouts.set_segments([])
+            self._nominal.set_data([], [])
         goals = np.array([g[:2] for g in env.mission.goals])
         self._goals.set_data(goals[:, 0], goals[:, 1])
         half = self.view / 2
