@@ -37,7 +37,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from logmppi_gym.evaluation import bench
 
-    cases = args.cases.split(",") if args.cases else list(bench.CASES)
+    cases = args.cases.split(",") if args.cases else [*bench.CASES, *bench.ENV_CASES]
     bench.run(cases, args.schemes.split(","), args.repeats, args.warmup, args.device, args.threads)
     return 0
 

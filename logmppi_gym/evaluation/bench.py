@@ -66,6 +66,59 @@ CASES: dict[str, tuple[Callable, int, int]] = {
 }
 
 
+def _env_step_case(env_id: str, action: np.ndarray, **kwargs: Any) -> Callable[[], Any]:
+    """A closure stepping ``env_id`` 1000 times with a fixed action (resetting as needed)."""
+    import gymnasium as gym
+
+    import logmppi_gym  # noqa: F401
+
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+
+    def run() -> None:
+        for _ in range(1000):
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset(seed=0)
+
+    return run
+
+
+def _render_case(env_id: str, action: np.ndarray, **kwargs: Any) -> Callable[[], Any]:
+    """A closure that steps once and renders one ``rgb_array`` frame."""
+    import gymnasium as gym
+
+    import logmppi_gym  # noqa: F401
+
+    env = gym.make(env_id, render_mode="rgb_array", **kwargs)
+    env.reset(seed=0)
+
+    def run() -> None:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset(seed=0)
+        env.render()
+
+    return run
+
+
+# Env throughput (ms per 1000 steps) and frame time, without a controller.
+ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
+    "env-nav-1000-steps": lambda: _env_step_case(
+        "logmppi_gym/ClutteredNav-v0", np.array([0.2, 0.5], np.float32)
+    ),
+    "env-cartpole-1000-steps": lambda: _env_step_case(
+        "logmppi_gym/CartPoleSwingUp-v0", np.array([1.0], np.float32)
+    ),
+    "render-nav": lambda: _render_case(
+        "logmppi_gym/ClutteredNav-v0", np.array([0.2, 0.5], np.float32)
+    ),
+    "render-cartpole": lambda: _render_case(
+        "logmppi_gym/CartPoleSwingUp-v0", np.array([1.0], np.float32)
+    ),
+}
+
+
 def time_call(fn: Callable[[], Any], repeats: int, warmup: int, device: str) -> list[float]:
     """Wall times [ms] of ``repeats`` calls after ``warmup`` calls."""
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
@@ -95,8 +148,22 @@ def run(
         torch.set_num_threads(threads)
     records = []
     for case in cases:
+        if case in ENV_CASES:
+            times = time_call(ENV_CASES[case](), repeats, warmup, "cpu")
+            record = {
+                "case": case,
+                "repeats": repeats,
+                "ms_median": round(statistics.median(times), 3),
+                "ms_p95": round(float(np.percentile(times, 95)), 3),
+            }
+            if case.startswith("env-"):
+                record["steps_per_s"] = round(1000 / (record["ms_median"] / 1e3))
+            print(json.dumps(record), file=out, flush=True)
+            records.append(record)
+            continue
         if case not in CASES:
-            raise ValueError(f"case must be one of {sorted(CASES)}, got {case!r}")
+            allowed = sorted(CASES) + sorted(ENV_CASES)
+            raise ValueError(f"case must be one of {allowed}, got {case!r}")
         build, samples, horizon = CASES[case]
         for scheme in schemes:
             fn, _ = build(scheme, samples, horizon, device)

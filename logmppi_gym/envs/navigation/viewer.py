@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import matplotlib
 import numpy as np
-from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.collections import EllipseCollection, LineCollection
 from matplotlib.patches import Circle
 
 from logmppi_gym.envs.rendering import Canvas
@@ -17,19 +18,26 @@ class NavigationViewer:
 
     def __init__(self, width: int = 600, height: int = 600, view: float = 16.0) -> None:
         self.canvas = Canvas(width, height)
-        self.ax = self.canvas.figure.add_axes((0.06, 0.06, 0.9, 0.9))
+        self.ax = self.canvas.figure.add_axes((0.0, 0.0, 1.0, 1.0))
         self.ax.set_aspect("equal")
+        # No ticks: drawing tick labels took more than half of a frame; a text gives the pose.
+        self.ax.set_axis_off()
         self.view = view
         self._world_id: int | None = None
-        self._costmap = self.ax.imshow(np.zeros((2, 2)), cmap="Purples", vmin=0, vmax=254,
-                                       alpha=0.5, origin="lower", zorder=0)  # fmt: skip
+        self._costmap = self.ax.imshow(np.zeros((2, 2, 4), dtype=np.uint8), origin="lower",
+                                       interpolation="nearest", zorder=0)  # fmt: skip
+        # Cost -> RGBA once, as a lookup table: faster than colormapping every frame.
+        lut = (matplotlib.colormaps["Purples"](np.arange(256) / 254.0) * 255).astype(np.uint8)
+        lut[:, 3] = np.where(np.arange(256) == 0, 0, 128)
+        lut[255] = (200, 200, 200, 128)  # unknown
+        self._lut = lut
         (self._path,) = self.ax.plot([], [], color="tab:blue", lw=1.5, zorder=3)
         self._robot = self.ax.add_patch(Circle((0, 0), 0.22, color="tab:orange", zorder=5))
         (self._heading,) = self.ax.plot([], [], color="k", lw=1.5, zorder=6)
         (self._goals,) = self.ax.plot([], [], "*", color="tab:green", ms=14, zorder=4)
         self._label = self.ax.text(0.01, 0.99, "", transform=self.ax.transAxes, va="top",
-                                   family="monospace", fontsize=9)  # fmt: skip
-        self._obstacles: PatchCollection | None = None
+                                   family="monospace", fontsize=8)  # fmt: skip
+        self._obstacles: EllipseCollection | None = None
         self._rollouts = LineCollection([], cmap="viridis", linewidths=0.6, alpha=0.6, zorder=3)
         self.ax.add_collection(self._rollouts)
         (self._nominal,) = self.ax.plot([], [], color="tab:cyan", lw=2.0, zorder=4)
@@ -39,13 +47,19 @@ class NavigationViewer:
         if id(world) != self._world_id:
             if self._obstacles is not None:
                 self._obstacles.remove()
-            circles = [Circle(c, r) for c, r in zip(world.centers, world.radii, strict=True)]
-            self._obstacles = PatchCollection(circles, color="tab:red", zorder=2)
+            # One circle path with per-obstacle offsets: faster to draw than a patch per tree.
+            d = 2 * world.radii
+            self._obstacles = EllipseCollection(
+                d, d, np.zeros_like(d), units="xy", offsets=world.centers,
+                offset_transform=self.ax.transData, color="tab:red", zorder=2,
+            )  # fmt: skip
             self.ax.add_collection(self._obstacles)
             self._world_id = id(world)
         cm = env.local_costmap()
         h, w = cm.shape
-        self._costmap.set_data(cm.data)
+        # Every other cell: the overlay is resampled to the screen, and half the cells cost a
+        # quarter of the time at no visible loss at this size.
+        self._costmap.set_data(self._lut[cm.data[::2, ::2]])
         self._costmap.set_extent((cm.origin[0], cm.origin[0] + w * cm.resolution,
                                   cm.origin[1], cm.origin[1] + h * cm.resolution))  # fmt: skip
         path = np.asarray(env.path)
@@ -74,5 +88,6 @@ class NavigationViewer:
         self.ax.set_ylim(y - half, y + half)
         v, wz = env.velocity
         self._label.set_text(
-            f"t={env.steps * env.robot.dt:6.2f} s  v={v:4.2f} m/s  w={wz:+5.2f} rad/s"
+            f"t={env.steps * env.robot.dt:6.2f} s  x={x:6.2f} y={y:6.2f} m  v={v:4.2f} m/s  "
+            f"w={wz:+5.2f} rad/s"
         )
