@@ -49,13 +49,13 @@ class FixedCosts:
         self.costs = torch.as_tensor(costs, dtype=torch.float32)
 
     def bind(self, device, dtype):
-        pass
+        self.costs = self.costs.to(device)
 
     def update(self, obs):
-        return torch.zeros(1)
+        return torch.zeros(1, device=self.costs.device)
 
     def evaluate(self, x0, controls):
-        states = torch.zeros(controls.shape[0], controls.shape[1] + 1, 1)
+        states = torch.zeros(controls.shape[0], controls.shape[1] + 1, 1, device=controls.device)
         return Rollouts(cost=self.costs.clone(), states=states)
 
 
@@ -81,6 +81,7 @@ def test_tiny_lambda_picks_the_best_sample():
     torch.testing.assert_close(ctrl.U, best_noise)
 
 
+@pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize(
     "costs",
     [
@@ -91,11 +92,10 @@ def test_tiny_lambda_picks_the_best_sample():
         np.r_[-1e38, np.full(31, 1e38)],
     ],
 )
-def test_all_colliding_or_broken_costs_give_finite_in_bound_controls(costs):
-    ctrl = MPPIController(
-        FixedCosts(costs), small_config(num_samples=32, horizon=5, noise_sigma=4.0), seed=2
-    )
-    u = ctrl.optimize(torch.zeros(1))
+def test_all_colliding_or_broken_costs_give_finite_in_bound_controls(costs, device):
+    cfg = small_config(num_samples=32, horizon=5, noise_sigma=4.0, device=device)
+    ctrl = MPPIController(FixedCosts(costs), cfg, seed=2)
+    u = ctrl.optimize(torch.zeros(1, device=device))
     assert np.all(np.isfinite(u)) and np.all(np.abs(u) <= 1.0)
     assert np.isfinite(ctrl.plan.ess) and 1.0 <= ctrl.plan.ess <= 32.0
 
@@ -113,12 +113,12 @@ def test_weights_never_overflow_or_nan(costs, lam):
     assert float(w.sum()) == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("sampler", ["gaussian", "nln"])
-def test_same_seed_same_actions(sampler):
+def test_same_seed_same_actions(sampler, device):
     def run(seed):
-        ctrl = MPPIController(
-            point_mass_problem(), small_config(sampler=sampler, noise_sigma=0.05), seed=seed
-        )
+        cfg = small_config(sampler=sampler, noise_sigma=0.05, device=device)
+        ctrl = MPPIController(point_mass_problem(), cfg, seed=seed)
         return np.array([ctrl.command(np.array([0.1 * k, 0.0])) for k in range(5)])
 
     np.testing.assert_array_equal(run(7), run(7))
