@@ -10,6 +10,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+AGENT_COLORS = {"mppi": "tab:orange", "log-mppi": "tab:blue"}
+
 
 def _fmt(values: Sequence[float | None], digits: int = 2) -> str:
     vals = np.array([v for v in values if v is not None], dtype=float)
@@ -134,3 +136,35 @@ def navigation_table(records: Sequence[dict[str, Any]]) -> str:
                 f"{ms:.1f} ({p95:.1f}) |"
             )
     return "\n".join(lines) + "\n"
+
+
+def navigation_paths_figure(
+    records: Sequence[dict[str, Any]], path: str | Path, group_name: str, seeds: Sequence[int]
+) -> None:
+    """Each agent's path over the obstacles of a few worlds of one group (scenario), with the
+    outcome in the legend. Worlds are rebuilt from the records' env id, kwargs and seed."""
+    import gymnasium as gym
+
+    import logmppi_gym  # noqa: F401  (registers the env ids)
+
+    rs = [r for r in records if r["group"] == group_name and r["seed"] in set(seeds)]
+    by_seed = group(rs, "seed")
+    fig = Figure(figsize=(5 * len(by_seed), 5.2), dpi=100)
+    FigureCanvasAgg(fig)
+    for k, (seed, runs) in enumerate(sorted(by_seed.items())):
+        env = gym.make(runs[0]["env_id"], **runs[0]["env_kwargs"])
+        env.reset(seed=seed)
+        world = env.unwrapped.world
+        ax = fig.add_subplot(1, len(by_seed), k + 1)
+        ax.scatter(world.centers[:, 0], world.centers[:, 1], s=4, color="tab:red")
+        for r in sorted(runs, key=lambda r: r["agent"]):
+            xy = np.array(r["path"])
+            ax.plot(xy[:, 0], xy[:, 1], lw=1.2, color=AGENT_COLORS.get(r["agent"]),
+                    label=f"{r['agent']}: {r['outcome']}, {r['path_length_m']:.1f} m")  # fmt: skip
+        ax.set_aspect("equal")
+        ax.set_title(f"{group_name}, world seed {seed}", fontsize=10)
+        ax.legend(fontsize=7, loc="lower right")
+        env.close()
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
