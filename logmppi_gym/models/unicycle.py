@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 import torch
 
 
@@ -29,11 +28,6 @@ class DiffDriveParams:
     allow_reverse: bool = True
     footprint_radius: float = 0.22  # [m], [code]
     dt: float = 0.02  # [s], 50 Hz, Sec. IV-B1
-
-    def footprint_points(self) -> np.ndarray:
-        """``(4, 2)`` body-frame points [m] the collision cost checks: front, back, left, right."""
-        r = self.footprint_radius
-        return np.array([(r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)])
 
 
 JACKAL = DiffDriveParams()

@@ -53,13 +53,6 @@ class Costmap:
         g = (np.asarray(xy, dtype=np.float64) - self.origin) / self.resolution
         return np.floor(g[..., 1]).astype(np.int64), np.floor(g[..., 0]).astype(np.int64)
 
-    def cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(X, Y)`` ``(H, W)`` world coordinates [m] of every cell centre."""
-        h, w = self.shape
-        xs = self.origin[0] + (np.arange(w) + 0.5) * self.resolution
-        ys = self.origin[1] + (np.arange(h) + 0.5) * self.resolution
-        return np.meshgrid(xs, ys)
-
 
 def inflation_cost(
     distance: np.ndarray,
