@@ -16,6 +16,7 @@ from matplotlib.patches import Circle
 from PIL import Image
 
 from logmppi_gym.agents import make_agent
+from logmppi_gym.evaluation.runner import episode_outcome
 
 ENV_ID = "logmppi_gym/ClutteredNav-v0"
 
@@ -40,7 +41,7 @@ def run_scheme(
             frames.append(env.render())
     world = env.unwrapped.world
     env.close()
-    outcome = "success" if info["is_success"] else "collision" if info["collision"] else "timeout"
+    outcome = episode_outcome(info)
     return {
         "scheme": scheme,
         "outcome": outcome,

@@ -37,6 +37,11 @@ class EpisodeSpec:
         return (self.group, self.agent, self.seed)
 
 
+def episode_outcome(info: dict[str, Any]) -> str:
+    """``"success"``, ``"collision"`` or ``"timeout"`` from a navigation env's last ``info``."""
+    return "success" if info["is_success"] else "collision" if info["collision"] else "timeout"
+
+
 def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     """Run one episode with a ``make_agent`` agent and return its record."""
     import gymnasium as gym
@@ -57,7 +62,7 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
         speeds.append(float(info["speed"]))
         xy.append([round(float(obs["pose"][0]), 3), round(float(obs["pose"][1]), 3)])
     env.close()
-    outcome = "success" if info["is_success"] else "collision" if info["collision"] else "timeout"
+    outcome = episode_outcome(info)
     return {
         "group": spec.group,
         "env_id": spec.env_id,

@@ -81,11 +81,10 @@ class NavigationProblem:
         self.goal = np.zeros(3)
         self.heading_target = 0.0
         self._mask: torch.Tensor | None = None
-        self._map_key: tuple | None = None
 
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:
         self.device, self.dtype = torch.device(device), dtype
-        self._mask, self._map_key = None, None
+        self._mask = None  # set again, on the new device, by the next update
 
     def set_costmap(self, costmap: Costmap) -> None:
         """Use ``costmap`` for the collision cost (an env's obs does this through ``update``)."""
