@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from logmppi_gym.agents.sampling import (
+    CounterNoise,
     GaussianSampler,
     NLNSampler,
     NoiseStreams,
@@ -61,8 +62,9 @@ class MPPIConfig:
         clip_perturbation: use the applied (clamped) perturbation in the cost and update.
         noise_free_sample: make sample 0 noise-free (authors' code).
         num_plot_rollouts: how many sampled rollouts the plan diagnostics keep.
-        fused_kernels: on the CPU, draw, perturb and cost the samples in one numba pass (where
-            the noise and ``R`` are diagonal); ``False`` uses the torch reference path.
+        fused_kernels: on the CPU, draw, perturb and cost the samples in one numba pass, samples
+            last (where the noise and ``R`` are diagonal); ``False`` uses the torch reference
+            path. On the CPU both draw the same noise (:class:`CounterNoise`).
         device: torch device string.
         dtype: ``"float32"`` or ``"float64"``.
     """
@@ -270,12 +272,33 @@ class MPPIController:
         if self.smoother is not None:
             self.smoother.bind(self.device, self.dtype)
         problem.bind(self.device, self.dtype)
-        shape = (config.num_samples, config.horizon, m)
-        self._noise = torch.empty(shape, **kw)
-        self._controls = torch.empty(shape, **kw)
+        self._fused = (
+            self.sampler.fused
+            if config.fused_kernels and self.device.type == "cpu" and self._r_diag
+            else None
+        )
         # Preallocated: a fresh (M, N, m) tensor per iteration costs page faults, not just flops.
-        self._scratch = torch.empty(shape, **kw)
-        self.streams = NoiseStreams(self.device)
+        if self._fused is None:
+            shape = (config.num_samples, config.horizon, m)
+            self._noise = torch.empty(shape, **kw)
+            self._controls = torch.empty(shape, **kw)
+            self._scratch = torch.empty(shape, **kw)
+        else:
+            # Samples last: (N * m, M) rows for the kernels and the update.
+            rows = (config.horizon * m, config.num_samples)
+            self._noise = torch.empty(rows, **kw)
+            self._controls = torch.empty(rows, **kw)
+            np_dtype = self._noise.numpy().dtype
+            nln, std, mu_ln, std_ln = self._fused
+            self._kernel_constants = (
+                nln,
+                *(np.asarray(a, dtype=np_dtype) for a in (std, mu_ln, std_ln)),
+                *(np.asarray(a, dtype=np_dtype) for a in (problem.control_low,
+                                                          problem.control_high)),
+                np.diag(self.R).astype(np_dtype),
+                (0.5 * (1.0 - 1.0 / config.nu) * np.diag(self.R)).astype(np_dtype),
+            )  # fmt: skip
+        self.noise = CounterNoise() if self.device.type == "cpu" else NoiseStreams(self.device)
         self.U = torch.zeros((config.horizon, m), **kw)
         k = min(config.num_plot_rollouts, config.num_samples)
         self._plot_index = torch.linspace(0, config.num_samples - 1, k, device=self.device).long()
@@ -292,7 +315,7 @@ class MPPIController:
         self.U.zero_()
         self.plan = None
         if seed is not None:
-            self.streams.seed(int(seed))
+            self.noise.seed(int(seed))
 
     def command(self, obs: Any) -> np.ndarray:
         """One MPPI iteration from an observation; returns ``u0`` ``(m,)`` float64 and shifts."""
@@ -305,12 +328,16 @@ class MPPIController:
         """Update ``U`` from state ``x0`` ``(n,)``; returns the new ``U[0]`` ``(m,)``."""
         start = time.perf_counter()
         cfg = self.config
+        self.noise.advance()
         du, v, control_cost = self._sample_and_perturb()
         rollouts = self.problem.evaluate(x0, v)
         costs = rollouts.cost + control_cost
         weights = importance_weights(costs, cfg.lambda_)
         w = weights.to(self.dtype)
-        update = torch.tensordot(w, du, dims=1)  # (N, m)
+        if self._fused is None:
+            update = torch.tensordot(w, du, dims=1)  # (N, m)
+        else:
+            update = torch.mv(self._noise, w).view_as(self.U)
         u_new = self.U + update
         if self.smoother is not None:
             u_new = self.smoother(u_new)
@@ -330,27 +357,27 @@ class MPPIController:
         ``v = clamp(U + du)`` ``(M, N, m)``; ``e`` ``(M, N, m)`` is the perturbation the update
         averages (``du``, zero for the noise-free sample, ``v - U`` when clipping); the control
         cost ``(M,)`` is ``dt * sum_k [(1-1/nu)/2 e^T R e + u^T R e + 1/2 u^T R u]``. On the CPU
-        with diagonal noise and ``R`` this is one fused numba pass.
+        with diagonal noise and ``R`` this is one fused numba pass, and ``e`` and ``v`` are views
+        of samples-last ``(N * m, M)`` storage.
         """
         cfg = self.config
-        use_kernel = cfg.fused_kernels and self.device.type == "cpu" and self._r_diag
-        fused = self.sampler.fused if use_kernel else None
-        if fused is None:
-            du = self.sampler.sample(self._noise, self.streams)
+        if self._fused is None:
+            du = self.sampler.sample(self._noise, self.noise)
             return (du, *self._perturb_reference(du))
-        from logmppi_gym.agents.kernels import perturb_and_control_cost
+        from logmppi_gym.agents.kernels import block_size, sample_perturbations
 
-        factor = self.sampler.standard_normals(self._noise, self.streams)
         cost = torch.empty(cfg.num_samples, dtype=self.dtype)
-        perturb_and_control_cost(
-            self.U.numpy(), self._noise.numpy(),
-            (self._noise if factor is None else factor).numpy(), factor is not None,
-            fused, self._low.numpy(), self._high.numpy(), self._R_d.numpy(),
-            0.5 * (1.0 - 1.0 / cfg.nu), cfg.clip_perturbation, cfg.noise_free_sample,
-            self._controls.numpy(), cost.numpy(),
+        sample_perturbations(
+            self.noise.key, self.U.view(-1).numpy(), *self._kernel_constants,
+            cfg.clip_perturbation, cfg.noise_free_sample,
+            block_size(cfg.num_samples, torch.get_num_threads()),
+            self._noise.numpy(), self._controls.numpy(), cost.numpy(),
         )  # fmt: skip
         constant = 0.5 * float((self.U * self.U * self._R_d).sum())
-        return self._noise, self._controls, cost.add_(constant).mul_(self.problem.dt)
+        shape = (cfg.horizon, self.problem.control_dim, cfg.num_samples)
+        du = self._noise.view(shape).permute(2, 0, 1)
+        v = self._controls.view(shape).permute(2, 0, 1)
+        return du, v, cost.add_(constant).mul_(self.problem.dt)
 
     def _perturb_reference(self, du: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The torch path of :meth:`_sample_and_perturb` after the draw: any device, any ``R``.

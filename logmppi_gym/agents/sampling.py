@@ -2,12 +2,19 @@
 
 A sampler draws ``du`` of shape ``(M, N, m)`` (samples, horizon steps, control channels) with
 zero mean. The controller is the same for both; only the sampler differs.
+
+Where the standard draws come from is a *noise source*: :class:`CounterNoise` on the CPU (the
+counter-based generator of the fused kernel, :mod:`logmppi_gym.agents.kernels`, so the fused and
+the torch paths see the very same draws) or :class:`NoiseStreams` (``torch.randn``, any device).
+Both have ``seed``, ``advance`` (once per controller iteration), ``normal(out)`` and
+``nln_product(out, mu_ln, std_ln)``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 import torch
@@ -56,6 +63,63 @@ class NoiseStreams:
         for job in jobs:
             job.result()
         return out
+
+    def advance(self) -> None:
+        """Start a new controller iteration (the generators simply continue)."""
+
+    def nln_product(
+        self, out: torch.Tensor, mu_ln: torch.Tensor, std_ln: torch.Tensor
+    ) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with ``z_n exp(mu_ln + std_ln z_ln)``, per channel."""
+        factor = torch.empty_like(out)
+        self.normal(factor)
+        torch.addcmul(mu_ln, factor, std_ln, out=factor).exp_()
+        return self.normal(out).mul_(factor)
+
+
+class CounterNoise:
+    """The fused kernel's counter-based generator as a noise source (CPU only).
+
+    Iteration ``t`` of a source seeded with ``s`` draws from the key ``iteration_key(s, t)``; a
+    draw of shape ``(M, N, m)`` is the kernel's ``(N * m, M)`` block, transposed.
+    """
+
+    def __init__(self) -> None:
+        self.seed(None)
+
+    def seed(self, seed: int | None) -> None:
+        """Seed from ``seed`` (``None``: fresh entropy) and restart the iteration count."""
+        state = np.random.SeedSequence(seed).generate_state(1, dtype=np.uint64)[0]
+        self.base = int(state)
+        self.iteration = -1
+        self.advance()
+
+    def advance(self) -> None:
+        """Move to the next iteration's key."""
+        from logmppi_gym.agents.kernels import iteration_key
+
+        self.iteration += 1
+        self.key = iteration_key(self.base, self.iteration)
+
+    def _draw(self, out: torch.Tensor, nln: bool, mu_ln: Any, std_ln: Any) -> torch.Tensor:
+        from logmppi_gym.agents.kernels import block_size, standard_noise
+
+        samples, horizon, dim = out.shape
+        block = np.empty((horizon * dim, samples), dtype=np.float32)
+        mu = np.asarray(mu_ln, dtype=np.float32).reshape(-1)
+        sl = np.asarray(std_ln, dtype=np.float32).reshape(-1)
+        standard_noise(self.key, nln, mu, sl, block_size(samples, torch.get_num_threads()), block)
+        view = torch.from_numpy(block).view(horizon, dim, samples).permute(2, 0, 1)
+        return out.copy_(view)
+
+    def normal(self, out: torch.Tensor) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with this iteration's standard normals."""
+        ones = np.ones(out.shape[-1])
+        return self._draw(out, False, ones, ones)
+
+    def nln_product(self, out: torch.Tensor, mu_ln: Any, std_ln: Any) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with ``z_n exp(mu_ln + std_ln z_ln)``, per channel."""
+        return self._draw(out, True, mu_ln.cpu().numpy(), std_ln.cpu().numpy())
 
 
 def as_channel_vector(value: ArrayLike, name: str, control_dim: int | None = None) -> np.ndarray:
@@ -142,23 +206,22 @@ class GaussianSampler:
         """``(m, m)`` covariance of ``du``."""
         return self._cov.copy()
 
-    def standard_normals(self, out: torch.Tensor, streams: NoiseStreams) -> None:
-        """Fill ``out`` with standard draws for the fused kernel (no second factor)."""
-        streams.normal(out)
-
     @property
     def std(self) -> np.ndarray:
         """``(m,)`` per-channel standard deviation of ``du``."""
         return self._std_np.copy()
 
     @property
-    def fused(self) -> np.ndarray | None:
-        """``std`` ``(m,)`` for the fused CPU kernel; ``None`` when the channels are correlated."""
-        return self._std_np if self._diagonal else None
+    def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray] | None:
+        """``(nln, std, mu_ln, std_ln)`` for the fused CPU kernel; ``None`` when the channels
+        are correlated."""
+        if not self._diagonal:
+            return None
+        return False, self._std_np, np.zeros(self.control_dim), np.ones(self.control_dim)
 
-    def sample(self, out: torch.Tensor, streams: NoiseStreams) -> torch.Tensor:
-        """Fill ``out`` ``(M, N, m)`` with draws and return it."""
-        streams.normal(out)
+    def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with draws from ``source`` and return it."""
+        source.normal(out)
         if self._diagonal:
             out.mul_(self._std)
         else:
@@ -214,7 +277,6 @@ class NLNSampler:
         self._std_n = torch.as_tensor(self.std_n, device=device, dtype=dtype)
         self._mu_ln = torch.as_tensor(self.mu_ln, device=device, dtype=dtype)
         self._std_ln = torch.as_tensor(np.sqrt(self.sigma_ln_sq), device=device, dtype=dtype)
-        self._buffer: torch.Tensor | None = None
 
     @property
     def variance(self) -> np.ndarray:
@@ -232,26 +294,10 @@ class NLNSampler:
         return np.sqrt(self.variance)
 
     @property
-    def fused(self) -> np.ndarray:
-        """``std_n`` ``(m,)``, the scale the fused CPU kernel applies to the normal factor."""
-        return self.std_n
+    def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
+        """``(nln, std_n, mu_ln, std_ln)`` for the fused CPU kernel."""
+        return True, self.std_n, self.mu_ln, np.sqrt(self.sigma_ln_sq)
 
-    def standard_normals(self, out: torch.Tensor, streams: NoiseStreams) -> torch.Tensor:
-        """Fill ``out`` with the normal factor's standard draws and return the log-normal factor
-        ``exp(N(mu_ln, sigma_ln^2))`` (same shape), for the fused kernel to multiply."""
-        log_factor = self._log_factor(out, streams)
-        streams.normal(out)
-        return log_factor
-
-    def _log_factor(self, like: torch.Tensor, streams: NoiseStreams) -> torch.Tensor:
-        if self._buffer is None or self._buffer.shape != like.shape:
-            self._buffer = torch.empty_like(like)
-        streams.normal(self._buffer)
-        return torch.addcmul(self._mu_ln, self._buffer, self._std_ln, out=self._buffer).exp_()
-
-    def sample(self, out: torch.Tensor, streams: NoiseStreams) -> torch.Tensor:
-        """Fill ``out`` ``(M, N, m)`` with draws and return it."""
-        log_factor = self._log_factor(out, streams)
-        streams.normal(out)
-        out.mul_(self._std_n).mul_(log_factor)
-        return out
+    def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with draws from ``source`` and return it."""
+        return source.nln_product(out, self._mu_ln, self._std_ln).mul_(self._std_n)

@@ -1,10 +1,11 @@
-"""Fused CPU kernel for the navigation rollout cost (numba).
+"""Fused CPU kernel for the navigation rollout cost (numba), samples last.
 
-One pass per sample: unicycle Euler steps, quadratic goal cost and the footprint lookup. The
-heading's cosine and sine are carried from step to step (the heading that moves the robot in
-step ``k + 1`` is the one its footprint is checked with after step ``k``). Samples run in
-parallel threads. The torch path in :mod:`logmppi_gym.envs.navigation.problem` computes the same
-cost and is the reference.
+One pass over a block of samples per parallel task, stepping all of them together so that the
+innermost loop runs over samples in SIMD lanes: unicycle Euler steps, quadratic goal cost and
+the footprint lookup. The heading's cosine and sine are carried from step to step and rotated by
+``dt w`` with a Taylor series (the heading that moves the robot in step ``k + 1`` is the one its
+footprint is checked with after step ``k``). The torch path in
+:mod:`logmppi_gym.envs.navigation.problem` computes the same cost and is the reference.
 """
 
 from __future__ import annotations
@@ -14,86 +15,139 @@ import math
 import numba
 import numpy as np
 
-_TWO_PI = 2.0 * math.pi
+# Rotation by the Taylor series is exact to < 1e-12 per step below this |dt w| [rad]; blocks
+# with a larger turn use cos and sin.
+TAYLOR_LIMIT = 0.1
+# Order of the constants in ``params``.
+PARAMS = (
+    "dt",
+    "goal_x",
+    "goal_y",
+    "heading_target",
+    "q_xy",
+    "q_theta",
+    "origin_x",
+    "origin_y",
+    "inv_resolution",
+    "footprint_cells",
+    "collision_cost",
+)
 
 
-@numba.njit(parallel=True, fastmath=True, cache=True)
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def _cell(fx, fy, zero, max_col, max_row, padded_w):
+    """Flat index of the padded-map cell under ``(fx, fy)`` [cells], clamped onto the border."""
+    col = np.int32(min(max(fx, zero), max_col))
+    row = np.int32(min(max(fy, zero), max_row))
+    return np.int32(row * padded_w + col)
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def _block_cost(pose, controls, first, count, params, consts, mask, padded_w, taylor, out):
+    """The costs of samples ``first .. first + count`` into ``out[:count]``."""
+    rows = controls.shape[0]
+    dtype = controls.dtype
+    dt, goal_x, goal_y, target = params[0], params[1], params[2], params[3]
+    q_xy, q_theta, origin_x, origin_y = params[4], params[5], params[6], params[7]
+    inv_res, r_cells, collision = params[8], params[9], params[10]
+    one, half, c24, c720, c6, c120, c5040, two_pi, inv_two_pi, pi, max_col, max_row = (
+        consts[0], consts[1], consts[2], consts[3], consts[4], consts[5], consts[6], consts[7],
+        consts[8], consts[9], consts[10], consts[11],
+    )  # fmt: skip
+    zero = one - one
+    x = np.full(count, pose[0], dtype)
+    y = np.full(count, pose[1], dtype)
+    th = np.full(count, pose[2], dtype)
+    c = np.full(count, math.cos(pose[2]), dtype)
+    s = np.full(count, math.sin(pose[2]), dtype)
+    total = np.zeros(count, dtype)
+    cells = np.empty((4, count), np.int32)
+    ahead, behind, left, right = cells[0], cells[1], cells[2], cells[3]
+    for step_index in range(rows // 2):
+        v_row = controls[2 * step_index, first : first + count]
+        w_row = controls[2 * step_index + 1, first : first + count]
+        # The turn is a branch outside the lane loops: inside, LLVM would predicate it and call
+        # cos and sin for every lane.
+        if taylor:
+            for b in range(count):
+                delta = dt * w_row[b]
+                d2 = delta * delta
+                cd = one - d2 * (half - d2 * (c24 - d2 * c720))
+                sd = delta * (one - d2 * (c6 - d2 * (c120 - d2 * c5040)))
+                step = dt * v_row[b]
+                x[b] += step * c[b]
+                y[b] += step * s[b]
+                th[b] += delta
+                c_new = c[b] * cd - s[b] * sd
+                s[b] = s[b] * cd + c[b] * sd
+                c[b] = c_new
+        else:
+            for b in range(count):
+                step = dt * v_row[b]
+                x[b] += step * c[b]
+                y[b] += step * s[b]
+                th[b] += dt * w_row[b]
+                c[b] = math.cos(th[b])
+                s[b] = math.sin(th[b])
+        # The lookups are indirect loads, which would keep LLVM from vectorising the
+        # arithmetic with them: cell indices first, lookups in a loop of their own.
+        for b in range(count):
+            dx = x[b] - goal_x
+            dy = y[b] - goal_y
+            d = th[b] - target
+            d -= two_pi * np.floor((d + pi) * inv_two_pi)
+            total[b] += q_xy * (dx * dx + dy * dy) + q_theta * d * d
+            # Footprint points ahead, behind, left and right at the footprint radius.
+            a = c[b] * r_cells
+            e = s[b] * r_cells
+            gx = (x[b] - origin_x) * inv_res + one
+            gy = (y[b] - origin_y) * inv_res + one
+            ahead[b] = _cell(gx + a, gy + e, zero, max_col, max_row, padded_w)
+            behind[b] = _cell(gx - a, gy - e, zero, max_col, max_row, padded_w)
+            left[b] = _cell(gx - e, gy + a, zero, max_col, max_row, padded_w)
+            right[b] = _cell(gx + e, gy - a, zero, max_col, max_row, padded_w)
+        for b in range(count):
+            hit = max(max(mask[ahead[b]], mask[behind[b]]), max(mask[left[b]], mask[right[b]]))
+            total[b] += collision * hit
+    for b in range(count):
+        out[b] = total[b] * dt
+
+
+@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def navigation_cost(
-    x0: float,
-    y0: float,
-    th0: float,
+    pose: np.ndarray,
     controls: np.ndarray,
-    dt: float,
-    goal_x: float,
-    goal_y: float,
-    heading_target: float,
-    q_xy: float,
-    q_theta: float,
+    params: np.ndarray,
     mask: np.ndarray,
     height: int,
     width: int,
-    origin_x: float,
-    origin_y: float,
-    resolution: float,
-    footprint_radius: float,
-    collision_cost: float,
+    block: int,
     out: np.ndarray,
 ) -> None:
-    """Write ``dt * sum_{k=1..N} q(x_k)`` of each rollout of ``controls`` ``(M, N, 2)`` into
-    ``out`` ``(M,)``. ``mask`` is the flattened ``(H + 2, W + 2)`` occupancy with a free border."""
-    num_samples, horizon, _ = controls.shape
-    inv_res = 1.0 / resolution
-    r_cells = footprint_radius * inv_res
-    padded_w = width + 2
-    max_col = width + 1.0
-    max_row = height + 1.0
-    for m in numba.prange(num_samples):
-        x = x0
-        y = y0
-        th = th0
-        c = math.cos(th)
-        s = math.sin(th)
-        total = 0.0
-        for k in range(horizon):
-            v = controls[m, k, 0]
-            x += dt * v * c
-            y += dt * v * s
-            delta = dt * controls[m, k, 1]
-            th += delta
-            if -0.1 < delta < 0.1:
-                # Rotate (cos, sin) by delta with its Taylor series (truncation < 1e-12 per step
-                # at |delta| < 0.1) instead of calling libm twice: 1.5x faster kernel here.
-                d2 = delta * delta
-                cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0)))
-                sd = delta * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0))))
-                c, s = c * cd - s * sd, s * cd + c * sd
-            else:
-                c = math.cos(th)
-                s = math.sin(th)
-            dx = x - goal_x
-            dy = y - goal_y
-            d = th - heading_target
-            d -= _TWO_PI * math.floor((d + math.pi) / _TWO_PI)
-            step = q_xy * (dx * dx + dy * dy) + q_theta * d * d
-            # Footprint points ahead, behind, left and right at footprint_radius, in cells.
-            a = c * r_cells
-            b = s * r_cells
-            gx = (x - origin_x) * inv_res + 1.0
-            gy = (y - origin_y) * inv_res + 1.0
-            hit = 0
-            for point in range(4):
-                if point == 0:
-                    fx, fy = gx + a, gy + b
-                elif point == 1:
-                    fx, fy = gx - a, gy - b
-                elif point == 2:
-                    fx, fy = gx - b, gy + a
-                else:
-                    fx, fy = gx + b, gy - a
-                fx = min(max(fx, 0.0), max_col)
-                fy = min(max(fy, 0.0), max_row)
-                hit |= mask[int(fy) * padded_w + int(fx)]
-            if hit:
-                step += collision_cost
-            total += step
-        out[m] = total * dt
+    """Write ``dt * sum_{k=1..N} q(x_k)`` of each rollout into ``out`` ``(M,)``.
+
+    Args:
+        pose: ``(3,)`` start ``[x, y, theta]`` [m, m, rad].
+        controls: ``(2 N, M)`` rows ``v_0, w_0, v_1, w_1, ...`` [m/s, rad/s], samples last.
+        params: the constants named in :data:`PARAMS`, in the dtype of ``controls``.
+        mask: ``((H + 2) * (W + 2),)`` 1 on occupied cells, in the dtype of ``controls``; a free
+            border of one cell catches points off the map.
+        height, width: ``H``, ``W`` of the costmap [cells].
+        block: samples per parallel task.
+        out: ``(M,)`` costs.
+    """
+    num_samples = controls.shape[1]
+    # Typed constants: a float literal would promote float32 arithmetic to float64.
+    values = (1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi, 0.5 / math.pi,
+              math.pi, width + 1.0, height + 1.0)  # fmt: skip
+    consts = np.empty(len(values), controls.dtype)
+    for i in range(len(values)):
+        consts[i] = values[i]
+    turn = np.abs(controls[1::2]).max() if controls.size else 0.0
+    taylor = turn * params[0] < TAYLOR_LIMIT
+    num_blocks = (num_samples + block - 1) // block
+    for index in numba.prange(num_blocks):
+        first = index * block
+        count = min(block, num_samples - first)
+        _block_cost(pose, controls, first, count, params, consts, mask, np.int32(width + 2), taylor,
+                    out[first : first + count])  # fmt: skip

@@ -39,6 +39,10 @@ class NavigationCost:
         return (5.0, 5.0, 2.0) if v_des <= 1.0 else (2.5, 2.5, 2.0)
 
 
+def _numpy_dtype(dtype: torch.dtype) -> np.dtype:
+    return torch.empty(0, dtype=dtype).numpy().dtype
+
+
 class NavigationProblem:
     """Unicycle with ``[v, w]`` in ``[v_min, v_des] x [-w_max, w_max]`` on a costmap.
 
@@ -93,8 +97,9 @@ class NavigationProblem:
         # A free border of one cell lets off-map points clamp onto free cells.
         padded = np.zeros((h + 2, w + 2), dtype=bool)
         padded[1:-1, 1:-1] = (data > 0) & (data != NO_INFORMATION)
-        self._mask_np = padded.reshape(-1).view(np.uint8)
         self._mask = torch.as_tensor(padded.reshape(-1), device=self.device)
+        # The kernel gathers from a mask in its own float type (SIMD gathers need 32 bits).
+        self._mask_np = padded.reshape(-1).astype(_numpy_dtype(self.dtype))
         self._map_shape = (h, w)
         self._origin = (float(costmap.origin[0]), float(costmap.origin[1]))
         self._resolution = float(costmap.resolution)
@@ -119,16 +124,24 @@ class NavigationProblem:
     def _evaluate_kernel(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
         from logmppi_gym.envs.navigation.kernels import navigation_cost
 
-        cost = torch.empty(controls.shape[0], dtype=controls.dtype)
-        pose = x0.double().tolist()
-        h, w = self._map_shape
-        navigation_cost(
-            *pose, controls.contiguous().numpy(), self.dt, float(self.goal[0]),
-            float(self.goal[1]), self.heading_target, self.q_xy, self.q_theta, self._mask_np,
-            h, w, *self._origin, self._resolution, self.robot.footprint_radius,
-            self.cost.collision_cost, cost.numpy(),
+        samples, horizon, _ = controls.shape
+        # Samples last, (2 N, M); a view when the controller's storage is samples last already.
+        rows = controls.permute(1, 2, 0).reshape(2 * horizon, samples).numpy()
+        dtype = rows.dtype
+        params = np.array(
+            [
+                self.dt, self.goal[0], self.goal[1], self.heading_target, self.q_xy,
+                self.q_theta, *self._origin, 1.0 / self._resolution,
+                self.robot.footprint_radius / self._resolution, self.cost.collision_cost,
+            ],
+            dtype=dtype,
         )  # fmt: skip
-
+        mask = self._mask_np if self._mask_np.dtype == dtype else self._mask_np.astype(dtype)
+        cost = torch.empty(samples, dtype=controls.dtype)
+        h, w = self._map_shape
+        block = min(256, max(16, -(-samples // (4 * torch.get_num_threads()))))
+        pose = x0.double().cpu().numpy().astype(dtype)
+        navigation_cost(pose, rows, params, mask, h, w, block, cost.numpy())
         return Rollouts(cost=cost, recompute=lambda: unicycle.rollout(x0, controls, self.dt))
 
     def evaluate_reference(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
