@@ -302,3 +302,59 @@ def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndar
                 if 2 * q + 1 < rows:
                     for b in range(count):
                         out[2 * q + 1, first + b] = z_sin[b]
+
+
+@numba.njit(fastmath=False, cache=True)
+def importance_weights_into(costs: np.ndarray, lambda_: float, out: np.ndarray) -> tuple:
+    """Normalised weights ``exp(-(S - min S) / lambda)`` into ``out`` ``(M,)`` float64, as
+    :func:`logmppi_gym.agents.mppi.importance_weights` (NaN and +inf count as the largest finite
+    cost; weights below ``exp(-708)`` before normalising are 0); returns ``(ess, index of the
+    best sample)``. Strict IEEE arithmetic here: the NaN handling is the point."""
+    big = np.finfo(np.float64).max
+    lowest = big
+    best = 0
+    for i in range(costs.shape[0]):
+        c = np.float64(costs[i])
+        if not c <= big:  # NaN or +inf
+            c = big
+        elif c < -big:
+            c = -big
+        out[i] = c
+        if c < lowest:
+            lowest, best = c, i
+    total = 0.0
+    for i in range(out.shape[0]):
+        exponent = -(out[i] - lowest) / lambda_
+        # Below exp(-708) a weight is subnormal: worth nothing next to the best one's 1, and
+        # subnormal arithmetic would make the update ~10x slower.
+        out[i] = math.exp(exponent) if exponent > -708.0 else 0.0
+        total += out[i]
+    squares = 0.0
+    for i in range(out.shape[0]):
+        out[i] /= total
+        squares += out[i] * out[i]
+    return 1.0 / squares, best
+
+
+@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def weighted_sum(rows: np.ndarray, weights: np.ndarray, out: np.ndarray) -> None:
+    """``out[r] = sum_i weights[i] rows[r, i]`` for ``rows`` ``(R, M)``, accumulated in float64.
+
+    (Multiplying float32 rows by weights cast to float32 would make the many tiny weights
+    subnormal, which is ~10x slower on x86 and loses them anyway.)
+    """
+    for r in numba.prange(rows.shape[0]):
+        row = rows[r]
+        total = 0.0
+        for i in range(row.shape[0]):
+            total += weights[i] * row[i]
+        out[r] = total
+
+
+@numba.njit(cache=True)
+def gather_samples(rows: np.ndarray, index: np.ndarray, out: np.ndarray) -> None:
+    """``out[k] = rows[:, index[k]]``: samples ``index`` ``(K,)`` of ``rows`` ``(R, M)`` into
+    ``out`` ``(K, R)``."""
+    for r in range(rows.shape[0]):
+        for k in range(index.shape[0]):
+            out[k, r] = rows[r, index[k]]

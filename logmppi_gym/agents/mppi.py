@@ -332,18 +332,23 @@ class MPPIController:
         du, v, control_cost = self._sample_and_perturb()
         rollouts = self.problem.evaluate(x0, v)
         costs = rollouts.cost + control_cost
-        weights = importance_weights(costs, cfg.lambda_)
-        w = weights.to(self.dtype)
         if self._fused is None:
-            update = torch.tensordot(w, du, dims=1)  # (N, m)
+            weights = importance_weights(costs, cfg.lambda_)
+            ess, best = float(1.0 / weights.square().sum()), int(torch.argmax(weights))
+            update = torch.tensordot(weights.to(self.dtype), du, dims=1)  # (N, m)
         else:
-            update = torch.mv(self._noise, w).view_as(self.U)
+            from logmppi_gym.agents.kernels import importance_weights_into, weighted_sum
+
+            weights = torch.empty(cfg.num_samples, dtype=torch.float64)
+            ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights.numpy())
+            update = torch.empty_like(self.U)
+            weighted_sum(self._noise.numpy(), weights.numpy(), update.view(-1).numpy())
         u_new = self.U + update
         if self.smoother is not None:
             u_new = self.smoother(u_new)
         torch.clamp(u_new, self._low, self._high, out=u_new)
         self.U.copy_(u_new)
-        self.plan = self._make_plan(x0, v, costs, weights, start)
+        self.plan = self._make_plan(x0, v, costs, weights, ess, best, start)
         return self.U[0].double().cpu().numpy()
 
     def shift(self) -> None:
@@ -411,6 +416,8 @@ class MPPIController:
         controls: torch.Tensor,
         costs: torch.Tensor,
         weights: torch.Tensor,
+        ess: float,
+        best: int,
         start: float,
     ) -> Plan:
         idx = self._plot_index
@@ -418,14 +425,22 @@ class MPPIController:
             # The samples are i.i.d., so evenly spaced indices are a random subset; the best
             # sample goes first so a viewer can always show it.
             idx = idx.clone()
-            idx[0] = torch.argmax(weights)
-        ess = float(1.0 / weights.square().sum())
+            idx[0] = best
+        if self._fused is None:
+            sample_controls = controls[idx]
+        else:  # from the samples-last storage: (N * m, K) -> (K, N, m)
+            from logmppi_gym.agents.kernels import gather_samples
+
+            sample_controls = torch.empty((len(idx), *self.U.shape), dtype=self.dtype)
+            gather_samples(
+                self._controls.numpy(), idx.numpy(), sample_controls.view(len(idx), -1).numpy()
+            )
         return Plan(
             x0=x0.clone(),
             nominal_controls_t=self.U.clone(),
-            sample_controls_t=controls[idx],
-            sample_costs_t=costs[idx].clone(),
-            sample_weights_t=weights[idx].clone(),
+            sample_controls_t=sample_controls,
+            sample_costs_t=costs[idx],
+            sample_weights_t=weights[idx],
             ess=ess,
             min_cost=float(costs.min()),
             iteration_ms=(time.perf_counter() - start) * 1e3,

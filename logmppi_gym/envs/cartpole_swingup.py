@@ -244,10 +244,14 @@ class CartPoleProblem:
         if self.use_kernel and controls.device.type == "cpu":
             from logmppi_gym.envs.cartpole_kernels import swing_up_cost
 
-            cost = torch.empty(controls.shape[0], dtype=controls.dtype)
+            samples, horizon, _ = controls.shape
+            cost = torch.empty(samples, dtype=controls.dtype)
+            # Samples last, (N, M); a view when the controller's storage is samples last.
+            forces = controls.permute(1, 2, 0).reshape(horizon, samples).numpy()
+            block = min(256, max(16, -(-samples // (4 * torch.get_num_threads()))))
             swing_up_cost(
-                tuple(x0.double().tolist()), controls.contiguous().numpy(),
-                self.params.constants, self.cost.weights, cost.numpy(),
+                tuple(x0.double().tolist()), forces, self.params.constants, self.cost.weights,
+                block, cost.numpy(),
             )  # fmt: skip
             return Rollouts(
                 cost=cost, recompute=lambda: self.evaluate_reference(x0, controls).states

@@ -34,12 +34,51 @@ PARAMS = (
 )
 
 
+@numba.njit(cache=True)
+def occupancy_mask(data: np.ndarray, unknown: int, out: np.ndarray) -> None:
+    """``out`` ``((H + 2) * (W + 2),)``: 1 where the costmap ``data`` ``(H, W)`` uint8 has a cost
+    > 0 other than ``unknown``, 0 elsewhere and on a one-cell border (where points off the map
+    land)."""
+    height, width = data.shape
+    padded_w = width + 2
+    out[:] = 0
+    for row in range(height):
+        base = (row + 1) * padded_w + 1
+        for col in range(width):
+            value = data[row, col]
+            out[base + col] = 1 if value > 0 and value != unknown else 0
+
+
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
 def _cell(fx, fy, zero, max_col, max_row, padded_w):
     """Flat index of the padded-map cell under ``(fx, fy)`` [cells], clamped onto the border."""
     col = np.int32(min(max(fx, zero), max_col))
     row = np.int32(min(max(fy, zero), max_row))
     return np.int32(row * padded_w + col)
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def _goal_cost(x, y, th, goal_x, goal_y, target, q_xy, q_theta, two_pi, inv_two_pi, pi):
+    """Quadratic goal cost with the heading error wrapped to [-pi, pi)."""
+    dx = x - goal_x
+    dy = y - goal_y
+    d = th - target
+    d -= two_pi * np.floor((d + pi) * inv_two_pi)
+    return q_xy * (dx * dx + dy * dy) + q_theta * d * d
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def _footprint_cells(b, x, y, c, s, origin_x, origin_y, inv_res, r_cells, one, zero, max_col,
+                     max_row, padded_w, cells):  # fmt: skip
+    """Cells of the footprint points ahead, behind, left and right at the footprint radius."""
+    a = c * r_cells
+    e = s * r_cells
+    gx = (x - origin_x) * inv_res + one
+    gy = (y - origin_y) * inv_res + one
+    cells[0, b] = _cell(gx + a, gy + e, zero, max_col, max_row, padded_w)
+    cells[1, b] = _cell(gx - a, gy - e, zero, max_col, max_row, padded_w)
+    cells[2, b] = _cell(gx - e, gy + a, zero, max_col, max_row, padded_w)
+    cells[3, b] = _cell(gx + e, gy - a, zero, max_col, max_row, padded_w)
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
@@ -63,6 +102,7 @@ def _block_cost(pose, controls, first, count, params, consts, mask, padded_w, ta
     total = np.zeros(count, dtype)
     cells = np.empty((4, count), np.int32)
     ahead, behind, left, right = cells[0], cells[1], cells[2], cells[3]
+    crashes = np.zeros(count, dtype)
     for step_index in range(rows // 2):
         v_row = controls[2 * step_index, first : first + count]
         w_row = controls[2 * step_index + 1, first : first + count]
@@ -75,12 +115,16 @@ def _block_cost(pose, controls, first, count, params, consts, mask, padded_w, ta
                 cd = one - d2 * (half - d2 * (c24 - d2 * c720))
                 sd = delta * (one - d2 * (c6 - d2 * (c120 - d2 * c5040)))
                 step = dt * v_row[b]
-                x[b] += step * c[b]
-                y[b] += step * s[b]
-                th[b] += delta
-                c_new = c[b] * cd - s[b] * sd
-                s[b] = s[b] * cd + c[b] * sd
-                c[b] = c_new
+                xb = x[b] + step * c[b]
+                yb = y[b] + step * s[b]
+                thb = th[b] + delta
+                cb = c[b] * cd - s[b] * sd
+                sb = s[b] * cd + c[b] * sd
+                x[b], y[b], th[b], c[b], s[b] = xb, yb, thb, cb, sb
+                total[b] += _goal_cost(xb, yb, thb, goal_x, goal_y, target, q_xy, q_theta,
+                                       two_pi, inv_two_pi, pi)  # fmt: skip
+                _footprint_cells(b, xb, yb, cb, sb, origin_x, origin_y, inv_res, r_cells, one,
+                                 zero, max_col, max_row, padded_w, cells)  # fmt: skip
         else:
             for b in range(count):
                 step = dt * v_row[b]
@@ -89,28 +133,19 @@ def _block_cost(pose, controls, first, count, params, consts, mask, padded_w, ta
                 th[b] += dt * w_row[b]
                 c[b] = math.cos(th[b])
                 s[b] = math.sin(th[b])
+            for b in range(count):
+                total[b] += _goal_cost(x[b], y[b], th[b], goal_x, goal_y, target, q_xy, q_theta,
+                                       two_pi, inv_two_pi, pi)  # fmt: skip
+                _footprint_cells(b, x[b], y[b], c[b], s[b], origin_x, origin_y, inv_res, r_cells,
+                                 one, zero, max_col, max_row, padded_w, cells)  # fmt: skip
         # The lookups are indirect loads, which would keep LLVM from vectorising the
-        # arithmetic with them: cell indices first, lookups in a loop of their own.
+        # arithmetic with them: a loop of their own.
         for b in range(count):
-            dx = x[b] - goal_x
-            dy = y[b] - goal_y
-            d = th[b] - target
-            d -= two_pi * np.floor((d + pi) * inv_two_pi)
-            total[b] += q_xy * (dx * dx + dy * dy) + q_theta * d * d
-            # Footprint points ahead, behind, left and right at the footprint radius.
-            a = c[b] * r_cells
-            e = s[b] * r_cells
-            gx = (x[b] - origin_x) * inv_res + one
-            gy = (y[b] - origin_y) * inv_res + one
-            ahead[b] = _cell(gx + a, gy + e, zero, max_col, max_row, padded_w)
-            behind[b] = _cell(gx - a, gy - e, zero, max_col, max_row, padded_w)
-            left[b] = _cell(gx - e, gy + a, zero, max_col, max_row, padded_w)
-            right[b] = _cell(gx + e, gy - a, zero, max_col, max_row, padded_w)
-        for b in range(count):
-            hit = max(max(mask[ahead[b]], mask[behind[b]]), max(mask[left[b]], mask[right[b]]))
-            total[b] += collision * hit
+            crashes[b] += max(
+                max(mask[ahead[b]], mask[behind[b]]), max(mask[left[b]], mask[right[b]])
+            )
     for b in range(count):
-        out[b] = total[b] * dt
+        out[b] = (total[b] + collision * crashes[b]) * dt
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)

@@ -84,22 +84,25 @@ class NavigationProblem:
         self.device, self.dtype = torch.device("cpu"), torch.float32
         self.goal = np.zeros(3)
         self.heading_target = 0.0
+        self._mask_np: np.ndarray | None = None
         self._mask: torch.Tensor | None = None
 
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:
         self.device, self.dtype = torch.device(device), dtype
-        self._mask = None  # set again, on the new device, by the next update
+        self._mask = None  # made again, on the new device, when the torch path needs it
+        if self._mask_np is not None:
+            self._mask_np = self._mask_np.astype(_numpy_dtype(dtype))
 
     def set_costmap(self, costmap: Costmap) -> None:
         """Use ``costmap`` for the collision cost (an env's obs does this through ``update``)."""
-        data = costmap.data
+        from logmppi_gym.envs.navigation.kernels import occupancy_mask
+
+        data = np.ascontiguousarray(costmap.data, dtype=np.uint8)
         h, w = data.shape
-        # A free border of one cell lets off-map points clamp onto free cells.
-        padded = np.zeros((h + 2, w + 2), dtype=bool)
-        padded[1:-1, 1:-1] = (data > 0) & (data != NO_INFORMATION)
-        self._mask = torch.as_tensor(padded.reshape(-1), device=self.device)
         # The kernel gathers from a mask in its own float type (SIMD gathers need 32 bits).
-        self._mask_np = padded.reshape(-1).astype(_numpy_dtype(self.dtype))
+        self._mask_np = np.empty((h + 2) * (w + 2), dtype=_numpy_dtype(self.dtype))
+        occupancy_mask(data, NO_INFORMATION, self._mask_np)
+        self._mask = None
         self._map_shape = (h, w)
         self._origin = (float(costmap.origin[0]), float(costmap.origin[1]))
         self._resolution = float(costmap.resolution)
@@ -117,7 +120,7 @@ class NavigationProblem:
         return torch.as_tensor(pose, device=self.device, dtype=self.dtype)
 
     def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
-        if self.use_kernel and controls.device.type == "cpu" and self._mask is not None:
+        if self.use_kernel and controls.device.type == "cpu" and self._mask_np is not None:
             return self._evaluate_kernel(x0, controls)
         return self.evaluate_reference(x0, controls)
 
@@ -152,7 +155,7 @@ class NavigationProblem:
         dth = torch.remainder(th - self.heading_target + math.pi, 2 * math.pi).sub_(math.pi)
         step_cost = (x - gx).square_().add_((y - gy).square_()).mul_(self.q_xy)
         step_cost.add_(dth.square_().mul_(self.q_theta))
-        if self._mask is not None:
+        if self._mask_np is not None:
             crash = self._collisions(x, y, th)
             step_cost.add_(crash.to(step_cost.dtype).mul_(self.cost.collision_cost))
         cost = step_cost.sum(dim=1).mul_(self.dt)
@@ -168,6 +171,8 @@ class NavigationProblem:
         b = torch.sin(th).mul_(r_cells)
         gx = (x - self._origin[0]).div_(res).add_(1.0)  # +1: the padded border
         gy = (y - self._origin[1]).div_(res).add_(1.0)
+        if self._mask is None:
+            self._mask = torch.as_tensor(self._mask_np > 0, device=self.device)
         crash = torch.zeros(x.shape, dtype=torch.bool, device=x.device)
         for ox, oy, sx, sy in ((a, b, 1, 1), (a, b, -1, -1), (b, a, -1, 1), (b, a, 1, -1)):
             col = torch.add(gx, ox, alpha=sx).clamp_(0.0, w + 1.0).long()
