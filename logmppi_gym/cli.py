@@ -37,8 +37,15 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from logmppi_gym.evaluation import bench
 
+    schemes = args.schemes.split(",")
+    if args.scaling:
+        bench.run_scaling(schemes, args.repeats, args.warmup, args.device)
+        return 0
     cases = args.cases.split(",") if args.cases else [*bench.CASES, *bench.ENV_CASES]
-    bench.run(cases, args.schemes.split(","), args.repeats, args.warmup, args.device, args.threads)
+    bench.run(
+        cases, schemes, args.repeats, args.warmup, args.device, args.threads,
+        peers=not args.no_peers,
+    )  # fmt: skip
     return 0
 
 
@@ -150,6 +157,14 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--warmup", type=int, default=5)
     bench.add_argument("--device", default="cpu")
     bench.add_argument("--threads", type=int, default=None)
+    bench.add_argument(
+        "--scaling",
+        action="store_true",
+        help="navigation over M in {256..16384} x N in {50, 100, 250} instead of the cases",
+    )
+    bench.add_argument(
+        "--no-peers", action="store_true", help="skip pytorch-mppi even when it is installed"
+    )
     bench.set_defaults(func=_cmd_bench)
 
     rep = sub.add_parser("reproduce", help="run one of the paper's experiments (resumable)")

@@ -160,18 +160,26 @@ class DynamicsProblem:
         return torch.as_tensor(x0, device=self.device, dtype=self.dtype)
 
     def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        """Costs of ``controls`` ``(M, N, m)`` from ``x0``; the states are rolled out again only
+        when asked for (the controller asks for a few, to plot)."""
+        num_samples, horizon, _ = controls.shape
+        cost = torch.zeros(num_samples, device=controls.device, dtype=controls.dtype)
+        x = x0.expand(num_samples, self.state_dim)
+        for k in range(horizon):
+            x = self.dynamics(x, controls[:, k])
+            cost += self.running_cost(x, controls[:, k])
+        cost *= self.dt
+        if self.terminal_cost is not None:
+            cost += self.terminal_cost(x)
+        return Rollouts(cost=cost, recompute=lambda: self.rollout(x0, controls))
+
+    def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
+        """States ``(M, N + 1, n)`` of ``controls`` ``(M, N, m)`` from ``x0``."""
         num_samples, horizon, _ = controls.shape
         states = torch.empty(
             (num_samples, horizon + 1, self.state_dim), device=controls.device, dtype=controls.dtype
         )
         states[:, 0] = x0
-        cost = torch.zeros(num_samples, device=controls.device, dtype=controls.dtype)
-        x = states[:, 0]
         for k in range(horizon):
-            x = self.dynamics(x, controls[:, k])
-            states[:, k + 1] = x
-            cost += self.running_cost(x, controls[:, k])
-        cost *= self.dt
-        if self.terminal_cost is not None:
-            cost += self.terminal_cost(x)
-        return Rollouts(states=states, cost=cost)
+            states[:, k + 1] = self.dynamics(states[:, k], controls[:, k])
+        return states

@@ -261,11 +261,17 @@ def sample_perturbations(
         for b in range(count):
             cost_out[first + b] = acc[b]
         if noise_free_sample and first == 0:
+            # du = 0; with clipping e = clamp(U) - U, as the reference path has it.
+            total = 0.0
             for row in range(rows):
                 j = row % dim
-                e_out[row, 0] = 0.0
-                v_out[row, 0] = min(max(nominal[row], low[j]), high[j])
-            cost_out[0] = 0.0
+                u = nominal[row]
+                v = min(max(u, low[j]), high[j])
+                d = v - u if clip else u - u
+                e_out[row, 0] = d
+                v_out[row, 0] = v
+                total += (r_quad[j] * d + r_diag[j] * u) * d
+            cost_out[0] = total
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)

@@ -32,38 +32,84 @@ def paper_costmap(seed: int = 0, size: int = 240, resolution: float = 0.05) -> C
     return Costmap(inflate(lethal, resolution, 0.22, 0.5, 10.0), origin, resolution)
 
 
-def _nav_case(
-    scheme: str, samples: int, horizon: int, device: str
-) -> tuple[Callable[[], Any], str]:
-    problem = NavigationProblem(v_des=1.5)
-    costmap = paper_costmap()
-    cfg = {**preset("navigation", scheme), "num_samples": samples, "horizon": horizon}
-    cfg["sg_window"] = min(cfg["sg_window"], horizon - (1 - horizon % 2))
-    controller = MPPIController(problem, MPPIConfig(**cfg, device=device), seed=0)
-    obs = {
+def _nav_obs(costmap: Costmap) -> dict[str, np.ndarray]:
+    return {
         "pose": np.zeros(3),
         "goal": np.array([50.0, 50.0, 0.0]),
         "costmap": costmap.data[None],
         "costmap_origin": costmap.origin,
         "costmap_resolution": np.array([costmap.resolution]),
     }
-    return (lambda: controller.command(obs)), "nav"
 
 
-def _cartpole_case(
-    scheme: str, samples: int, horizon: int, device: str
-) -> tuple[Callable[[], Any], str]:
-    cfg = {**preset("cartpole-swingup", scheme), "num_samples": samples, "horizon": horizon}
+def _config(task: str, scheme: str, samples: int, horizon: int, device: str) -> MPPIConfig:
+    cfg = {**preset(task, scheme), "num_samples": samples, "horizon": horizon}
     cfg["sg_window"] = min(cfg["sg_window"], horizon - (1 - horizon % 2))
-    controller = MPPIController(CartPoleProblem(), MPPIConfig(**cfg, device=device), seed=0)
-    obs = np.zeros(4, dtype=np.float32)
-    return (lambda: controller.command(obs)), "cartpole"
+    return MPPIConfig(**cfg, device=device)
 
 
-CASES: dict[str, tuple[Callable, int, int]] = {
-    "nav-paper": (_nav_case, 2500, 250),
-    "cartpole-paper": (_cartpole_case, 1000, 100),
+class Case:
+    """One benchmark problem: the task, its observation, and the controllers to time on it.
+
+    ``path="fast"`` is the built-in task (fused kernels on the CPU); ``"generic"`` is the same
+    task given only as torch step functions (:func:`~logmppi_gym.evaluation.peers.
+    generic_problem`), which is what pytorch-mppi gets too.
+    """
+
+    def __init__(self, task: str, samples: int, horizon: int, path: str = "fast") -> None:
+        self.task, self.samples, self.horizon, self.path = task, samples, horizon, path
+        if task == "navigation":
+            self.problem: Any = NavigationProblem(v_des=1.5)
+            self.obs: Any = _nav_obs(paper_costmap())
+        else:
+            self.problem = CartPoleProblem()
+            self.obs = np.zeros(4, dtype=np.float32)
+        self.problem.update(self.obs)  # the generic functions read the costmap and goal
+        self.state = self.problem.update(self.obs).float()
+
+    def controller(self, scheme: str, device: str) -> MPPIController:
+        from logmppi_gym.evaluation.peers import generic_problem
+
+        problem = self.problem if self.path == "fast" else generic_problem(self.problem)
+        cfg = _config(self.task, scheme, self.samples, self.horizon, device)
+        return MPPIController(problem, cfg, seed=0)
+
+    def pytorch_mppi(self) -> Callable[[], Any] | None:
+        """pytorch-mppi's MPPI on this problem, or ``None`` without the ``bench`` extra."""
+        from logmppi_gym.agents.sampling import GaussianSampler
+        from logmppi_gym.evaluation.peers import pytorch_mppi_controller
+
+        cfg = _config(self.task, "mppi", self.samples, self.horizon, "cpu")
+        covariance = GaussianSampler(cfg.noise_sigma, self.problem.control_dim).covariance
+        try:
+            peer = pytorch_mppi_controller(
+                self.problem, covariance, self.samples, self.horizon, cfg.lambda_
+            )
+        except ImportError:
+            return None
+        return lambda: peer.command(self.state)
+
+
+def _buffers_mb(controller: MPPIController) -> float:
+    """Memory the controller keeps between iterations [MB]: its tensors and the problem's map."""
+    total = sum(
+        t.numel() * t.element_size()
+        for t in vars(controller).values()
+        if isinstance(t, torch.Tensor)
+    )
+    mask = getattr(controller.problem, "_mask_np", None)
+    return round((total + (mask.nbytes if mask is not None else 0)) / 2**20, 2)
+
+
+# name -> (task, M, N, path)
+CASES: dict[str, tuple[str, int, int, str]] = {
+    "nav-paper": ("navigation", 2500, 250, "fast"),
+    "cartpole-paper": ("cartpole-swingup", 1000, 100, "fast"),
+    "nav-paper-generic": ("navigation", 2500, 250, "generic"),
+    "cartpole-paper-generic": ("cartpole-swingup", 1000, 100, "generic"),
 }
+SCALING_SAMPLES = (256, 1024, 2500, 8192, 16384)
+SCALING_HORIZONS = (50, 100, 250)
 
 
 def _env_step_case(env_id: str, action: np.ndarray, **kwargs: Any) -> Callable[[], Any]:
@@ -121,17 +167,74 @@ ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
 
 def time_call(fn: Callable[[], Any], repeats: int, warmup: int, device: str) -> list[float]:
     """Wall times [ms] of ``repeats`` calls after ``warmup`` calls."""
+    return time_calls([fn], repeats, warmup, device)[0]
+
+
+def time_calls(
+    fns: list[Callable[[], Any]], repeats: int, warmup: int, device: str
+) -> list[list[float]]:
+    """Wall times [ms] of each of ``fns``, called in turn ``repeats`` times after ``warmup``
+    rounds: alternating, so that a noisy machine slows all of them alike."""
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
     for _ in range(warmup):
-        fn()
+        for fn in fns:
+            fn()
     sync()
-    times = []
+    times: list[list[float]] = [[] for _ in fns]
     for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        sync()
-        times.append((time.perf_counter() - start) * 1e3)
+        for fn, out in zip(fns, times, strict=True):
+            start = time.perf_counter()
+            fn()
+            sync()
+            out.append((time.perf_counter() - start) * 1e3)
     return times
+
+
+def _stats(times: list[float]) -> dict[str, float]:
+    return {
+        "ms_median": round(statistics.median(times), 3),
+        "ms_p95": round(float(np.percentile(times, 95)), 3),
+    }
+
+
+def controller_record(
+    name: str,
+    case: Case,
+    scheme: str,
+    repeats: int,
+    warmup: int,
+    device: str,
+    peers: bool = True,
+) -> dict[str, Any]:
+    """Time one controller on ``case``; with ``peers`` and pytorch-mppi installed, time
+    pytorch-mppi's MPPI alternately in the same run and add its median and the ratio."""
+    controller = case.controller(scheme, device)
+    fns = [lambda: controller.command(case.obs)]
+    peer = case.pytorch_mppi() if peers and device == "cpu" else None
+    if peer is not None:
+        fns.append(peer)
+    times = time_calls(fns, repeats, warmup, device)
+    record = {
+        "case": name,
+        "path": case.path,
+        "scheme": scheme,
+        "M": case.samples,
+        "N": case.horizon,
+        "device": device,
+        "threads": torch.get_num_threads(),
+        "repeats": repeats,
+        **_stats(times[0]),
+        "buffers_mb": _buffers_mb(controller),
+        "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+    }
+    if peer is not None:
+        peer_stats = _stats(times[1])
+        record["pytorch_mppi_ms_median"] = peer_stats["ms_median"]
+        record["pytorch_mppi_ms_p95"] = peer_stats["ms_p95"]
+        record["speedup_vs_pytorch_mppi"] = round(
+            peer_stats["ms_median"] / record["ms_median"], 2
+        )
+    return record
 
 
 def run(
@@ -142,44 +245,58 @@ def run(
     device: str = "cpu",
     threads: int | None = None,
     out: Any = sys.stdout,
+    peers: bool = True,
 ) -> list[dict[str, Any]]:
-    """Time each case and scheme; print and return one record per pair."""
+    """Time each case and scheme; print and return one record per pair. pytorch-mppi (MPPI
+    only) runs beside each MPPI case when installed and ``peers``."""
     if threads is not None:
         torch.set_num_threads(threads)
+        try:
+            import numba
+
+            numba.set_num_threads(threads)
+        except ImportError:  # pragma: no cover - numba is a dependency
+            pass
     records = []
-    for case in cases:
-        if case in ENV_CASES:
-            times = time_call(ENV_CASES[case](), repeats, warmup, "cpu")
-            record = {
-                "case": case,
-                "repeats": repeats,
-                "ms_median": round(statistics.median(times), 3),
-                "ms_p95": round(float(np.percentile(times, 95)), 3),
-            }
-            if case.startswith("env-"):
+    for name in cases:
+        if name in ENV_CASES:
+            times = time_call(ENV_CASES[name](), repeats, warmup, "cpu")
+            record: dict[str, Any] = {"case": name, "repeats": repeats, **_stats(times)}
+            if name.startswith("env-"):
                 record["steps_per_s"] = round(1000 / (record["ms_median"] / 1e3))
             print(json.dumps(record), file=out, flush=True)
             records.append(record)
             continue
-        if case not in CASES:
+        if name not in CASES:
             allowed = sorted(CASES) + sorted(ENV_CASES)
-            raise ValueError(f"case must be one of {allowed}, got {case!r}")
-        build, samples, horizon = CASES[case]
+            raise ValueError(f"case must be one of {allowed}, got {name!r}")
+        task, samples, horizon, path = CASES[name]
+        case = Case(task, samples, horizon, path)
         for scheme in schemes:
-            fn, _ = build(scheme, samples, horizon, device)
-            times = time_call(fn, repeats, warmup, device)
-            record = {
-                "case": case,
-                "scheme": scheme,
-                "M": samples,
-                "N": horizon,
-                "device": device,
-                "threads": torch.get_num_threads(),
-                "repeats": repeats,
-                "ms_median": round(statistics.median(times), 3),
-                "ms_p95": round(float(np.percentile(times, 95)), 3),
-                "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
-            }
+            record = controller_record(
+                name, case, scheme, repeats, warmup, device, peers and scheme == "mppi"
+            )
             print(json.dumps(record), file=out, flush=True)
             records.append(record)
+    return records
+
+
+def run_scaling(
+    schemes: Iterable[str] = ("mppi", "log-mppi"),
+    repeats: int = 20,
+    warmup: int = 3,
+    device: str = "cpu",
+    out: Any = sys.stdout,
+) -> list[dict[str, Any]]:
+    """The navigation fast path over ``SCALING_SAMPLES x SCALING_HORIZONS``, one line each."""
+    records = []
+    for horizon in SCALING_HORIZONS:
+        for samples in SCALING_SAMPLES:
+            case = Case("navigation", samples, horizon)
+            for scheme in schemes:
+                record = controller_record(
+                    "nav-scaling", case, scheme, repeats, warmup, device, peers=False
+                )
+                print(json.dumps(record), file=out, flush=True)
+                records.append(record)
     return records
