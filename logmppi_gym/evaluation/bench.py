@@ -231,9 +231,7 @@ def controller_record(
         peer_stats = _stats(times[1])
         record["pytorch_mppi_ms_median"] = peer_stats["ms_median"]
         record["pytorch_mppi_ms_p95"] = peer_stats["ms_p95"]
-        record["speedup_vs_pytorch_mppi"] = round(
-            peer_stats["ms_median"] / record["ms_median"], 2
-        )
+        record["speedup_vs_pytorch_mppi"] = round(peer_stats["ms_median"] / record["ms_median"], 2)
     return record
 
 

@@ -6,8 +6,10 @@ the world) and the agent (``agent.reset(seed=...)``), so every scheme meets the 
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
+import subprocess
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -40,6 +42,23 @@ class EpisodeSpec:
 def episode_outcome(info: dict[str, Any]) -> str:
     """``"success"``, ``"collision"`` or ``"timeout"`` from a navigation env's last ``info``."""
     return "success" if info["is_success"] else "collision" if info["collision"] else "timeout"
+
+
+@functools.cache
+def code_version() -> str:
+    """The package version and, in a git checkout, the commit (``+dirty`` with local changes),
+    so that every record says which code made it."""
+    from logmppi_gym import __version__
+
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(root), "describe", "--always", "--dirty"],
+            capture_output=True, text=True, timeout=10, check=True,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return __version__
+    return f"{__version__}+{commit}"
 
 
 def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
@@ -80,6 +99,7 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
         "controller_ms_median": float(np.median(iter_ms)),
         "controller_ms_p95": float(np.percentile(iter_ms, 95)),
         "wall_s": time.perf_counter() - start,
+        "code": code_version(),
         "path": xy[::10],
     }
 
