@@ -71,7 +71,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.experiment == "table1":
         from logmppi_gym.envs.navigation.scenarios import TABLE1_PAPER
         from logmppi_gym.evaluation import table1
-        from logmppi_gym.evaluation.report import navigation_table
+        from logmppi_gym.evaluation.report import (
+            navigation_paths_figure,
+            navigation_success_figure,
+            navigation_table,
+        )
 
         out = Path(args.out or "docs/results/table1")
         scenarios = ["scenario1"] if args.scenario1 else ["scenario2", "scenario3", "scenario4"]
@@ -89,8 +93,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             "The paper's (Table I):\n\n| scenario | tasks | MPPI | log-MPPI |\n|---|---|---|---|\n"
             f"{paper}\n"
         )
+        made = [out / "table.md", out / "episodes.jsonl", out / "success_rates.png"]
+        navigation_success_figure(records, TABLE1_PAPER, made[-1])
+        for name in ("scenario2", "scenario3"):
+            if name in scenarios:
+                made.append(out / f"paths_{name}.png")
+                navigation_paths_figure(records, made[-1], name, seeds=(0, 1, 2))
         print(table)
-        print(f"wrote {out / 'table.md'}, {out / 'episodes.jsonl'}")
+        print("wrote " + ", ".join(str(p) for p in made))
         return 0
     raise AssertionError(args.experiment)
 

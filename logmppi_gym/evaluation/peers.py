@@ -38,9 +38,7 @@ def navigation_functions(problem: NavigationProblem) -> StepFunctions:
         gx, gy = float(problem.goal[0]), float(problem.goal[1])
         dth = torch.remainder(th - problem.heading_target + math.pi, 2 * math.pi) - math.pi
         cost = problem.q_xy * ((x - gx) ** 2 + (y - gy) ** 2) + problem.q_theta * dth**2
-        # The heading that matters for the footprint is the one after the step, as in the
-        # kernel: the collision check takes the (M,) pose.
-        crash = problem._collisions(x, y, th)
+        crash = problem.collisions(x, y, th)  # the footprint at the pose after the step
         return cost + problem.cost.collision_cost * crash.to(cost.dtype)
 
     return dynamics, running_cost

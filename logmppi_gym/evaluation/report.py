@@ -168,3 +168,55 @@ def navigation_paths_figure(
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate, as fractions."""
+    if trials == 0:
+        return 0.0, 1.0
+    p = successes / trials
+    centre = (p + z * z / (2 * trials)) / (1 + z * z / trials)
+    half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (1 + z * z / trials)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def navigation_success_figure(
+    records: Sequence[dict[str, Any]],
+    paper: dict[str, dict[str, Any]],
+    path: str | Path,
+) -> None:
+    """Success rate per group (scenario) and agent with 95 % Wilson intervals, beside the
+    paper's rates (hatched) where ``paper[group]["success_percent"][agent]`` gives one."""
+    groups = group(records, "group")
+    agents = sorted({r["agent"] for r in records})
+    fig = Figure(figsize=(1.8 + 1.9 * len(groups), 4.0), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    width = 0.8 / (2 * len(agents))
+    for g, (name, rs) in enumerate(groups.items()):
+        by_agent = group(rs, "agent")
+        for a, agent in enumerate(agents):
+            runs = by_agent.get(agent, [])
+            succ, n = sum(r["is_success"] for r in runs), len(runs)
+            x = g - 0.4 + width * (2 * a + 0.5)
+            color = AGENT_COLORS.get(agent)
+            if n:
+                lo, hi = wilson_interval(succ, n)
+                rate = succ / n
+                ax.bar(x, 100 * rate, width, color=color,
+                       label=f"{agent} (ours)" if g == 0 else None)  # fmt: skip
+                ax.errorbar(x, 100 * rate, yerr=[[100 * (rate - lo)], [100 * (hi - rate)]],
+                            color="k", capsize=3, lw=1)  # fmt: skip
+                ax.text(x, 2, f"{succ}/{n}", ha="center", fontsize=7, rotation=90, color="w")
+            reported = paper.get(name, {}).get("success_percent", {}).get(agent)
+            if reported is not None:
+                ax.bar(x + width, reported, width, color="none", edgecolor=color, hatch="//",
+                       label=f"{agent} (paper)" if g == 0 else None)  # fmt: skip
+    ax.set_xticks(range(len(groups)), list(groups), fontsize=9)
+    ax.set_ylabel("success rate [%]")
+    ax.set_ylim(0, 105)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=4)
+    ax.set_title("Table I: success rate, 95 % Wilson intervals (ours)", fontsize=10)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)

@@ -156,13 +156,14 @@ class NavigationProblem:
         step_cost = (x - gx).square_().add_((y - gy).square_()).mul_(self.q_xy)
         step_cost.add_(dth.square_().mul_(self.q_theta))
         if self._mask_np is not None:
-            crash = self._collisions(x, y, th)
+            crash = self.collisions(x, y, th)
             step_cost.add_(crash.to(step_cost.dtype).mul_(self.cost.collision_cost))
         cost = step_cost.sum(dim=1).mul_(self.dt)
         return Rollouts(cost=cost, components=(xs, ys, ths))
 
-    def _collisions(self, x: torch.Tensor, y: torch.Tensor, th: torch.Tensor) -> torch.Tensor:
-        """``(M, N)`` bool: any footprint point on an occupied cell."""
+    def collisions(self, x: torch.Tensor, y: torch.Tensor, th: torch.Tensor) -> torch.Tensor:
+        """Bool, the shape of ``x``: any footprint point of the pose ``(x, y, th)`` [m, m, rad] on
+        an occupied cell of the current costmap (points off the map are free)."""
         h, w = self._map_shape
         res = self._resolution
         r_cells = self.robot.footprint_radius / res

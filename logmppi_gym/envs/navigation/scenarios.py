@@ -12,13 +12,18 @@ TABLE1: dict[str, dict[str, Any]] = {
     "scenario4": {"obstacle_spacing": 3.0, "v_des": 2.0},
 }
 
-# The paper's success rates, (MPPI, log-MPPI), and tasks: for tables that show both.
+# The paper's Table I, per agent as text and its success rates as numbers [%], for the tables
+# and figures that show both.
 TABLE1_PAPER: dict[str, dict[str, Any]] = {
-    "scenario1": {"tasks": 100, "mppi": "48 %", "log-mppi": "61 %"},
+    "scenario1": {"tasks": 100, "mppi": "48 %", "log-mppi": "61 %",
+                  "success_percent": {"mppi": 48, "log-mppi": 61}},
     "scenario2": {"tasks": 50, "mppi": "84 % (l_av 76.52, N_lmin 9/40, v_av 1.27 ± 0.18)",
-                  "log-mppi": "96 % (75.19, 31/40, 1.34 ± 0.12)"},
+                  "log-mppi": "96 % (75.19, 31/40, 1.34 ± 0.12)",
+                  "success_percent": {"mppi": 84, "log-mppi": 96}},
     "scenario3": {"tasks": 50, "mppi": "92 % (76.19, 13/46, 1.32 ± 0.14)",
-                  "log-mppi": "100 % (75.29, 33/46, 1.33 ± 0.11)"},
+                  "log-mppi": "100 % (75.29, 33/46, 1.33 ± 0.11)",
+                  "success_percent": {"mppi": 92, "log-mppi": 100}},
     "scenario4": {"tasks": 50, "mppi": "100 % (72.17, 21/50, 1.82 ± 0.039)",
-                  "log-mppi": "100 % (72.09, 29/50, 1.84 ± 0.037)"},
+                  "log-mppi": "100 % (72.09, 29/50, 1.84 ± 0.037)",
+                  "success_percent": {"mppi": 100, "log-mppi": 100}},
 }  # fmt: skip

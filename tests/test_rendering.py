@@ -1,0 +1,87 @@
+"""Rendering the same way for every env id: video through Gymnasium's RecordVideo, 'human' mode
+on a display (a virtual one, Xvfb, where installed) and a clear error without one."""
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import gymnasium as gym
+import pytest
+
+import logmppi_gym  # noqa: F401
+from logmppi_gym.envs import ENV_IDS
+
+SMALL = {
+    "logmppi_gym/CartPoleSwingUp-v0": {},
+    "logmppi_gym/ClutteredNav-v0": {"world_size": 10.0, "obstacle_spacing": 3.0},
+}
+
+
+def test_every_env_id_has_small_settings_here():
+    assert set(SMALL) == set(ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", sorted(ENV_IDS))
+def test_record_video_writes_a_video(env_id, tmp_path):
+    pytest.importorskip("moviepy")
+    env = gym.make(env_id, render_mode="rgb_array", **SMALL[env_id])
+    env = gym.wrappers.RecordVideo(
+        env, str(tmp_path), episode_trigger=lambda episode: True, video_length=15
+    )
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step(env.action_space.sample())
+    env.close()
+    videos = list(tmp_path.glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+@pytest.mark.parametrize("env_id", sorted(ENV_IDS))
+def test_human_mode_without_a_display_fails_clearly(env_id, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match="needs a display"):
+        gym.make(env_id, render_mode="human", **SMALL[env_id])
+
+
+HUMAN_SCRIPT = """
+import gymnasium as gym, matplotlib.pyplot as plt
+import logmppi_gym
+env = gym.make({env_id!r}, render_mode="human", **{kwargs!r})
+env.reset(seed=0)
+for _ in range(3):
+    env.step(env.action_space.sample())
+    assert env.render() is None
+assert plt.get_fignums(), "no window was opened"
+env.close()
+print("shown")
+"""
+
+
+@pytest.fixture(scope="module")
+def virtual_display():
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb is not installed (Debian: apt-get install xvfb)")
+    display = f":{90 + os.getpid() % 9}"
+    server = subprocess.Popen(
+        ["Xvfb", display, "-screen", "0", "800x600x24"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    time.sleep(1.0)
+    yield display
+    server.terminate()
+    server.wait(timeout=10)
+
+
+@pytest.mark.parametrize("env_id", sorted(ENV_IDS))
+def test_human_mode_opens_a_window_on_a_display(env_id, virtual_display):
+    env = {**os.environ, "DISPLAY": virtual_display, "MPLBACKEND": "TkAgg"}
+    script = HUMAN_SCRIPT.format(env_id=env_id, kwargs=SMALL[env_id])
+    result = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "shown" in result.stdout
