@@ -183,3 +183,13 @@ class DynamicsProblem:
         for k in range(horizon):
             states[:, k + 1] = self.dynamics(states[:, k], controls[:, k])
         return states
+
+
+def sample_block_size(num_samples: int) -> int:
+    """Samples per parallel task of the CPU kernels (controller and problems alike): about
+    four tasks per numba thread, a multiple of 16, from 16 to 256 (so that a block's scratch
+    stays in L1). Results never depend on it."""
+    import numba
+
+    per_task = -(-num_samples // (4 * numba.get_num_threads()))
+    return int(min(256, max(16, -(-per_task // 16) * 16)))

@@ -12,8 +12,7 @@ of threads or on the blocking. Gaussian noise takes one pair for the rows ``2q``
 of a sample (rows are the flattened ``(N, m)``); NLN takes one pair per element: the cosine half
 is the normal factor, the sine half the exponent of the log-normal factor. The log, sine,
 cosine and exp are float32 polynomials (errors below 4e-7), and the uniforms have 24 and 22
-bits, so the normals are cut off at 5.9 standard deviations (probability 4e-9), as with
-float32 ``torch.randn``.
+bits, so the normals are cut off at 5.9 standard deviations (probability 4e-9).
 
 Why a numba kernel: numba's default error model checks every division for zero, which keeps
 LLVM from vectorising the loop; ``error_model="numpy"`` lifts that, and then this generator
@@ -36,18 +35,8 @@ _ONE_BITS = np.uint32(0x3F800000)
 _MASK64 = (1 << 64) - 1
 _LN2 = math.log(2.0)
 _LOG2E = 1.0 / _LN2
-# Samples per block at most: a block's scratch stays in L1, and long rows amortise the loops.
-MAX_BLOCK = 256
-
 _jit = numba.njit(fastmath=True, error_model="numpy", cache=True)
 _f32 = np.float32
-
-
-def block_size(num_samples: int, threads: int) -> int:
-    """Samples per parallel task: about four tasks per thread, a multiple of 16, at most
-    :data:`MAX_BLOCK`."""
-    per_task = -(-num_samples // (4 * max(threads, 1)))
-    return int(min(MAX_BLOCK, max(16, -(-per_task // 16) * 16)))
 
 
 @_jit
@@ -218,8 +207,9 @@ def sample_perturbations(
             ``e_out``.
         r_quad: ``(m,)`` ``R_j (1 - 1/nu) / 2``.
         clip: ``e = clamp(U + du) - U`` instead of ``e = du``.
-        noise_free_sample: sample 0 gets ``e = 0``.
-        block: samples per parallel task (:func:`block_size`); the draws do not depend on it.
+        noise_free_sample: sample 0 gets ``e = 0`` (``clamp(U) - U`` when clipping).
+        block: samples per parallel task (:func:`logmppi_gym.planning.sample_block_size`);
+            the draws do not depend on it.
         e_out, v_out: ``(N * m, M)`` the perturbations the update averages and the controls.
         cost_out: ``(M,)`` ``sum_k sum_j (r_quad_j e^2 + R_j U e)`` (no ``dt``, no constant
             term).

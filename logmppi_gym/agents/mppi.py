@@ -32,7 +32,7 @@ from logmppi_gym.agents.sampling import (
     as_channel_vector,
 )
 from logmppi_gym.agents.smoothing import SavitzkyGolay, check_savgol
-from logmppi_gym.planning import PlanningProblem
+from logmppi_gym.planning import PlanningProblem, sample_block_size
 
 SAMPLERS = ("gaussian", "nln")
 _DTYPES = {"float32": torch.float32, "float64": torch.float64}
@@ -369,13 +369,13 @@ class MPPIController:
         if self._fused is None:
             du = self.sampler.sample(self._noise, self.noise)
             return (du, *self._perturb_reference(du))
-        from logmppi_gym.agents.kernels import block_size, sample_perturbations
+        from logmppi_gym.agents.kernels import sample_perturbations
 
         cost = torch.empty(cfg.num_samples, dtype=self.dtype)
         sample_perturbations(
             self.noise.key, self.U.view(-1).numpy(), *self._kernel_constants,
             cfg.clip_perturbation, cfg.noise_free_sample,
-            block_size(cfg.num_samples, torch.get_num_threads()),
+            sample_block_size(cfg.num_samples),
             self._noise.numpy(), self._controls.numpy(), cost.numpy(),
         )  # fmt: skip
         constant = 0.5 * float((self.U * self.U * self._R_d).sum())

@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from logmppi_gym.planning import sample_block_size
+
 ArrayLike = float | Sequence[float] | np.ndarray
 
 
@@ -102,13 +104,13 @@ class CounterNoise:
         self.key = iteration_key(self.base, self.iteration)
 
     def _draw(self, out: torch.Tensor, nln: bool, mu_ln: Any, std_ln: Any) -> torch.Tensor:
-        from logmppi_gym.agents.kernels import block_size, standard_noise
+        from logmppi_gym.agents.kernels import standard_noise
 
         samples, horizon, dim = out.shape
         block = np.empty((horizon * dim, samples), dtype=np.float32)
         mu = np.asarray(mu_ln, dtype=np.float32).reshape(-1)
         sl = np.asarray(std_ln, dtype=np.float32).reshape(-1)
-        standard_noise(self.key, nln, mu, sl, block_size(samples, torch.get_num_threads()), block)
+        standard_noise(self.key, nln, mu, sl, sample_block_size(samples), block)
         view = torch.from_numpy(block).view(horizon, dim, samples).permute(2, 0, 1)
         return out.copy_(view)
 

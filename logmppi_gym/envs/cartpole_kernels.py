@@ -83,6 +83,8 @@ PolynomialMath.sin = _sin
 PolynomialMath.cos = _cos
 
 
+# numba's cache of this module is keyed on this file alone: after editing the model or the cost,
+# remove this module's cache files (__pycache__/cartpole_kernels.*.nbi, .nbc) in a checkout.
 _, _step = build(PolynomialMath, _inline)
 _q = build_swing_up_cost(PolynomialMath, _inline)
 

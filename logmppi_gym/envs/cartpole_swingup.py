@@ -15,7 +15,7 @@ from matplotlib.patches import Rectangle
 from logmppi_gym.envs.rendering import Canvas, check_render_mode, present
 from logmppi_gym.models import cartpole
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
-from logmppi_gym.planning import Rollouts
+from logmppi_gym.planning import Rollouts, sample_block_size
 
 
 def build_swing_up_cost(xp: Any, decorate: Any = lambda f: f) -> Any:
@@ -248,7 +248,7 @@ class CartPoleProblem:
             cost = torch.empty(samples, dtype=controls.dtype)
             # Samples last, (N, M); a view when the controller's storage is samples last.
             forces = controls.permute(1, 2, 0).reshape(horizon, samples).numpy()
-            block = min(256, max(16, -(-samples // (4 * torch.get_num_threads()))))
+            block = sample_block_size(samples)
             swing_up_cost(
                 tuple(x0.double().tolist()), forces, self.params.constants, self.cost.weights,
                 block, cost.numpy(),

@@ -107,6 +107,7 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
 def _init_worker(threads: int) -> None:
     import torch
 
+    code_version()  # as the code is when the worker starts, which is the code it runs
     torch.set_num_threads(threads)
     try:
         import numba

@@ -23,7 +23,7 @@ import torch
 from logmppi_gym.envs.navigation.costmap import NO_INFORMATION, Costmap
 from logmppi_gym.models import unicycle
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
-from logmppi_gym.planning import Rollouts
+from logmppi_gym.planning import Rollouts, sample_block_size
 
 
 @dataclass(frozen=True)
@@ -142,7 +142,7 @@ class NavigationProblem:
         mask = self._mask_np if self._mask_np.dtype == dtype else self._mask_np.astype(dtype)
         cost = torch.empty(samples, dtype=controls.dtype)
         h, w = self._map_shape
-        block = min(256, max(16, -(-samples // (4 * torch.get_num_threads()))))
+        block = sample_block_size(samples)
         pose = x0.double().cpu().numpy().astype(dtype)
         navigation_cost(pose, rows, params, mask, h, w, block, cost.numpy())
         return Rollouts(cost=cost, recompute=lambda: unicycle.rollout(x0, controls, self.dt))
