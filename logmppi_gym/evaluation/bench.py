@@ -171,22 +171,27 @@ def time_call(fn: Callable[[], Any], repeats: int, warmup: int, device: str) -> 
 
 
 def time_calls(
-    fns: list[Callable[[], Any]], repeats: int, warmup: int, device: str
+    fns: list[Callable[[], Any]], repeats: int, warmup: int, device: str, chunk: int = 5
 ) -> list[list[float]]:
-    """Wall times [ms] of each of ``fns``, called in turn ``repeats`` times after ``warmup``
-    rounds: alternating, so that a noisy machine slows all of them alike."""
+    """Wall times [ms] of each of ``fns``, ``repeats`` calls each after ``warmup`` calls each.
+
+    The functions take turns in runs of ``chunk`` calls, so that a noisy machine slows all of
+    them alike while each still runs with its own data in cache (calling them strictly in turn
+    made a 5 ms controller measure 40 % slower next to a 100 ms one).
+    """
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
-    for _ in range(warmup):
-        for fn in fns:
+    for fn in fns:
+        for _ in range(warmup):
             fn()
     sync()
     times: list[list[float]] = [[] for _ in fns]
-    for _ in range(repeats):
+    while len(times[0]) < repeats:
         for fn, out in zip(fns, times, strict=True):
-            start = time.perf_counter()
-            fn()
-            sync()
-            out.append((time.perf_counter() - start) * 1e3)
+            for _ in range(min(chunk, repeats - len(out))):
+                start = time.perf_counter()
+                fn()
+                sync()
+                out.append((time.perf_counter() - start) * 1e3)
     return times
 
 
