@@ -134,7 +134,7 @@ def test_numba_weights_match_the_torch_weights(costs, lam):
     ess, best = importance_weights_into(c, lam, out)
     ref = importance_weights(torch.from_numpy(c), lam).numpy()
     np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-300)
-    assert best == int(np.argmax(ref))
+    assert ref[best] == ref.max()  # the best sample (one of them, on ties)
     assert ess == pytest.approx(1.0 / np.sum(ref**2), rel=1e-12)
 
 

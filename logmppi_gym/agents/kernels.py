@@ -158,6 +158,36 @@ def _exp_inplace(values, count, bits):
 
 
 @_jit
+def _scratch(block):
+    """Per-task buffers of :func:`_standard_rows`: ``(z_cos, z_sin, bits, low_bits, expo)``."""
+    return (
+        np.empty(block, np.float32),
+        np.empty(block, np.float32),
+        np.empty(block, np.uint32),
+        np.empty(block, np.uint32),
+        np.empty(block, np.float32),
+    )
+
+
+@_jit
+def _standard_rows(key, q, num_samples, first, count, nln, mu_ln, std_ln, scratch):
+    """Unscaled noise of samples ``first .. first + count`` into ``scratch[0]`` (and
+    ``scratch[1]``): NLN, row ``q``: ``z_n exp(mu_ln + std_ln z_ln)``; Gaussian, rows ``2q`` and
+    ``2q + 1``: the two halves of the Box-Muller pairs."""
+    z_cos, z_sin, bits, low_bits, expo = scratch
+    pair = np.uint64(q) * np.uint64(num_samples) + np.uint64(first)
+    _gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
+    if nln:
+        j = q % mu_ln.shape[0]
+        mu, sl = _f32(mu_ln[j]), _f32(std_ln[j])
+        for b in range(count):
+            z_sin[b] = mu + sl * z_sin[b]
+        _exp_inplace(z_sin, count, bits)
+        for b in range(count):
+            z_cos[b] *= z_sin[b]
+
+
+@_jit
 def _perturb_row(z, row, first, count, nominal, std, low, high, r_diag, r_quad, clip, e_out,
                  v_out, acc):  # fmt: skip
     """Row ``row`` of the flattened ``(N, m)`` for samples ``first .. first + count``:
@@ -216,38 +246,21 @@ def sample_perturbations(
     """
     rows, num_samples = e_out.shape
     dim = std.shape[0]
+    step = 1 if nln else 2
     num_blocks = (num_samples + block - 1) // block
     for index in numba.prange(num_blocks):
         first = index * block
         count = min(block, num_samples - first)
-        z_cos = np.empty(block, np.float32)
-        z_sin = np.empty(block, np.float32)
-        bits = np.empty(block, np.uint32)
-        low_bits = np.empty(block, np.uint32)
-        expo = np.empty(block, np.float32)
+        scratch = _scratch(block)
         acc = np.zeros(block, e_out.dtype)
-        if nln:
-            for row in range(rows):
-                pair = np.uint64(row) * np.uint64(num_samples) + np.uint64(first)
-                _gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
-                j = row % dim
-                mu, sl = _f32(mu_ln[j]), _f32(std_ln[j])
-                for b in range(count):
-                    z_sin[b] = mu + sl * z_sin[b]
-                _exp_inplace(z_sin, count, bits)
-                for b in range(count):
-                    z_cos[b] *= z_sin[b]
-                _perturb_row(z_cos, row, first, count, nominal, std, low, high, r_diag, r_quad,
-                             clip, e_out, v_out, acc)  # fmt: skip
-        else:
-            for q in range((rows + 1) // 2):
-                pair = np.uint64(q) * np.uint64(num_samples) + np.uint64(first)
-                _gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
-                _perturb_row(z_cos, 2 * q, first, count, nominal, std, low, high, r_diag, r_quad,
-                             clip, e_out, v_out, acc)  # fmt: skip
-                if 2 * q + 1 < rows:
-                    _perturb_row(z_sin, 2 * q + 1, first, count, nominal, std, low, high,
-                                 r_diag, r_quad, clip, e_out, v_out, acc)  # fmt: skip
+        for q in range((rows + step - 1) // step):
+            _standard_rows(key, q, num_samples, first, count, nln, mu_ln, std_ln, scratch)
+            row = q if nln else 2 * q
+            _perturb_row(scratch[0], row, first, count, nominal, std, low, high, r_diag, r_quad,
+                         clip, e_out, v_out, acc)  # fmt: skip
+            if not nln and row + 1 < rows:
+                _perturb_row(scratch[1], row + 1, first, count, nominal, std, low, high, r_diag,
+                             r_quad, clip, e_out, v_out, acc)  # fmt: skip
         for b in range(count):
             cost_out[first + b] = acc[b]
         if noise_free_sample and first == 0:
@@ -264,40 +277,20 @@ def sample_perturbations(
             cost_out[0] = total
 
 
-@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndarray,
                    block: int, out: np.ndarray) -> None:  # fmt: skip
-    """The unscaled noise :func:`sample_perturbations` draws, into ``out`` ``(N * m, M)``:
-    standard normals (Gaussian) or ``z_n exp(mu_ln + std_ln z_ln)`` (NLN), for tests and for the
-    reference path to consume the very same draws."""
-    rows, num_samples = out.shape
-    dim = mu_ln.shape[0]
-    num_blocks = (num_samples + block - 1) // block
-    for index in numba.prange(num_blocks):
-        first = index * block
-        count = min(block, num_samples - first)
-        z_cos = np.empty(block, np.float32)
-        z_sin = np.empty(block, np.float32)
-        bits = np.empty(block, np.uint32)
-        low_bits = np.empty(block, np.uint32)
-        expo = np.empty(block, np.float32)
-        step = 1 if nln else 2
-        for q in range((rows + step - 1) // step):
-            pair = np.uint64(q) * np.uint64(num_samples) + np.uint64(first)
-            _gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
-            if nln:
-                mu, sl = _f32(mu_ln[q % dim]), _f32(std_ln[q % dim])
-                for b in range(count):
-                    z_sin[b] = mu + sl * z_sin[b]
-                _exp_inplace(z_sin, count, bits)
-                for b in range(count):
-                    out[q, first + b] = z_cos[b] * z_sin[b]
-            else:
-                for b in range(count):
-                    out[2 * q, first + b] = z_cos[b]
-                if 2 * q + 1 < rows:
-                    for b in range(count):
-                        out[2 * q + 1, first + b] = z_sin[b]
+    """The unscaled noise :func:`sample_perturbations` draws, into ``out`` ``(N * m, M)``
+    float32: standard normals (Gaussian) or ``z_n exp(mu_ln + std_ln z_ln)`` (NLN), for tests
+    and for the reference path to consume the very same draws. (It is that kernel with unit
+    scale, no bounds and no noise-free sample.)"""
+    dim = len(mu_ln)
+    big = np.full(dim, np.finfo(np.float32).max, np.float32)
+    zeros = np.zeros(dim, np.float32)
+    sample_perturbations(
+        key, np.zeros(out.shape[0], np.float32), nln, np.ones(dim, np.float32),
+        np.asarray(mu_ln, np.float32), np.asarray(std_ln, np.float32), -big, big, zeros, zeros,
+        False, False, block, out, np.empty_like(out), np.empty(out.shape[1], np.float32),
+    )  # fmt: skip
 
 
 @numba.njit(fastmath=False, cache=True)
