@@ -131,7 +131,7 @@ class Plan:
     Attributes:
         nominal_controls: ``(N, m)`` the updated sequence before the shift, ``[0]`` was applied.
         sample_controls: ``(K, N, m)`` a subset of the sampled control sequences (the best
-            first, then evenly spaced indices of the i.i.d. samples).
+            first, then the last ``K - 1`` of the i.i.d. samples).
         sample_states: ``(K, N + 1, n)`` their rollouts, computed on first access.
         sample_costs: ``(K,)`` their total costs ``S``.
         sample_weights: ``(K,)`` their normalised weights.
@@ -301,7 +301,11 @@ class MPPIController:
         self.noise = CounterNoise() if self.device.type == "cpu" else NoiseStreams(self.device)
         self.U = torch.zeros((config.horizon, m), **kw)
         k = min(config.num_plot_rollouts, config.num_samples)
-        self._plot_index = torch.linspace(0, config.num_samples - 1, k, device=self.device).long()
+        # The last k samples: i.i.d. draws, so a uniformly random subset, and adjacent in the
+        # samples-last storage, so the copy for the plan reads whole cache lines.
+        self._plot_index = torch.arange(
+            config.num_samples - k, config.num_samples, device=self.device
+        )
         self.plan: Plan | None = None
         self.reset(seed)
 
@@ -422,8 +426,8 @@ class MPPIController:
     ) -> Plan:
         idx = self._plot_index
         if idx.numel() > 0:
-            # The samples are i.i.d., so evenly spaced indices are a random subset; the best
-            # sample goes first so a viewer can always show it.
+            # The best sample goes first (in place of one of the others), so a viewer can always
+            # show it.
             idx = idx.clone()
             idx[0] = best
         if self._fused is None:
