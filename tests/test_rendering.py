@@ -8,6 +8,7 @@ import sys
 import time
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import logmppi_gym  # noqa: F401
@@ -21,6 +22,20 @@ SMALL = {
 
 def test_every_env_id_has_small_settings_here():
     assert set(SMALL) == set(ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", sorted(ENV_IDS))
+def test_rgb_array_frames_are_uint8_images_that_follow_the_state(env_id):
+    env = gym.make(env_id, render_mode="rgb_array", **SMALL[env_id])
+    assert env.metadata["render_fps"] == 50  # the control rate, dt = 0.02 s
+    env.reset(seed=0)
+    before = env.render()
+    for _ in range(25):
+        env.step(env.action_space.high)
+    after = env.render()
+    assert before.ndim == 3 and before.shape[2] == 3 and before.dtype == np.uint8
+    assert after.shape == before.shape and (after != before).any()
+    env.close()
 
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
