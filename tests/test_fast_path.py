@@ -12,12 +12,11 @@ from scipy import stats
 
 from logmppi_gym.agents import NLNSampler
 from logmppi_gym.agents.kernels import (
-    importance_weights_into,
     iteration_key,
     sample_perturbations,
     standard_noise,
 )
-from logmppi_gym.agents.mppi import MPPIConfig, MPPIController, importance_weights
+from logmppi_gym.agents.mppi import MPPIConfig, MPPIController
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.agents.sampling import CounterNoise
 from logmppi_gym.envs.cartpole_kernels import PolynomialMath
@@ -119,23 +118,6 @@ def test_perturbation_kernel_applies_bounds_and_cost():
     np.testing.assert_allclose(e, v - nominal[:, None], atol=1e-6)
     expected = (r[channel][:, None] * (0.25 * e**2 + nominal[:, None] * e)).sum(0)
     np.testing.assert_allclose(cost, expected, rtol=1e-4, atol=1e-4)
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    costs=st.lists(
-        st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=1, max_size=60
-    ),
-    lam=st.floats(1e-6, 1e6),
-)
-def test_numba_weights_match_the_torch_weights(costs, lam):
-    c = np.array(costs, np.float32)
-    out = np.empty(c.size)
-    ess, best = importance_weights_into(c, lam, out)
-    ref = importance_weights(torch.from_numpy(c), lam).numpy()
-    np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-300)
-    assert ref[best] == ref.max()  # the best sample (one of them, on ties)
-    assert ess == pytest.approx(1.0 / np.sum(ref**2), rel=1e-12)
 
 
 @settings(max_examples=200, deadline=None)

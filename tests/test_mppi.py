@@ -100,17 +100,31 @@ def test_all_colliding_or_broken_costs_give_finite_in_bound_controls(costs, devi
     assert np.isfinite(ctrl.plan.ess) and 1.0 <= ctrl.plan.ess <= 32.0
 
 
-@settings(max_examples=50, deadline=None)
-@given(
-    costs=st.lists(
-        st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=1, max_size=50
-    ),
-    lam=st.floats(1e-30, 1e30),
+ANY_COSTS = st.lists(
+    st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=1, max_size=50
 )
+
+
+@settings(max_examples=50, deadline=None)
+@given(costs=ANY_COSTS, lam=st.floats(1e-30, 1e30))
 def test_weights_never_overflow_or_nan(costs, lam):
     w = importance_weights(torch.tensor(costs, dtype=torch.float32), lam)
     assert torch.all(torch.isfinite(w)) and torch.all(w >= 0)
     assert float(w.sum()) == pytest.approx(1.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(costs=ANY_COSTS, lam=st.floats(1e-6, 1e6))
+def test_numba_weights_match_the_torch_weights(costs, lam):
+    from logmppi_gym.agents.kernels import importance_weights_into
+
+    c = np.array(costs, np.float32)
+    out = np.empty(c.size)
+    ess, best = importance_weights_into(c, lam, out)
+    ref = importance_weights(torch.from_numpy(c), lam).numpy()
+    np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-300)
+    assert ref[best] == ref.max()  # the best sample (one of them, on ties)
+    assert ess == pytest.approx(1.0 / np.sum(ref**2), rel=1e-12)
 
 
 @pytest.mark.parametrize("device", DEVICES)
