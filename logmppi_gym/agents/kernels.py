@@ -47,17 +47,16 @@ def mix64(z: np.uint64) -> np.uint64:
     return z ^ (z >> np.uint64(31))
 
 
-def _mix64_int(z: int) -> int:
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
-    return z ^ (z >> 31)
+@_jit
+def _iteration_key(seed: np.uint64, iteration: np.uint64) -> np.uint64:
+    return mix64(seed ^ mix64(iteration * _GOLDEN + np.uint64(1)))
 
 
 def iteration_key(seed: int, iteration: int) -> np.uint64:
     """The generator key of iteration ``iteration`` of a controller seeded with ``seed``
     (both taken modulo 2^64)."""
-    inner = _mix64_int((iteration * 0x9E3779B97F4A7C15 + 1) & _MASK64)
-    return np.uint64(_mix64_int((seed & _MASK64) ^ inner))
+    # numba returns a Python int; the kernels want it typed as uint64 again.
+    return np.uint64(_iteration_key(np.uint64(seed & _MASK64), np.uint64(iteration & _MASK64)))
 
 
 @_jit
@@ -338,12 +337,3 @@ def weighted_sum(rows: np.ndarray, weights: np.ndarray, out: np.ndarray) -> None
         for i in range(row.shape[0]):
             total += weights[i] * row[i]
         out[r] = total
-
-
-@numba.njit(cache=True)
-def gather_samples(rows: np.ndarray, index: np.ndarray, out: np.ndarray) -> None:
-    """``out[k] = rows[:, index[k]]``: samples ``index`` ``(K,)`` of ``rows`` ``(R, M)`` into
-    ``out`` ``(K, R)``."""
-    for r in range(rows.shape[0]):
-        for k in range(index.shape[0]):
-            out[k, r] = rows[r, index[k]]

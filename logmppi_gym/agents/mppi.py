@@ -302,7 +302,7 @@ class MPPIController:
         self.U = torch.zeros((config.horizon, m), **kw)
         k = min(config.num_plot_rollouts, config.num_samples)
         # The last k samples: i.i.d. draws, so a uniformly random subset, and adjacent in the
-        # samples-last storage, so the copy for the plan reads whole cache lines.
+        # samples-last storage, so the plan's copy reads whole cache lines.
         self._plot_index = torch.arange(
             config.num_samples - k, config.num_samples, device=self.device
         )
@@ -430,19 +430,10 @@ class MPPIController:
             # show it.
             idx = idx.clone()
             idx[0] = best
-        if self._fused is None:
-            sample_controls = controls[idx]
-        else:  # from the samples-last storage: (N * m, K) -> (K, N, m)
-            from logmppi_gym.agents.kernels import gather_samples
-
-            sample_controls = torch.empty((len(idx), *self.U.shape), dtype=self.dtype)
-            gather_samples(
-                self._controls.numpy(), idx.numpy(), sample_controls.view(len(idx), -1).numpy()
-            )
         return Plan(
             x0=x0.clone(),
             nominal_controls_t=self.U.clone(),
-            sample_controls_t=sample_controls,
+            sample_controls_t=controls[idx],  # a copy, also from a samples-last view
             sample_costs_t=costs[idx],
             sample_weights_t=weights[idx],
             ess=ess,
