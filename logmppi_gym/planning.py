@@ -164,7 +164,7 @@ class DynamicsProblem:
         when asked for (the controller asks for a few, to plot)."""
         num_samples, horizon, _ = controls.shape
         cost = torch.zeros(num_samples, device=controls.device, dtype=controls.dtype)
-        x = x0.expand(num_samples, self.state_dim)
+        x = x0.expand(num_samples, self.state_dim).clone()  # user code may write in place
         for k in range(horizon):
             x = self.dynamics(x, controls[:, k])
             cost += self.running_cost(x, controls[:, k])

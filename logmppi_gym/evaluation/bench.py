@@ -64,7 +64,7 @@ class Case:
         else:
             self.problem = CartPoleProblem()
             self.obs = np.zeros(4, dtype=np.float32)
-        self.problem.update(self.obs)  # the generic functions read the costmap and goal
+        # Also sets the costmap and goal that the generic step functions read.
         self.state = self.problem.update(self.obs).float()
 
     def controller(self, scheme: str, device: str) -> MPPIController:

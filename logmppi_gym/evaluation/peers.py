@@ -57,14 +57,16 @@ def cartpole_functions(problem: CartPoleProblem) -> StepFunctions:
     return dynamics, running_cost
 
 
+def step_functions(problem: NavigationProblem | CartPoleProblem) -> StepFunctions:
+    """``(dynamics, running_cost)`` of a built-in problem."""
+    if isinstance(problem, NavigationProblem):
+        return navigation_functions(problem)
+    return cartpole_functions(problem)
+
+
 def generic_problem(problem: NavigationProblem | CartPoleProblem) -> DynamicsProblem:
     """The same task as a :class:`DynamicsProblem` of torch step functions (no closed form)."""
-    if isinstance(problem, NavigationProblem):
-        dynamics, cost = navigation_functions(problem)
-        from_obs = problem.update
-    else:
-        dynamics, cost = cartpole_functions(problem)
-        from_obs = problem.update
+    dynamics, cost = step_functions(problem)
     return DynamicsProblem(
         name=f"{problem.name}-generic",
         state_dim=problem.state_dim,
@@ -74,7 +76,7 @@ def generic_problem(problem: NavigationProblem | CartPoleProblem) -> DynamicsPro
         control_high=problem.control_high,
         dynamics=dynamics,
         running_cost=cost,
-        state_from_obs=lambda obs: from_obs(obs).double().cpu().numpy(),
+        state_from_obs=lambda obs: problem.update(obs).double().cpu().numpy(),
     )
 
 
@@ -89,9 +91,7 @@ def pytorch_mppi_controller(
     ``(m, m)`` (float32, CPU). Raises ``ImportError`` without the ``bench`` extra."""
     from pytorch_mppi import MPPI
 
-    funcs = navigation_functions(problem) if isinstance(problem, NavigationProblem) else (
-        cartpole_functions(problem)
-    )  # fmt: skip
+    funcs = step_functions(problem)
     sigma = torch.as_tensor(covariance, dtype=torch.float32)
     return MPPI(
         funcs[0],
