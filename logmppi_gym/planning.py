@@ -94,9 +94,19 @@ class PlanningProblem(Protocol):
         """Roll out ``controls`` ``(M, N, m)`` (already within bounds) from ``x0`` ``(n,)``."""
 
 
+# Rows per call of a user's running cost when it is batched over the horizon: big enough that
+# torch's per-call overhead vanishes, small enough that a call's temporaries stay in L2 (on the
+# navigation benchmark 65536 rows took 20 ms per iteration, one call on all 625,000 rows 27 ms,
+# and one call per step 70 ms).
+COST_CHUNK_ROWS = 65536
+
+
 class DynamicsProblem:
     """A :class:`PlanningProblem` built from batched torch functions, for tasks without a
-    closed-form rollout. It loops over the horizon (never over samples).
+    closed-form rollout. It loops over the horizon (never over samples) for the dynamics; the
+    running cost, which does not feed back into the rollout, is then evaluated on many steps'
+    states at once (``batch_cost``), which saves most of the per-call overhead of small torch
+    operations.
 
     Args:
         name: preset key, free text for a user task.
@@ -104,10 +114,15 @@ class DynamicsProblem:
         dt: control period [s].
         control_low, control_high: ``(m,)`` bounds.
         dynamics: ``f(x (M, n), u (M, m)) -> x_next (M, n)``.
-        running_cost: ``q(x (M, n), u (M, m)) -> (M,)``, evaluated on the state after the step.
+        running_cost: ``q(x (B, n), u (B, m)) -> (B,)``, evaluated on the state after the step
+            ``x_{k+1}`` and the control ``u_k`` that led there.
         terminal_cost: optional ``phi(x_N (M, n)) -> (M,)``.
         state_from_obs: maps an observation to the state, ``(n,)`` array-like; default
             ``np.asarray(obs)``.
+        batch_cost: call ``running_cost`` on the rows of several steps at once (``B`` up to
+            :data:`COST_CHUNK_ROWS`, a multiple of ``M``): it must then treat each row on its
+            own, as any function of one state and control written with batched torch
+            operations does. ``False``: once per step with ``B = M``, as pytorch-mppi calls it.
     """
 
     def __init__(
@@ -122,6 +137,7 @@ class DynamicsProblem:
         running_cost: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
         terminal_cost: Callable[[torch.Tensor], torch.Tensor] | None = None,
         state_from_obs: Callable[[Any], np.ndarray] | None = None,
+        batch_cost: bool = True,
     ) -> None:
         if dt <= 0:
             raise ValueError(f"dt must be > 0 seconds, got {dt}")
@@ -147,6 +163,7 @@ class DynamicsProblem:
         self.running_cost = running_cost
         self.terminal_cost = terminal_cost
         self.state_from_obs = state_from_obs or (lambda obs: np.asarray(obs))
+        self.batch_cost = bool(batch_cost)
         self.device = torch.device("cpu")
         self.dtype = torch.float32
 
@@ -160,29 +177,72 @@ class DynamicsProblem:
         return torch.as_tensor(x0, device=self.device, dtype=self.dtype)
 
     def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
-        """Costs of ``controls`` ``(M, N, m)`` from ``x0``; the states are rolled out again only
-        when asked for (the controller asks for a few, to plot)."""
+        """Costs of ``controls`` ``(M, N, m)`` from ``x0``; the states when asked for."""
+        if not self.batch_cost:
+            return self._evaluate_per_step(x0, controls)
         num_samples, horizon, _ = controls.shape
+        path = self._roll(x0, controls)  # N + 1 states (M, n)
         cost = torch.zeros(num_samples, device=controls.device, dtype=controls.dtype)
-        x = x0.expand(num_samples, self.state_dim).clone()  # user code may write in place
-        for k in range(horizon):
-            x = self.dynamics(x, controls[:, k])
-            cost += self.running_cost(x, controls[:, k])
+        steps = max(1, COST_CHUNK_ROWS // num_samples)
+        for first in range(0, horizon, steps):
+            last = min(horizon, first + steps)
+            x = torch.cat(path[first + 1 : last + 1])
+            u = controls[:, first:last].transpose(0, 1).reshape(-1, self.control_dim)
+            step_cost = self.running_cost(x, u)
+            _check_shape("running_cost", step_cost, (x.shape[0],))
+            cost += step_cost.view(last - first, num_samples).sum(dim=0)
         cost *= self.dt
         if self.terminal_cost is not None:
-            cost += self.terminal_cost(x)
+            cost += self._terminal(path[-1])
+        return Rollouts(cost=cost, recompute=lambda: torch.stack(path, dim=1))
+
+    def _evaluate_per_step(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        """One ``running_cost`` call per step; the states are rolled out again when asked for
+        (the controller asks for a few, to plot)."""
+        num_samples = controls.shape[0]
+        cost = torch.zeros(num_samples, device=controls.device, dtype=controls.dtype)
+        x = x0.expand(num_samples, self.state_dim).clone()  # user code may write in place
+        for u in controls.unbind(1):
+            x = self._step(x, u)
+            step_cost = self.running_cost(x, u)
+            _check_shape("running_cost", step_cost, (num_samples,))
+            cost += step_cost
+        cost *= self.dt
+        if self.terminal_cost is not None:
+            cost += self._terminal(x)
         return Rollouts(cost=cost, recompute=lambda: self.rollout(x0, controls))
 
     def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
         """States ``(M, N + 1, n)`` of ``controls`` ``(M, N, m)`` from ``x0``."""
-        num_samples, horizon, _ = controls.shape
-        states = torch.empty(
-            (num_samples, horizon + 1, self.state_dim), device=controls.device, dtype=controls.dtype
-        )
-        states[:, 0] = x0
-        for k in range(horizon):
-            states[:, k + 1] = self.dynamics(states[:, k], controls[:, k])
-        return states
+        return torch.stack(self._roll(x0, controls), dim=1)
+
+    def _roll(self, x0: torch.Tensor, controls: torch.Tensor) -> list[torch.Tensor]:
+        """The ``N + 1`` states ``(M, n)`` along the rollouts, ``x0`` first. Kept as the user's
+        own tensors: copying each step into one buffer cost more than the step itself."""
+        num_samples = controls.shape[0]
+        x = x0.expand(num_samples, self.state_dim).clone()  # user code may write in place
+        path = [x]
+        for u in controls.unbind(1):
+            x = self._step(x, u)
+            path.append(x)
+        return path
+
+    def _step(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        x_next = self.dynamics(x, u)
+        _check_shape("dynamics", x_next, tuple(x.shape))
+        return x_next
+
+    def _terminal(self, x: torch.Tensor) -> torch.Tensor:
+        value = self.terminal_cost(x)
+        _check_shape("terminal_cost", value, (x.shape[0],))
+        return value
+
+
+def _check_shape(name: str, value: Any, shape: tuple[int, ...]) -> None:
+    """A clear error when a user function returns the wrong shape (broadcasting would hide it)."""
+    if not isinstance(value, torch.Tensor) or tuple(value.shape) != shape:
+        got = tuple(value.shape) if isinstance(value, torch.Tensor) else type(value).__name__
+        raise ValueError(f"{name} must return a tensor of shape {shape}, got {got}")
 
 
 def sample_block_size(num_samples: int) -> int:

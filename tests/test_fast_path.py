@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
+from logmppi_gym import planning
 from logmppi_gym.agents import NLNSampler
 from logmppi_gym.agents.kernels import (
     iteration_key,
@@ -152,13 +153,17 @@ def test_navigation_kernel_reads_samples_last_views(dtype):
     assert (ref > 1e5).any() and (ref < 1e5).any()  # some rollouts hit trees, some do not
 
 
+@pytest.mark.parametrize("chunk_rows", [450, planning.COST_CHUNK_ROWS])
+@pytest.mark.parametrize("batch_cost", [True, False])
 @pytest.mark.parametrize("task", ["navigation", "cartpole"])
-def test_generic_path_computes_the_built_in_cost(task):
+def test_generic_path_computes_the_built_in_cost(task, batch_cost, chunk_rows, monkeypatch):
+    # 450 rows: two steps of 200 samples per running-cost call, so calls span steps.
+    monkeypatch.setattr(planning, "COST_CHUNK_ROWS", chunk_rows)
     problem = _nav_problem() if task == "navigation" else CartPoleProblem()
     start = [0.3, -0.2, 0.4] if task == "navigation" else [0.0, 0.1, 0.5, -0.2]
     x0 = torch.tensor(start, dtype=torch.float64)
     low, high = torch.as_tensor(problem.control_low), torch.as_tensor(problem.control_high)
-    generic = generic_problem(problem)
+    generic = generic_problem(problem, batch_cost=batch_cost)
     g = torch.Generator().manual_seed(2)
     unit = torch.rand(200, 40, len(low), generator=g, dtype=torch.float64)
     controls = low + unit * (high - low)

@@ -261,3 +261,43 @@ def test_user_problem_plugs_in_without_subclassing():
     for _ in range(60):
         x = x + 0.1 * ctrl.command(x)
     assert abs(x[0] - 1.0) < 0.05
+
+
+def _scalar_problem(batch_cost, dynamics=None, running_cost=None, terminal_cost=None):
+    return DynamicsProblem(
+        "scalar", 1, 1, 0.1, [-2.0], [2.0],
+        dynamics=dynamics or (lambda x, u: x + 0.1 * u),
+        running_cost=running_cost or (lambda x, u: (x[:, 0] - 1.0) ** 2 + u[:, 0] ** 2),
+        terminal_cost=terminal_cost, batch_cost=batch_cost,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("batch_cost", [True, False])
+def test_dynamics_problem_cost_is_the_sum_along_the_rollout(batch_cost):
+    problem = _scalar_problem(batch_cost, terminal_cost=lambda x: 5.0 * x[:, 0])
+    controls = torch.tensor([[[1.0], [2.0]], [[-1.0], [0.0]]])
+    rollouts = problem.evaluate(torch.tensor([0.5]), controls)
+    # Sample 0: x = 0.6, 0.8; sample 1: x = 0.4, 0.4 (the cost reads x_{k+1} with u_k).
+    expected = [
+        0.1 * ((0.6 - 1) ** 2 + 1 + (0.8 - 1) ** 2 + 4) + 5 * 0.8,
+        0.1 * ((0.4 - 1) ** 2 + 1 + (0.4 - 1) ** 2 + 0) + 5 * 0.4,
+    ]
+    assert rollouts.cost.tolist() == pytest.approx(expected, rel=1e-6)
+    expected_states = torch.tensor([[0.5, 0.6, 0.8], [0.5, 0.4, 0.4]])
+    torch.testing.assert_close(rollouts.states[:, :, 0], expected_states)
+
+
+@pytest.mark.parametrize("batch_cost", [True, False])
+@pytest.mark.parametrize(
+    ("function", "kwargs"),
+    [
+        ("dynamics", {"dynamics": lambda x, u: x[:, 0]}),
+        ("running_cost", {"running_cost": lambda x, u: x}),
+        ("running_cost", {"running_cost": lambda x, u: x.sum()}),
+        ("terminal_cost", {"terminal_cost": lambda x: 3.0}),
+    ],
+)
+def test_dynamics_problem_names_the_user_function_of_the_wrong_shape(batch_cost, function, kwargs):
+    problem = _scalar_problem(batch_cost, **kwargs)
+    with pytest.raises(ValueError, match=f"{function} must return a tensor of shape"):
+        problem.evaluate(torch.tensor([0.0]), torch.zeros(4, 3, 1))

@@ -64,8 +64,11 @@ def step_functions(problem: NavigationProblem | CartPoleProblem) -> StepFunction
     return cartpole_functions(problem)
 
 
-def generic_problem(problem: NavigationProblem | CartPoleProblem) -> DynamicsProblem:
-    """The same task as a :class:`DynamicsProblem` of torch step functions (no closed form)."""
+def generic_problem(
+    problem: NavigationProblem | CartPoleProblem, batch_cost: bool = True
+) -> DynamicsProblem:
+    """The same task as a :class:`DynamicsProblem` of torch step functions (no closed form);
+    ``batch_cost`` as there."""
     dynamics, cost = step_functions(problem)
     return DynamicsProblem(
         name=f"{problem.name}-generic",
@@ -77,6 +80,7 @@ def generic_problem(problem: NavigationProblem | CartPoleProblem) -> DynamicsPro
         dynamics=dynamics,
         running_cost=cost,
         state_from_obs=lambda obs: problem.update(obs).double().cpu().numpy(),
+        batch_cost=batch_cost,
     )
 
 
