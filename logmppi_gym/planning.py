@@ -16,7 +16,7 @@ This module depends on neither ``envs`` nor ``agents``: both import it.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 import torch
@@ -61,6 +61,44 @@ class Rollouts:
         return self._states
 
 
+class Perturbations(NamedTuple):
+    """How the controller draws one iteration's samples on the CPU, for a problem whose rollout
+    kernel draws them itself (``evaluate_perturbations``, optional): with the building blocks of
+    :mod:`logmppi_gym.sample_kernels` it draws the very values the controller would.
+
+    Shapes: ``nominal`` ``(N * m,)``, the per-channel constants ``(m,)``, all in the controls'
+    dtype.
+    """
+
+    key: np.uint64  # the iteration's generator key
+    nominal: np.ndarray  # U, flattened (N, m)
+    nln: bool  # NLN noise (log-MPPI) instead of Gaussian
+    std: np.ndarray  # Gaussian: per-channel std; NLN: sigma_n
+    mu_ln: np.ndarray  # NLN: mean of the log-normal exponent
+    std_ln: np.ndarray  # NLN: std of the log-normal exponent
+    low: np.ndarray  # control bounds
+    high: np.ndarray
+    r_diag: np.ndarray  # R's diagonal: control cost u^T R e
+    r_quad: np.ndarray  # R (1 - 1/nu) / 2: control cost e^T R e
+    clip: bool  # e = clamp(U + du) - U instead of du
+    noise_free: bool  # sample 0 gets no noise
+    control_constant: float  # sum_k u_k^T R u_k / 2, the same for every sample
+    lambda_: float  # inverse temperature of the weights
+    block: int  # samples per block (sample_block_size)
+
+
+class BlockUpdates(NamedTuple):
+    """What ``evaluate_perturbations`` writes: ``cost`` ``(M,)`` the total cost of each sample
+    (state and control, with ``dt``), and, for each block ``j`` of ``block`` samples, its share
+    of the update ``shifts[j]``, ``norms[j]``, ``sums[j]`` ``(N * m,)``, float64
+    (:func:`logmppi_gym.sample_kernels.block_update`)."""
+
+    cost: np.ndarray
+    shifts: np.ndarray
+    norms: np.ndarray
+    sums: np.ndarray
+
+
 @runtime_checkable
 class PlanningProblem(Protocol):
     """What a controller needs to know about a task.
@@ -91,7 +129,14 @@ class PlanningProblem(Protocol):
         """
 
     def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
-        """Roll out ``controls`` ``(M, N, m)`` (already within bounds) from ``x0`` ``(n,)``."""
+        """Roll out ``controls`` ``(M, N, m)`` (already within bounds) from ``x0`` ``(n,)``.
+
+        A problem may also offer ``evaluate_perturbations(x0, perturbations, out) -> bool``
+        (:class:`Perturbations`, :class:`BlockUpdates`): draw, perturb, roll out and weigh the
+        samples in one kernel, so that no ``(M, N, m)`` array is written at all. It returns
+        ``False`` when it cannot (then the controller draws and calls ``evaluate``), and
+        ``rollout(x0, controls)`` must then give the states of a few samples, for plotting.
+        """
 
 
 # Rows per call of a user's running cost when it is batched over the horizon: big enough that

@@ -12,11 +12,7 @@ from scipy import stats
 
 from logmppi_gym import planning
 from logmppi_gym.agents import NLNSampler
-from logmppi_gym.agents.kernels import (
-    iteration_key,
-    sample_perturbations,
-    standard_noise,
-)
+from logmppi_gym.agents.kernels import sample_perturbations, standard_noise
 from logmppi_gym.agents.mppi import MPPIConfig, MPPIController
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.agents.sampling import CounterNoise
@@ -26,6 +22,7 @@ from logmppi_gym.envs.navigation import NavigationProblem
 from logmppi_gym.evaluation import bench
 from logmppi_gym.evaluation.bench import paper_costmap
 from logmppi_gym.evaluation.peers import generic_problem
+from logmppi_gym.sample_kernels import iteration_key
 
 ONES = np.ones(2, np.float32)
 
@@ -195,3 +192,105 @@ def test_bench_prints_one_json_line_per_case():
     assert record["case"] == "cartpole-paper" and record["M"] == 1000 and record["N"] == 100
     assert record["ms_median"] > 0 and record["ms_p95"] >= record["ms_median"]
     assert record["buffers_mb"] > 0
+
+
+class _TwoPass:
+    """A navigation problem without ``evaluate_perturbations``: the controller draws the
+    samples itself and hands the problem's kernel the control array."""
+
+    def __init__(self, problem):
+        self._problem = problem
+
+    def __getattr__(self, name):
+        if name == "evaluate_perturbations":
+            raise AttributeError(name)
+        return getattr(self._problem, name)
+
+
+def _nav_controller(path, scheme, clip, noise_free):
+    problem = _nav_problem()
+    cfg = {**preset("navigation", scheme), "num_samples": 700, "horizon": 60, "sg_window": 11}
+    cfg.update(clip_perturbation=clip, noise_free_sample=noise_free, num_plot_rollouts=9)
+    cfg.update(dtype="float64", fused_kernels=path != "torch")
+    if path == "two-pass":
+        problem = _TwoPass(problem)
+    if path == "torch":
+        problem.use_kernel = False
+    return MPPIController(problem, MPPIConfig(**cfg), seed=4)
+
+
+@pytest.mark.parametrize("noise_free", [True, False])
+@pytest.mark.parametrize("clip", [False, True])
+@pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
+def test_navigation_draws_in_its_kernel_as_the_controller_would(scheme, clip, noise_free):
+    """Same noise, same controls: the one-pass kernel (draw, roll out and weigh in the
+    problem), the two-pass kernels and the torch reference agree, plan included."""
+    obs = bench._nav_obs(paper_costmap())
+    runs = {}
+    for path in ("one-pass", "two-pass", "torch"):
+        controller = _nav_controller(path, scheme, clip, noise_free)
+        actions = []
+        for k in range(4):
+            obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
+            actions.append(controller.command(obs))
+        runs[path] = (np.array(actions), controller.plan)
+    assert runs["one-pass"][1]._problem.evaluate_perturbations  # it took the one-pass path
+    u_one, plan_one = runs["one-pass"]
+    for path in ("two-pass", "torch"):
+        u, plan = runs[path]
+        # Costs reach 1e7 (crashes), so float64 rounding moves them by ~1e-9, the weights by
+        # ~1e-9 / lambda, and after a few iterations U by ~1e-8.
+        np.testing.assert_allclose(u_one, u, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(plan_one.sample_costs, plan.sample_costs, rtol=1e-7)
+        np.testing.assert_allclose(plan_one.sample_controls, plan.sample_controls, atol=1e-6)
+        assert plan_one.ess == pytest.approx(plan.ess, rel=1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    costs=st.lists(
+        st.one_of(st.floats(-1e3, 1e6), st.just(math.nan), st.just(math.inf)),
+        min_size=1,
+        max_size=90,
+    ),
+    block=st.integers(1, 40),
+    lambda_=st.floats(0.05, 50.0),
+)
+def test_block_updates_combine_to_the_single_pass_update(costs, block, lambda_):
+    from logmppi_gym.agents.kernels import combine_block_updates, importance_weights_into
+    from logmppi_gym.sample_kernels import block_update
+
+    costs = np.array(costs)
+    samples, rows = len(costs), 7
+    e = np.random.default_rng(samples).normal(size=(rows, samples))
+    blocks = -(-samples // block)
+    shifts, norms, sums = np.empty(blocks), np.empty(blocks), np.empty((blocks, rows))
+    for j in range(blocks):
+        part = slice(j * block, min(samples, (j + 1) * block))
+        block_update(costs[part], np.ascontiguousarray(e[:, part]), len(costs[part]), lambda_,
+                     j, shifts, norms, sums)  # fmt: skip
+    update = np.empty(rows)
+    combine_block_updates(shifts, norms, sums, lambda_, update)
+    weights = np.empty(samples)
+    importance_weights_into(costs, lambda_, weights)
+    np.testing.assert_allclose(update, e @ weights, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("nln", [False, True])
+def test_sample_controls_draws_again_what_the_pass_drew(nln):
+    from logmppi_gym.sample_kernels import sample_controls
+
+    rows, samples = 40, 500
+    nominal = np.linspace(-0.5, 0.5, rows).astype(np.float32)
+    std = np.array([0.8, 0.3], np.float32)
+    low, high = np.array([-1.0, -0.2], np.float32), np.array([1.0, 0.2], np.float32)
+    key = iteration_key(8, 3)
+    mu, sl = np.array([0.1, 0.2], np.float32), np.array([0.3, 0.4], np.float32)
+    e, v = np.empty((rows, samples), np.float32), np.empty((rows, samples), np.float32)
+    args = (nominal, nln, std, mu, sl, low, high, ONES, ONES)
+    sample_perturbations(key, *args, True, True, 64, e, v, np.empty(samples, np.float32))
+    picked = np.array([0, 17, 300, 301, 302, 499], np.int64)  # singles and a run
+    out = np.empty((len(picked), rows), np.float32)
+    sample_controls(key, samples, picked, nominal, nln, std, mu, sl, low, high, True, True, out)
+    # To the last bit but for a few elements: vectorised and scalar code round differently.
+    np.testing.assert_allclose(out, v[:, picked].T, rtol=3e-7, atol=1e-7)

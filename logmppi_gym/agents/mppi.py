@@ -32,10 +32,14 @@ from logmppi_gym.agents.sampling import (
     as_channel_vector,
 )
 from logmppi_gym.agents.smoothing import SavitzkyGolay, check_savgol
-from logmppi_gym.planning import PlanningProblem, sample_block_size
+from logmppi_gym.planning import BlockUpdates, Perturbations, PlanningProblem, sample_block_size
 
 SAMPLERS = ("gaussian", "nln")
 _DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+def _numpy_dtype(dtype: torch.dtype) -> np.dtype:
+    return torch.empty(0, dtype=dtype).numpy().dtype
 
 
 @dataclass
@@ -284,11 +288,12 @@ class MPPIController:
             self._controls = torch.empty(shape, **kw)
             self._scratch = torch.empty(shape, **kw)
         else:
-            # Samples last: (N * m, M) rows for the kernels and the update.
-            rows = (config.horizon * m, config.num_samples)
-            self._noise = torch.empty(rows, **kw)
-            self._controls = torch.empty(rows, **kw)
-            np_dtype = self._noise.numpy().dtype
+            # Samples last: (N * m, M) rows for the kernels and the update; made at the first
+            # iteration that needs them (not at all when the problem draws its own samples).
+            self._noise: torch.Tensor | None = None
+            self._controls: torch.Tensor | None = None
+            self._block_updates: BlockUpdates | None = None
+            np_dtype = _numpy_dtype(self.dtype)
             nln, std, mu_ln, std_ln = self._fused
             self._kernel_constants = (
                 nln,
@@ -333,16 +338,25 @@ class MPPIController:
         start = time.perf_counter()
         cfg = self.config
         self.noise.advance()
-        du, v, control_cost = self._sample_and_perturb()
-        rollouts = self.problem.evaluate(x0, v)
-        costs = rollouts.cost + control_cost
-        if self._fused is None:
+        drawn = self._draw_in_problem(x0)
+        if drawn is not None:
+            from logmppi_gym.agents.kernels import importance_weights_into
+
+            costs, update = drawn
+            v = None
+            weights = torch.empty(cfg.num_samples, dtype=torch.float64)
+            ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights.numpy())
+        elif self._fused is None:
+            du, v, control_cost = self._sample_and_perturb()
+            costs = self.problem.evaluate(x0, v).cost + control_cost
             weights = importance_weights(costs, cfg.lambda_)
             ess, best = float(1.0 / weights.square().sum()), int(torch.argmax(weights))
             update = torch.tensordot(weights.to(self.dtype), du, dims=1)  # (N, m)
         else:
             from logmppi_gym.agents.kernels import importance_weights_into, weighted_sum
 
+            du, v, control_cost = self._sample_and_perturb()
+            costs = self.problem.evaluate(x0, v).cost + control_cost
             weights = torch.empty(cfg.num_samples, dtype=torch.float64)
             ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights.numpy())
             update = torch.empty_like(self.U)
@@ -360,6 +374,46 @@ class MPPIController:
         self.U[:-1] = self.U[1:].clone()
         self.U[-1].zero_()
 
+    def _perturbations(self) -> Perturbations:
+        """This iteration's recipe for the samples (fused CPU path); it keeps its own copy of
+        ``U``, so that the plan can draw sample controls again after the update."""
+        cfg = self.config
+        nln, std, mu_ln, std_ln, low, high, r_diag, r_quad = self._kernel_constants
+        return Perturbations(
+            key=self.noise.key, nominal=self.U.view(-1).numpy().copy(), nln=nln, std=std,
+            mu_ln=mu_ln, std_ln=std_ln, low=low, high=high, r_diag=r_diag, r_quad=r_quad,
+            clip=cfg.clip_perturbation, noise_free=cfg.noise_free_sample,
+            control_constant=0.5 * float((self.U * self.U * self._R_d).sum()),
+            lambda_=cfg.lambda_, block=sample_block_size(cfg.num_samples),
+        )  # fmt: skip
+
+    def _draw_in_problem(self, x0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """``(costs (M,), update (N, m))`` when the problem draws, rolls out and weighs the
+        samples in its own kernel (no ``(M, N, m)`` array at all); ``None`` when it cannot."""
+        method = getattr(self.problem, "evaluate_perturbations", None)
+        if self._fused is None or method is None:
+            return None
+        from logmppi_gym.agents.kernels import combine_block_updates
+
+        cfg = self.config
+        recipe = self._perturbations()
+        blocks = -(-cfg.num_samples // recipe.block)
+        out = self._block_updates
+        if out is None or out.shifts.shape[0] != blocks:
+            rows = cfg.horizon * self.problem.control_dim
+            out = self._block_updates = BlockUpdates(
+                cost=np.empty(cfg.num_samples, _numpy_dtype(self.dtype)),
+                shifts=np.empty(blocks),
+                norms=np.empty(blocks),
+                sums=np.empty((blocks, rows)),
+            )
+        if not method(x0, recipe, out):
+            return None
+        self._recipe = recipe
+        update = torch.empty_like(self.U)
+        combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.view(-1).numpy())
+        return torch.from_numpy(out.cost), update
+
     def _sample_and_perturb(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Draw the perturbations and apply them: ``(e, v, control cost)``.
 
@@ -375,6 +429,10 @@ class MPPIController:
             return (du, *self._perturb_reference(du))
         from logmppi_gym.agents.kernels import sample_perturbations
 
+        if self._noise is None:
+            rows = (cfg.horizon * self.problem.control_dim, cfg.num_samples)
+            self._noise = torch.empty(rows, dtype=self.dtype)
+            self._controls = torch.empty(rows, dtype=self.dtype)
         cost = torch.empty(cfg.num_samples, dtype=self.dtype)
         sample_perturbations(
             self.noise.key, self.U.view(-1).numpy(), *self._kernel_constants,
@@ -414,10 +472,27 @@ class MPPIController:
         constant = 0.5 * (self.U * r_u).sum()
         return per_sample.add_(constant).mul_(self.problem.dt)
 
+    def _sample_controls(self, controls: torch.Tensor | None, idx: torch.Tensor) -> torch.Tensor:
+        """``(K, N, m)`` the controls of samples ``idx``: a copy (also from a samples-last
+        view), or drawn again when the problem drew them in its kernel and kept none."""
+        if controls is not None:
+            return controls[idx]
+        from logmppi_gym.sample_kernels import sample_controls
+
+        r = self._recipe
+        cfg = self.config
+        k = idx.numel()
+        out = torch.empty((k, cfg.horizon, self.problem.control_dim), dtype=self.dtype)
+        sample_controls(
+            r.key, cfg.num_samples, idx.numpy().astype(np.int64), r.nominal, r.nln, r.std,
+            r.mu_ln, r.std_ln, r.low, r.high, r.clip, r.noise_free, out.view(k, -1).numpy(),
+        )  # fmt: skip
+        return out
+
     def _make_plan(
         self,
         x0: torch.Tensor,
-        controls: torch.Tensor,
+        controls: torch.Tensor | None,
         costs: torch.Tensor,
         weights: torch.Tensor,
         ess: float,
@@ -433,7 +508,7 @@ class MPPIController:
         return Plan(
             x0=x0.clone(),
             nominal_controls_t=self.U.clone(),
-            sample_controls_t=controls[idx],  # a copy, also from a samples-last view
+            sample_controls_t=self._sample_controls(controls, idx),
             sample_costs_t=costs[idx],
             sample_weights_t=weights[idx],
             ess=ess,

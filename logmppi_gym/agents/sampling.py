@@ -98,7 +98,7 @@ class CounterNoise:
 
     def advance(self) -> None:
         """Move to the next iteration's key."""
-        from logmppi_gym.agents.kernels import iteration_key
+        from logmppi_gym.sample_kernels import iteration_key
 
         self.iteration += 1
         self.key = iteration_key(self.base, self.iteration)

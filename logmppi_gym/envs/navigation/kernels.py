@@ -15,6 +15,8 @@ import math
 import numba
 import numpy as np
 
+from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
+
 # Rotation by the Taylor series is exact to < 1e-12 per step below this |dt w| [rad]; blocks
 # with a larger turn use cos and sin.
 TAYLOR_LIMIT = 0.1
@@ -81,71 +83,102 @@ def _footprint_cells(b, x, y, c, s, origin_x, origin_y, inv_res, r_cells, one, z
     cells[3, b] = _cell(gx + e, gy - a, zero, max_col, max_row, padded_w)
 
 
+# Rows of the per-block lane state.
+_X, _Y, _TH, _COS, _SIN, _TOTAL, _CRASHES = range(7)
+
+
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
-def _block_cost(pose, controls, first, count, params, consts, mask, padded_w, taylor, out):
-    """The costs of samples ``first .. first + count`` into ``out[:count]``."""
-    rows = controls.shape[0]
-    dtype = controls.dtype
+def _constants(width, height, dtype_of):
+    """The typed constants of :func:`_step_lanes`: a float literal would promote float32
+    arithmetic to float64."""
+    values = (1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi, 0.5 / math.pi,
+              math.pi, width + 1.0, height + 1.0)  # fmt: skip
+    consts = np.empty(len(values), dtype_of.dtype)
+    for i in range(len(values)):
+        consts[i] = values[i]
+    return consts
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def _start_lanes(pose, count, dtype_of):
+    """``(7, count)`` lane state at ``pose``: x, y, theta, cos, sin, summed cost, crashes."""
+    lanes = np.zeros((7, count), dtype_of.dtype)
+    lanes[_X] = pose[0]
+    lanes[_Y] = pose[1]
+    lanes[_TH] = pose[2]
+    lanes[_COS] = math.cos(pose[2])
+    lanes[_SIN] = math.sin(pose[2])
+    return lanes
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_w):
+    """One Euler step of ``count`` samples with controls ``v_row``, ``w_row``, adding the goal
+    cost and the footprint hits of the new pose into ``lanes``."""
     dt, goal_x, goal_y, target = params[0], params[1], params[2], params[3]
     q_xy, q_theta, origin_x, origin_y = params[4], params[5], params[6], params[7]
-    inv_res, r_cells, collision = params[8], params[9], params[10]
+    inv_res, r_cells = params[8], params[9]
     one, half, c24, c720, c6, c120, c5040, two_pi, inv_two_pi, pi, max_col, max_row = (
         consts[0], consts[1], consts[2], consts[3], consts[4], consts[5], consts[6], consts[7],
         consts[8], consts[9], consts[10], consts[11],
     )  # fmt: skip
     zero = one - one
-    x = np.full(count, pose[0], dtype)
-    y = np.full(count, pose[1], dtype)
-    th = np.full(count, pose[2], dtype)
-    c = np.full(count, math.cos(pose[2]), dtype)
-    s = np.full(count, math.sin(pose[2]), dtype)
-    total = np.zeros(count, dtype)
-    cells = np.empty((4, count), np.int32)
-    ahead, behind, left, right = cells[0], cells[1], cells[2], cells[3]
-    crashes = np.zeros(count, dtype)
-    for step_index in range(rows // 2):
-        v_row = controls[2 * step_index, first : first + count]
-        w_row = controls[2 * step_index + 1, first : first + count]
-        # The turn is a branch outside the lane loops: inside, LLVM would predicate it and call
-        # cos and sin for every lane.
-        if taylor:
-            for b in range(count):
-                delta = dt * w_row[b]
-                d2 = delta * delta
-                cd = one - d2 * (half - d2 * (c24 - d2 * c720))
-                sd = delta * (one - d2 * (c6 - d2 * (c120 - d2 * c5040)))
-                step = dt * v_row[b]
-                xb = x[b] + step * c[b]
-                yb = y[b] + step * s[b]
-                thb = th[b] + delta
-                cb = c[b] * cd - s[b] * sd
-                sb = s[b] * cd + c[b] * sd
-                x[b], y[b], th[b], c[b], s[b] = xb, yb, thb, cb, sb
-                total[b] += _goal_cost(xb, yb, thb, goal_x, goal_y, target, q_xy, q_theta,
-                                       two_pi, inv_two_pi, pi)  # fmt: skip
-                _footprint_cells(b, xb, yb, cb, sb, origin_x, origin_y, inv_res, r_cells, one,
-                                 zero, max_col, max_row, padded_w, cells)  # fmt: skip
-        else:
-            for b in range(count):
-                step = dt * v_row[b]
-                x[b] += step * c[b]
-                y[b] += step * s[b]
-                th[b] += dt * w_row[b]
-                c[b] = math.cos(th[b])
-                s[b] = math.sin(th[b])
-            for b in range(count):
-                total[b] += _goal_cost(x[b], y[b], th[b], goal_x, goal_y, target, q_xy, q_theta,
-                                       two_pi, inv_two_pi, pi)  # fmt: skip
-                _footprint_cells(b, x[b], y[b], c[b], s[b], origin_x, origin_y, inv_res, r_cells,
-                                 one, zero, max_col, max_row, padded_w, cells)  # fmt: skip
-        # The lookups are indirect loads, which would keep LLVM from vectorising the
-        # arithmetic with them: a loop of their own.
-        for b in range(count):
-            crashes[b] += max(
-                max(mask[ahead[b]], mask[behind[b]]), max(mask[left[b]], mask[right[b]])
-            )
+    x, y, th, c, s = lanes[_X], lanes[_Y], lanes[_TH], lanes[_COS], lanes[_SIN]
+    total, crashes = lanes[_TOTAL], lanes[_CRASHES]
+    turn = zero
     for b in range(count):
-        out[b] = (total[b] + collision * crashes[b]) * dt
+        turn = max(turn, abs(w_row[b]))
+    # The turn is a branch outside the lane loops: inside, LLVM would predicate it and call cos
+    # and sin for every lane.
+    if turn * dt < TAYLOR_LIMIT:
+        for b in range(count):
+            delta = dt * w_row[b]
+            d2 = delta * delta
+            cd = one - d2 * (half - d2 * (c24 - d2 * c720))
+            sd = delta * (one - d2 * (c6 - d2 * (c120 - d2 * c5040)))
+            step = dt * v_row[b]
+            xb = x[b] + step * c[b]
+            yb = y[b] + step * s[b]
+            thb = th[b] + delta
+            cb = c[b] * cd - s[b] * sd
+            sb = s[b] * cd + c[b] * sd
+            x[b], y[b], th[b], c[b], s[b] = xb, yb, thb, cb, sb
+            total[b] += _goal_cost(xb, yb, thb, goal_x, goal_y, target, q_xy, q_theta, two_pi,
+                                   inv_two_pi, pi)  # fmt: skip
+            _footprint_cells(b, xb, yb, cb, sb, origin_x, origin_y, inv_res, r_cells, one, zero,
+                             max_col, max_row, padded_w, cells)  # fmt: skip
+    else:
+        for b in range(count):
+            step = dt * v_row[b]
+            x[b] += step * c[b]
+            y[b] += step * s[b]
+            th[b] += dt * w_row[b]
+            c[b] = math.cos(th[b])
+            s[b] = math.sin(th[b])
+        for b in range(count):
+            total[b] += _goal_cost(x[b], y[b], th[b], goal_x, goal_y, target, q_xy, q_theta,
+                                   two_pi, inv_two_pi, pi)  # fmt: skip
+            _footprint_cells(b, x[b], y[b], c[b], s[b], origin_x, origin_y, inv_res, r_cells,
+                             one, zero, max_col, max_row, padded_w, cells)  # fmt: skip
+    # The lookups are indirect loads, which would keep LLVM from vectorising the arithmetic
+    # with them: a loop of their own.
+    ahead, behind, left, right = cells[0], cells[1], cells[2], cells[3]
+    for b in range(count):
+        crashes[b] += max(max(mask[ahead[b]], mask[behind[b]]), max(mask[left[b]], mask[right[b]]))
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def _block_cost(pose, controls, first, count, params, consts, mask, padded_w, out):
+    """The costs of samples ``first .. first + count`` into ``out[:count]``."""
+    lanes = _start_lanes(pose, count, controls)
+    cells = np.empty((4, count), np.int32)
+    for k in range(controls.shape[0] // 2):
+        v_row = controls[2 * k, first : first + count]
+        w_row = controls[2 * k + 1, first : first + count]
+        _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_w)
+    dt, collision = params[0], params[10]
+    for b in range(count):
+        out[b] = (lanes[_TOTAL, b] + collision * lanes[_CRASHES, b]) * dt
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
@@ -172,17 +205,82 @@ def navigation_cost(
         out: ``(M,)`` costs.
     """
     num_samples = controls.shape[1]
-    # Typed constants: a float literal would promote float32 arithmetic to float64.
-    values = (1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi, 0.5 / math.pi,
-              math.pi, width + 1.0, height + 1.0)  # fmt: skip
-    consts = np.empty(len(values), controls.dtype)
-    for i in range(len(values)):
-        consts[i] = values[i]
-    turn = np.abs(controls[1::2]).max() if controls.size else 0.0
-    taylor = turn * params[0] < TAYLOR_LIMIT
+    consts = _constants(width, height, controls)
     num_blocks = (num_samples + block - 1) // block
     for index in numba.prange(num_blocks):
         first = index * block
         count = min(block, num_samples - first)
-        _block_cost(pose, controls, first, count, params, consts, mask, np.int32(width + 2), taylor,
+        _block_cost(pose, controls, first, count, params, consts, mask, np.int32(width + 2),
                     out[first : first + count])  # fmt: skip
+
+
+@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def navigation_sampled_cost(
+    pose: np.ndarray,
+    params: np.ndarray,
+    mask: np.ndarray,
+    height: int,
+    width: int,
+    key: np.uint64,
+    nominal: np.ndarray,
+    nln: bool,
+    std: np.ndarray,
+    mu_ln: np.ndarray,
+    std_ln: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    r_diag: np.ndarray,
+    r_quad: np.ndarray,
+    clip: bool,
+    noise_free: bool,
+    control_constant: float,
+    lambda_: float,
+    block: int,
+    cost_out: np.ndarray,
+    shifts: np.ndarray,
+    norms: np.ndarray,
+    sums: np.ndarray,
+) -> None:
+    """Draw, perturb and roll out the samples, and weigh them, in one pass per block of samples
+    (:class:`logmppi_gym.planning.Perturbations` says what each argument from ``key`` to
+    ``block`` is; ``pose`` to ``width`` as :func:`navigation_cost`).
+
+    Writes ``cost_out`` ``(M,)``, the total cost ``S`` (state and control), and block ``j``'s
+    share of the update into ``shifts[j]``, ``norms[j]``, ``sums[j]`` ``(2 N,)``
+    (:func:`logmppi_gym.sample_kernels.block_update`). A block's perturbations never leave
+    its task: no ``(2 N, M)`` array is written or read.
+    """
+    num_samples = cost_out.shape[0]
+    rows = nominal.shape[0]
+    consts = _constants(width, height, cost_out)
+    padded_w = np.int32(width + 2)
+    dt, collision = params[0], params[10]
+    num_blocks = (num_samples + block - 1) // block
+    for index in numba.prange(num_blocks):
+        first = index * block
+        count = min(block, num_samples - first)
+        scratch = scratch_buffers(block)
+        v_row = np.empty(block, cost_out.dtype)
+        w_row = np.empty(block, cost_out.dtype)
+        e_block = np.empty((rows, block), cost_out.dtype)
+        acc = np.zeros(block, cost_out.dtype)
+        lanes = _start_lanes(pose, count, cost_out)
+        cells = np.empty((4, count), np.int32)
+        for k in range(rows // 2):
+            # Rows 2k (v) and 2k + 1 (w): one Gaussian pair, or one NLN draw each.
+            standard_rows(key, 2 * k if nln else k, num_samples, first, count, nln, mu_ln,
+                          std_ln, scratch)  # fmt: skip
+            perturb_lanes(scratch[0], 2 * k, first, count, nominal, std, low, high, r_diag,
+                          r_quad, clip, noise_free, e_block[2 * k], v_row, acc)  # fmt: skip
+            if nln:
+                standard_rows(key, 2 * k + 1, num_samples, first, count, nln, mu_ln, std_ln,
+                              scratch)  # fmt: skip
+            perturb_lanes(scratch[0] if nln else scratch[1], 2 * k + 1, first, count, nominal,
+                          std, low, high, r_diag, r_quad, clip, noise_free, e_block[2 * k + 1],
+                          w_row, acc)  # fmt: skip
+            _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_w)
+        costs = cost_out[first : first + count]
+        for b in range(count):
+            state = lanes[_TOTAL, b] + collision * lanes[_CRASHES, b]
+            costs[b] = (state + acc[b] + control_constant) * dt
+        block_update(costs, e_block, count, lambda_, index, shifts, norms, sums)

@@ -23,7 +23,7 @@ import torch
 from logmppi_gym.envs.navigation.costmap import NO_INFORMATION, Costmap
 from logmppi_gym.models import unicycle
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
-from logmppi_gym.planning import Rollouts, sample_block_size
+from logmppi_gym.planning import BlockUpdates, Perturbations, Rollouts, sample_block_size
 
 
 @dataclass(frozen=True)
@@ -124,6 +124,31 @@ class NavigationProblem:
             return self._evaluate_kernel(x0, controls)
         return self.evaluate_reference(x0, controls)
 
+    def evaluate_perturbations(
+        self, x0: torch.Tensor, perturbations: Perturbations, out: BlockUpdates
+    ) -> bool:
+        """Draw, perturb, roll out and weigh the samples in one kernel
+        (:func:`~logmppi_gym.envs.navigation.kernels.navigation_sampled_cost`); ``False`` off
+        the CPU kernel path or before a costmap arrives."""
+        if not (self.use_kernel and self.device.type == "cpu" and self._mask_np is not None):
+            return False
+        from logmppi_gym.envs.navigation.kernels import navigation_sampled_cost
+
+        p = perturbations
+        dtype = out.cost.dtype
+        h, w = self._map_shape
+        navigation_sampled_cost(
+            self._kernel_pose(x0, dtype), self._kernel_params(dtype), self._kernel_mask(dtype),
+            h, w, p.key, p.nominal, p.nln, p.std, p.mu_ln, p.std_ln, p.low, p.high, p.r_diag,
+            p.r_quad, p.clip, p.noise_free, p.control_constant, p.lambda_, p.block, out.cost,
+            out.shifts, out.norms, out.sums,
+        )  # fmt: skip
+        return True
+
+    def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
+        """States ``(M, N + 1, 3)`` of ``controls`` ``(M, N, 2)`` from ``x0``."""
+        return unicycle.rollout(x0, controls, self.dt)
+
     def _evaluate_kernel(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
         from logmppi_gym.envs.navigation.kernels import navigation_cost
 
@@ -131,7 +156,17 @@ class NavigationProblem:
         # Samples last, (2 N, M); a view when the controller's storage is samples last already.
         rows = controls.permute(1, 2, 0).reshape(2 * horizon, samples).numpy()
         dtype = rows.dtype
-        params = np.array(
+        cost = torch.empty(samples, dtype=controls.dtype)
+        h, w = self._map_shape
+        navigation_cost(
+            self._kernel_pose(x0, dtype), rows, self._kernel_params(dtype),
+            self._kernel_mask(dtype), h, w, sample_block_size(samples), cost.numpy(),
+        )  # fmt: skip
+        return Rollouts(cost=cost, recompute=lambda: self.rollout(x0, controls))
+
+    def _kernel_params(self, dtype: np.dtype) -> np.ndarray:
+        """The constants of :data:`~logmppi_gym.envs.navigation.kernels.PARAMS`."""
+        return np.array(
             [
                 self.dt, self.goal[0], self.goal[1], self.heading_target, self.q_xy,
                 self.q_theta, *self._origin, 1.0 / self._resolution,
@@ -139,13 +174,13 @@ class NavigationProblem:
             ],
             dtype=dtype,
         )  # fmt: skip
-        mask = self._mask_np if self._mask_np.dtype == dtype else self._mask_np.astype(dtype)
-        cost = torch.empty(samples, dtype=controls.dtype)
-        h, w = self._map_shape
-        block = sample_block_size(samples)
-        pose = x0.double().cpu().numpy().astype(dtype)
-        navigation_cost(pose, rows, params, mask, h, w, block, cost.numpy())
-        return Rollouts(cost=cost, recompute=lambda: unicycle.rollout(x0, controls, self.dt))
+
+    def _kernel_mask(self, dtype: np.dtype) -> np.ndarray:
+        return self._mask_np if self._mask_np.dtype == dtype else self._mask_np.astype(dtype)
+
+    @staticmethod
+    def _kernel_pose(x0: torch.Tensor, dtype: np.dtype) -> np.ndarray:
+        return x0.double().cpu().numpy().astype(dtype)
 
     def evaluate_reference(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
         """The torch path: any device, vectorised over samples and time."""

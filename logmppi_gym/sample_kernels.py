@@ -1,0 +1,335 @@
+"""numba building blocks of the controller's per-sample work, shared by the controller's own
+kernels (:mod:`logmppi_gym.agents.kernels`) and by problems whose rollout kernel draws its
+samples itself (:class:`logmppi_gym.planning.Perturbations`): the counter-based noise, the
+perturbation of a block of samples, and a block's share of the weighted update.
+
+Layout: perturbations and controls are ``(N, m, M)`` (horizon, channel, sample), so that the
+innermost loops run over samples in SIMD lanes.
+
+Noise. A counter-based generator: the pair of standard normals number ``c`` of an iteration is
+Box-Muller of the 64 bits ``splitmix64(key + c * golden)`` (the SplitMix64 stream from ``key``,
+Steele et al. 2014), so any sample can be drawn alone and the draws do not depend on the number
+of threads or on the blocking. Gaussian noise takes one pair for the rows ``2q`` and ``2q + 1``
+of a sample (rows are the flattened ``(N, m)``); NLN takes one pair per element: the cosine half
+is the normal factor, the sine half the exponent of the log-normal factor. The log, sine,
+cosine and exp are float32 polynomials (errors below 4e-7), and the uniforms have 24 and 22
+bits, so the normals are cut off at 5.9 standard deviations (probability 4e-9).
+
+Why numba: its default error model checks every division for zero, which keeps LLVM from
+vectorising the loops; ``error_model="numpy"`` lifts that, and then this generator draws 1.25 M
+normals about 4x faster than ``torch.randn`` on two cores here.
+
+This module depends on neither ``envs`` nor ``agents``: both import it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_LOW32 = np.uint64(0xFFFFFFFF)
+_MANTISSA = np.uint32(0x7FFFFF)
+_ONE_BITS = np.uint32(0x3F800000)
+_MASK64 = (1 << 64) - 1
+_LN2 = math.log(2.0)
+_LOG2E = 1.0 / _LN2
+_jit = numba.njit(fastmath=True, error_model="numpy", cache=True)
+_f32 = np.float32
+
+
+@_jit
+def mix64(z: np.uint64) -> np.uint64:
+    """The SplitMix64 output function (a bijection of 64-bit words)."""
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    return z ^ (z >> np.uint64(31))
+
+
+@_jit
+def _iteration_key(seed: np.uint64, iteration: np.uint64) -> np.uint64:
+    return mix64(seed ^ mix64(iteration * _GOLDEN + np.uint64(1)))
+
+
+def iteration_key(seed: int, iteration: int) -> np.uint64:
+    """The generator key of iteration ``iteration`` of a controller seeded with ``seed``
+    (both taken modulo 2^64)."""
+    # numba returns a Python int; the kernels want it typed as uint64 again.
+    return np.uint64(_iteration_key(np.uint64(seed & _MASK64), np.uint64(iteration & _MASK64)))
+
+
+@_jit
+def _gaussian_pairs(key, first, count, cos_out, sin_out, bits, low_bits, expo):
+    """Fill ``cos_out[:count]``, ``sin_out[:count]`` with the pairs ``first .. first + count``.
+
+    ``bits``, ``low_bits`` (uint32) and ``expo`` (float32) are scratch of at least ``count``.
+    Written as separate simple loops so that each one vectorises.
+    """
+    as_float = bits.view(np.float32)
+    for b in range(count):
+        z = mix64(key + (first + np.uint64(b)) * _GOLDEN)
+        # u1 = (k + 1/2) 2^-24 in (0, 1); k + 1/2 is stored as a float to read its exponent.
+        as_float[b] = _f32(np.uint32(z >> np.uint64(40))) + _f32(0.5)
+        low_bits[b] = np.uint32(z & _LOW32)
+    for b in range(count):
+        word = bits[b]
+        expo[b] = _f32(np.int32(word >> np.uint32(23)) - 127)
+        bits[b] = (word & _MANTISSA) | _ONE_BITS  # the mantissa, as a float in [1, 2)
+    for b in range(count):
+        mant = as_float[b]
+        big = _f32(mant > _f32(1.4142135))
+        mant = mant * (_f32(1.0) - _f32(0.5) * big)
+        t = (mant - _f32(1.0)) / (mant + _f32(1.0))
+        t2 = t * t
+        log_mant = (
+            _f32(2.0)
+            * t
+            * (
+                _f32(1.0)
+                + t2 * (_f32(1 / 3) + t2 * (_f32(1 / 5) + t2 * (_f32(1 / 7) + t2 * _f32(1 / 9))))
+            )
+        )
+        log_u = log_mant + (expo[b] + big - _f32(24.0)) * _f32(_LN2)
+        radius = np.sqrt(_f32(-2.0) * log_u)
+        word = low_bits[b]
+        # Angle: a in [0, pi/2) from 22 bits; two more bits pick the quadrant by signs.
+        a = _f32(word >> np.uint32(10)) * _f32(math.pi / 2 / 4194304.0)
+        a2 = a * a
+        sin_a = a * (
+            _f32(1.0)
+            - a2
+            * (
+                _f32(1 / 6)
+                - a2
+                * (
+                    _f32(1 / 120)
+                    - a2 * (_f32(1 / 5040) - a2 * (_f32(1 / 362880) - a2 * _f32(1 / 39916800)))
+                )
+            )
+        )
+        cos_a = _f32(1.0) - a2 * (
+            _f32(0.5)
+            - a2
+            * (
+                _f32(1 / 24)
+                - a2
+                * (
+                    _f32(1 / 720)
+                    - a2 * (_f32(1 / 40320) - a2 * (_f32(1 / 3628800) - a2 * _f32(1 / 479001600)))
+                )
+            )
+        )
+        sign_c = _f32(1.0) - _f32(2.0) * _f32(word & np.uint32(1))
+        sign_s = _f32(1.0) - _f32(2.0) * _f32((word >> np.uint32(1)) & np.uint32(1))
+        cos_out[b] = sign_c * radius * cos_a
+        sin_out[b] = sign_s * radius * sin_a
+
+
+@_jit
+def _exp_inplace(values, count, bits):
+    """``values[:count] = exp(values[:count])`` in float32 (relative error < 2e-7); ``bits``
+    (uint32) is scratch. Arguments beyond +-87 saturate at float32's range."""
+    scale = bits.view(np.float32)
+    for b in range(count):
+        y = min(max(values[b] * _f32(_LOG2E), _f32(-126.0)), _f32(126.0))
+        n = np.floor(y + _f32(0.5))
+        f = (y - n) * _f32(_LN2)  # exp(f), |f| <= ln2 / 2
+        values[b] = _f32(1.0) + f * (
+            _f32(1.0)
+            + f
+            * (
+                _f32(1 / 2)
+                + f
+                * (
+                    _f32(1 / 6)
+                    + f
+                    * (
+                        _f32(1 / 24)
+                        + f * (_f32(1 / 120) + f * (_f32(1 / 720) + f * _f32(1 / 5040)))
+                    )
+                )
+            )
+        )
+        bits[b] = np.uint32(np.int32(n) + 127) << np.uint32(23)
+    for b in range(count):
+        values[b] *= scale[b]
+
+
+@_jit
+def scratch_buffers(block):
+    """Per-task buffers of :func:`standard_rows`: ``(z_cos, z_sin, bits, low_bits, expo)``."""
+    return (
+        np.empty(block, np.float32),
+        np.empty(block, np.float32),
+        np.empty(block, np.uint32),
+        np.empty(block, np.uint32),
+        np.empty(block, np.float32),
+    )
+
+
+@_jit
+def standard_rows(key, q, num_samples, first, count, nln, mu_ln, std_ln, scratch):
+    """Unscaled noise of samples ``first .. first + count`` into ``scratch[0]`` (and
+    ``scratch[1]``): NLN, row ``q``: ``z_n exp(mu_ln + std_ln z_ln)``; Gaussian, rows ``2q`` and
+    ``2q + 1``: the two halves of the Box-Muller pairs."""
+    z_cos, z_sin, bits, low_bits, expo = scratch
+    pair = np.uint64(q) * np.uint64(num_samples) + np.uint64(first)
+    _gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
+    if nln:
+        j = q % mu_ln.shape[0]
+        mu, sl = _f32(mu_ln[j]), _f32(std_ln[j])
+        for b in range(count):
+            z_sin[b] = mu + sl * z_sin[b]
+        _exp_inplace(z_sin, count, bits)
+        for b in range(count):
+            z_cos[b] *= z_sin[b]
+
+
+@_jit
+def perturb_lanes(z, row, first, count, nominal, std, low, high, r_diag, r_quad, clip,
+                  noise_free, e_row, v_row, acc):  # fmt: skip
+    """Row ``row`` of the flattened ``(N, m)`` for samples ``first .. first + count`` from their
+    noise ``z``: ``e = std z``, ``v = clamp(U + e)``, ``e = v - U`` when clipping, into
+    ``e_row`` and ``v_row`` ``(>= count,)``, and the control cost ``(r_quad e + R U) e`` added
+    into ``acc``. With ``noise_free``, sample 0 (when in range) gets no noise."""
+    j = row % std.shape[0]
+    u = nominal[row]
+    s, lo, hi = std[j], low[j], high[j]
+    rq, ru = r_quad[j], r_diag[j] * u
+    if noise_free and first == 0:
+        z[0] = 0.0  # then v = clamp(U), and e = clamp(U) - U when clipping, else 0
+    for b in range(count):
+        d = s * z[b]
+        v = min(max(u + d, lo), hi)
+        if clip:
+            d = v - u
+        e_row[b] = d
+        v_row[b] = v
+        acc[b] += (rq * d + ru) * d
+
+
+@_jit
+def _perturb_row(z, row, first, count, nominal, std, low, high, r_diag, r_quad, clip, e_out,
+                 v_out, acc):  # fmt: skip
+    """:func:`perturb_lanes` into the samples-last arrays ``e_out``, ``v_out`` ``(N m, M)``."""
+    e_row = e_out[row, first : first + count]
+    v_row = v_out[row, first : first + count]
+    perturb_lanes(z, row, first, count, nominal, std, low, high, r_diag, r_quad, clip, False,
+                  e_row, v_row, acc)  # fmt: skip
+
+
+@_jit
+def draw_step(key, k, dim, num_samples, first, count, nln, mu_ln, std_ln, scratch, z_out):
+    """Unscaled noise of the ``dim`` rows of step ``k`` (rows ``k dim .. k dim + dim - 1``) for
+    samples ``first .. first + count`` into ``z_out[:dim, :count]``: the very values
+    :func:`~logmppi_gym.agents.kernels.sample_perturbations` draws. (For odd ``dim`` a Gaussian
+    pair that straddles two steps is drawn at both.)"""
+    base = k * dim
+    row = base
+    while row < base + dim:
+        if nln:
+            standard_rows(key, row, num_samples, first, count, nln, mu_ln, std_ln, scratch)
+            z_out[row - base, :count] = scratch[0][:count]
+            row += 1
+        else:
+            standard_rows(key, row // 2, num_samples, first, count, nln, mu_ln, std_ln, scratch)
+            if row % 2 == 0:
+                z_out[row - base, :count] = scratch[0][:count]
+                if row + 1 < base + dim:
+                    z_out[row + 1 - base, :count] = scratch[1][:count]
+                row += 2
+            else:
+                z_out[row - base, :count] = scratch[1][:count]
+                row += 1
+
+
+@_jit
+def perturb_step(z, k, first, count, nominal, std, low, high, r_diag, r_quad, clip, noise_free,
+                 e_block, v_out, acc):  # fmt: skip
+    """Apply the noise ``z`` ``(m, >= count)`` of step ``k``: ``v_out[j, b]`` the controls,
+    ``e_block[k m + j, b]`` the perturbations the update averages (``(N m, >= count)``, the
+    block's own columns), the control cost into ``acc`` (:func:`perturb_lanes`)."""
+    dim = std.shape[0]
+    for j in range(dim):
+        row = k * dim + j
+        perturb_lanes(z[j], row, first, count, nominal, std, low, high, r_diag, r_quad, clip,
+                      noise_free, e_block[row], v_out[j], acc)  # fmt: skip
+
+
+@numba.njit(fastmath=False, cache=True)
+def block_update(costs, e_block, count, lambda_, index, shifts, norms, sums):
+    """Block ``index``'s share of the update, from its ``count`` total costs ``costs`` and
+    perturbations ``e_block`` ``(R, >= count)``: ``shifts[index]`` its lowest cost,
+    ``norms[index] = sum_b w_b`` and ``sums[index, r] = sum_b w_b e_block[r, b]`` with
+    ``w_b = exp(-(S_b - shift) / lambda)``, costs and weights as in
+    :func:`~logmppi_gym.agents.kernels.importance_weights_into` (NaN and +inf count as the
+    largest finite cost; weights below ``exp(-708)`` are 0). Strict IEEE here, for the NaNs."""
+    big = np.finfo(np.float64).max
+    weights = np.empty(count, np.float64)
+    lowest = big
+    for b in range(count):
+        c = np.float64(costs[b])
+        if not c <= big:
+            c = big
+        elif c < -big:
+            c = -big
+        weights[b] = c
+        lowest = min(lowest, c)
+    total = 0.0
+    for b in range(count):
+        exponent = -(weights[b] - lowest) / lambda_
+        weights[b] = math.exp(exponent) if exponent > -708.0 else 0.0
+        total += weights[b]
+    shifts[index] = lowest
+    norms[index] = total
+    _weighted_rows(e_block, weights, count, sums[index])
+
+
+@_jit
+def _weighted_rows(rows, weights, count, out):
+    """``out[r] = sum_b weights[b] rows[r, b]`` over ``b < count``, in float64 (fastmath: the
+    sum may be reordered, which lets it vectorise)."""
+    for r in range(rows.shape[0]):
+        row = rows[r]
+        acc = 0.0
+        for b in range(count):
+            acc += weights[b] * row[b]
+        out[r] = acc
+
+
+@_jit  # the flags of the passes it repeats: fastmath contracts u + s z into one FMA
+def sample_controls(key, num_samples, samples, nominal, nln, std, mu_ln, std_ln, low, high,
+                    clip, noise_free, v_out):  # fmt: skip
+    """The controls ``v_out`` ``(K, N * m)`` of the samples ``samples`` ``(K,)`` of an
+    iteration of ``num_samples`` samples with key ``key``, drawn again: the values the pass
+    over all samples gave them, to the last bit or two (a problem that draws in its own
+    kernel keeps no controls). Runs of consecutive sample numbers are drawn together, in
+    lanes."""
+    dim = std.shape[0]
+    rows = v_out.shape[1]
+    count = samples.shape[0]
+    zeros = np.zeros(dim, v_out.dtype)
+    start = 0
+    while start < count:
+        stop = start + 1
+        while stop < count and samples[stop] == samples[stop - 1] + 1:
+            stop += 1
+        run = stop - start
+        scratch = scratch_buffers(run)
+        z = np.empty((dim, run), v_out.dtype)
+        e = np.empty((rows, run), v_out.dtype)
+        v = np.empty((dim, run), v_out.dtype)
+        acc = np.zeros(run, v_out.dtype)
+        first = samples[start]
+        for k in range(rows // dim):
+            draw_step(key, k, dim, num_samples, first, run, nln, mu_ln, std_ln, scratch, z)
+            perturb_step(z, k, first, run, nominal, std, low, high, zeros, zeros, clip,
+                         noise_free, e, v, acc)  # fmt: skip
+            for j in range(dim):
+                for b in range(run):
+                    v_out[start + b, k * dim + j] = v[j, b]
+        start = stop
