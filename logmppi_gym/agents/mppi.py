@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -146,7 +147,7 @@ class Plan:
 
     x0: torch.Tensor
     nominal_controls_t: torch.Tensor
-    sample_controls_t: torch.Tensor
+    _make_sample_controls: Callable[[], torch.Tensor] = field(repr=False)
     sample_costs_t: torch.Tensor
     sample_weights_t: torch.Tensor
     ess: float
@@ -155,6 +156,15 @@ class Plan:
     _problem: PlanningProblem = field(repr=False)
     _nominal_states: np.ndarray | None = field(default=None, repr=False)
     _sample_states: np.ndarray | None = field(default=None, repr=False)
+    _sample_controls_t: torch.Tensor | None = field(default=None, repr=False)
+
+    @property
+    def sample_controls_t(self) -> torch.Tensor:
+        """``(K, N, m)`` on the device, made on first access (drawn again when the problem drew
+        the samples in its own kernel)."""
+        if self._sample_controls_t is None:
+            self._sample_controls_t = self._make_sample_controls()
+        return self._sample_controls_t
 
     @property
     def nominal_controls(self) -> np.ndarray:
@@ -472,22 +482,33 @@ class MPPIController:
         constant = 0.5 * (self.U * r_u).sum()
         return per_sample.add_(constant).mul_(self.problem.dt)
 
-    def _sample_controls(self, controls: torch.Tensor | None, idx: torch.Tensor) -> torch.Tensor:
-        """``(K, N, m)`` the controls of samples ``idx``: a copy (also from a samples-last
-        view), or drawn again when the problem drew them in its kernel and kept none."""
+    def _sample_controls(
+        self, controls: torch.Tensor | None, idx: torch.Tensor
+    ) -> Callable[[], torch.Tensor]:
+        """A function giving ``(K, N, m)`` the controls of samples ``idx``: copied now (the
+        buffer is reused by the next iteration), or, when the problem drew the samples in its
+        kernel and kept none, drawn again from this iteration's recipe when first asked for
+        (0.4 ms for 64 samples, which an iteration nobody plots need not spend)."""
         if controls is not None:
-            return controls[idx]
-        from logmppi_gym.sample_kernels import sample_controls
+            copy = controls[idx]
+            return lambda: copy
+        recipe, num_samples = self._recipe, self.config.num_samples
+        shape = (idx.numel(), self.config.horizon, self.problem.control_dim)
+        dtype = self.dtype
 
-        r = self._recipe
-        cfg = self.config
-        k = idx.numel()
-        out = torch.empty((k, cfg.horizon, self.problem.control_dim), dtype=self.dtype)
-        sample_controls(
-            r.key, cfg.num_samples, idx.numpy().astype(np.int64), r.nominal, r.nln, r.std,
-            r.mu_ln, r.std_ln, r.low, r.high, r.clip, r.noise_free, out.view(k, -1).numpy(),
-        )  # fmt: skip
-        return out
+        def draw() -> torch.Tensor:
+            from logmppi_gym.sample_kernels import sample_controls
+
+            r = recipe
+            out = torch.empty(shape, dtype=dtype)
+            sample_controls(
+                r.key, num_samples, idx.numpy().astype(np.int64), r.nominal, r.nln, r.std,
+                r.mu_ln, r.std_ln, r.low, r.high, r.clip, r.noise_free,
+                out.view(shape[0], -1).numpy(),
+            )  # fmt: skip
+            return out
+
+        return draw
 
     def _make_plan(
         self,
@@ -508,7 +529,7 @@ class MPPIController:
         return Plan(
             x0=x0.clone(),
             nominal_controls_t=self.U.clone(),
-            sample_controls_t=self._sample_controls(controls, idx),
+            _make_sample_controls=self._sample_controls(controls, idx),
             sample_costs_t=costs[idx],
             sample_weights_t=weights[idx],
             ess=ess,

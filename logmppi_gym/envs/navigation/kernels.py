@@ -125,12 +125,14 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
     zero = one - one
     x, y, th, c, s = lanes[_X], lanes[_Y], lanes[_TH], lanes[_COS], lanes[_SIN]
     total, crashes = lanes[_TOTAL], lanes[_CRASHES]
-    turn = zero
-    for b in range(count):
-        turn = max(turn, abs(w_row[b]))
     # The turn is a branch outside the lane loops: inside, LLVM would predicate it and call cos
-    # and sin for every lane.
-    if turn * dt < TAYLOR_LIMIT:
+    # and sin for every lane. Counted as a sum, which vectorises (a running max did not: it
+    # took a third of the step).
+    limit = TAYLOR_LIMIT / dt
+    large_turns = zero
+    for b in range(count):
+        large_turns += one if abs(w_row[b]) >= limit else zero
+    if large_turns == zero:
         for b in range(count):
             delta = dt * w_row[b]
             d2 = delta * delta
@@ -161,10 +163,13 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
             _footprint_cells(b, x[b], y[b], c[b], s[b], origin_x, origin_y, inv_res, r_cells,
                              one, zero, max_col, max_row, padded_w, cells)  # fmt: skip
     # The lookups are indirect loads, which would keep LLVM from vectorising the arithmetic
-    # with them: a loop of their own.
+    # with them: a loop of their own. Unsigned indices skip numba's negative-index fix-up (the
+    # cells are never negative): 30 % off this loop.
     ahead, behind, left, right = cells[0], cells[1], cells[2], cells[3]
     for b in range(count):
-        crashes[b] += max(max(mask[ahead[b]], mask[behind[b]]), max(mask[left[b]], mask[right[b]]))
+        hit_ab = max(mask[np.uint32(ahead[b])], mask[np.uint32(behind[b])])
+        hit_lr = max(mask[np.uint32(left[b])], mask[np.uint32(right[b])])
+        crashes[b] += max(hit_ab, hit_lr)
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
