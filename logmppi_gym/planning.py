@@ -84,7 +84,7 @@ class Perturbations(NamedTuple):
     noise_free: bool  # sample 0 gets no noise
     control_constant: float  # sum_k u_k^T R u_k / 2, the same for every sample
     lambda_: float  # inverse temperature of the weights
-    block: int  # samples per block (sample_block_size)
+    block: int  # samples per block (sample_block_size with max_block=1024, tasks_per_thread=1)
 
 
 class BlockUpdates(NamedTuple):
@@ -290,11 +290,23 @@ def _check_shape(name: str, value: Any, shape: tuple[int, ...]) -> None:
         raise ValueError(f"{name} must return a tensor of shape {shape}, got {got}")
 
 
-def sample_block_size(num_samples: int) -> int:
-    """Samples per parallel task of the CPU kernels (controller and problems alike): about
-    four tasks per numba thread, a multiple of 16, from 16 to 256 (so that a block's scratch
-    stays in L1). Results never depend on it."""
+def sample_block_size(num_samples: int, max_block: int = 256, tasks_per_thread: int = 4) -> int:
+    """Samples per parallel task of the CPU kernels (controller and problems alike), a multiple
+    of 16 from 16 to ``max_block``: about ``tasks_per_thread`` tasks per numba thread, more
+    (a multiple of the threads, so that they finish together) where a task would exceed
+    ``max_block``. Results never depend on it.
+
+    Kernels that stream rows through memory use the defaults (a block's scratch stays in L1);
+    one-pass kernels that keep a block's whole state in lanes gain from fewer, larger blocks
+    (``max_block=1024, tasks_per_thread=1``: the fixed cost per block and step is paid less
+    often; the navigation kernel took 1.8 ms with blocks of 640 samples against 2.2 ms with
+    256, M = 2500, N = 250, 2 threads).
+    """
     import numba
 
-    per_task = -(-num_samples // (4 * numba.get_num_threads()))
-    return int(min(256, max(16, -(-per_task // 16) * 16)))
+    threads = numba.get_num_threads()
+    tasks = max(1, tasks_per_thread * threads)
+    if -(-num_samples // tasks) > max_block:
+        tasks = threads * -(-num_samples // (threads * max_block))
+    per_task = -(-num_samples // tasks)
+    return int(min(max_block, max(16, -(-per_task // 16) * 16)))

@@ -394,7 +394,8 @@ class MPPIController:
             mu_ln=mu_ln, std_ln=std_ln, low=low, high=high, r_diag=r_diag, r_quad=r_quad,
             clip=cfg.clip_perturbation, noise_free=cfg.noise_free_sample,
             control_constant=0.5 * float((self.U * self.U * self._R_d).sum()),
-            lambda_=cfg.lambda_, block=sample_block_size(cfg.num_samples),
+            lambda_=cfg.lambda_,
+            block=sample_block_size(cfg.num_samples, max_block=1024, tasks_per_thread=1),
         )  # fmt: skip
 
     def _draw_in_problem(self, x0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
