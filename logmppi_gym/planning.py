@@ -209,6 +209,7 @@ class DynamicsProblem:
         self.terminal_cost = terminal_cost
         self.state_from_obs = state_from_obs or (lambda obs: np.asarray(obs))
         self.batch_cost = bool(batch_cost)
+        self._copy_inputs = False  # set once dynamics is seen writing into its input
         self.device = torch.device("cpu")
         self.dtype = torch.float32
 
@@ -263,12 +264,25 @@ class DynamicsProblem:
 
     def _roll(self, x0: torch.Tensor, controls: torch.Tensor) -> list[torch.Tensor]:
         """The ``N + 1`` states ``(M, n)`` along the rollouts, ``x0`` first. Kept as the user's
-        own tensors: copying each step into one buffer cost more than the step itself."""
+        own tensors: copying each step into one buffer cost more than the step itself.
+
+        A ``dynamics`` that writes into its input would overwrite the kept states: the first
+        time that is seen (the input's version counter moved; views share it, so a state
+        that is a view of an earlier one is covered too), the rollout is redone, from then on
+        handing the function a copy."""
         num_samples = controls.shape[0]
-        x = x0.expand(num_samples, self.state_dim).clone()  # user code may write in place
+        x = x0.expand(num_samples, self.state_dim).clone()
         path = [x]
         for u in controls.unbind(1):
-            x = self._step(x, u)
+            if self._copy_inputs:
+                x = self._step(x.clone(), u)
+            else:
+                version = x._version
+                x_next = self._step(x, u)
+                if x._version != version:
+                    self._copy_inputs = True
+                    return self._roll(x0, controls)
+                x = x_next
             path.append(x)
         return path
 

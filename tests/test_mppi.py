@@ -301,3 +301,18 @@ def test_dynamics_problem_names_the_user_function_of_the_wrong_shape(batch_cost,
     problem = _scalar_problem(batch_cost, **kwargs)
     with pytest.raises(ValueError, match=f"{function} must return a tensor of shape"):
         problem.evaluate(torch.tensor([0.0]), torch.zeros(4, 3, 1))
+
+
+@pytest.mark.parametrize("batch_cost", [True, False])
+def test_dynamics_writing_into_its_input_keeps_the_states(batch_cost):
+    def in_place(x, u):
+        x.add_(0.1 * u)
+        return x
+
+    controls = torch.tensor([[[1.0], [2.0]], [[-1.0], [0.0]]])
+    x0 = torch.tensor([0.5])
+    pure = _scalar_problem(batch_cost).evaluate(x0, controls)
+    rollouts = _scalar_problem(batch_cost, dynamics=in_place).evaluate(x0, controls)
+    torch.testing.assert_close(rollouts.cost, pure.cost)
+    torch.testing.assert_close(rollouts.states, pure.states)
+    assert x0.tolist() == [0.5]
