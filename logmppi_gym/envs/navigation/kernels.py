@@ -1,10 +1,15 @@
-"""Fused CPU kernel for the navigation rollout cost (numba), samples last.
+"""Fused CPU kernels for the navigation rollout cost (numba), samples last.
 
 One pass over a block of samples per parallel task, stepping all of them together so that the
 innermost loop runs over samples in SIMD lanes: unicycle Euler steps, quadratic goal cost and
 the footprint lookup. The heading's cosine and sine are carried from step to step and rotated by
-``dt w`` with a Taylor series (the heading that moves the robot in step ``k + 1`` is the one its
-footprint is checked with after step ``k``). The torch path in
+``dt w`` with a Taylor series where every turn of the block's step is small (the heading that
+moves the robot in step ``k + 1`` is the one its footprint is checked with after step ``k``).
+
+Two entry points share that step: :func:`navigation_cost` rolls out a given control array
+``(2 N, M)``; :func:`navigation_sampled_cost` draws the block's noise itself, perturbs, rolls out
+and weighs it (the controller's recipe, :class:`logmppi_gym.planning.Perturbations`), so that
+no control or perturbation array ever leaves the block. The torch path in
 :mod:`logmppi_gym.envs.navigation.problem` computes the same cost and is the reference.
 """
 
@@ -17,8 +22,8 @@ import numpy as np
 
 from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
 
-# Rotation by the Taylor series is exact to < 1e-12 per step below this |dt w| [rad]; blocks
-# with a larger turn use cos and sin.
+# Rotation by the Taylor series is exact to < 1e-12 per step below this |dt w| [rad]; a block's
+# step with a larger turn uses cos and sin.
 TAYLOR_LIMIT = 0.1
 # Order of the constants in ``params``.
 PARAMS = (
