@@ -17,6 +17,7 @@ from logmppi_gym.envs.navigation import (
     PoissonForestGenerator,
     inflate,
     inflation_cost,
+    poisson_disk,
 )
 from logmppi_gym.envs.navigation.env import footprint_hits_circles
 from logmppi_gym.models import unicycle
@@ -215,3 +216,56 @@ def test_attached_plan_shows_up_in_the_frame():
     after = env.render()
     assert before.shape == after.shape == (600, 600, 3) and before.dtype == np.uint8
     assert np.any(before != after)
+
+
+def _poisson_disk_plain(rng, bounds, min_distance, attempts=30):
+    """Bridson's algorithm in plain Python, drawing as :func:`poisson_disk` does: the oracle."""
+    x0, y0, x1, y1 = bounds
+    cell = min_distance / math.sqrt(2.0)
+    nx, ny = math.ceil((x1 - x0) / cell), math.ceil((y1 - y0) / cell)
+    grid = -np.ones((ny, nx), dtype=np.int64)
+    points, active = [], []
+
+    def fits(p):
+        if not (x0 <= p[0] < x1 and y0 <= p[1] < y1):
+            return False
+        gx, gy = int((p[0] - x0) / cell), int((p[1] - y0) / cell)
+        for j in range(max(gy - 2, 0), min(gy + 3, ny)):
+            for i in range(max(gx - 2, 0), min(gx + 3, nx)):
+                k = grid[j, i]
+                if k >= 0 and (points[k][0] - p[0]) ** 2 + (points[k][1] - p[1]) ** 2 < (
+                    min_distance**2
+                ):
+                    return False
+        return True
+
+    def add(p):
+        grid[int((p[1] - y0) / cell), int((p[0] - x0) / cell)] = len(points)
+        points.append(p)
+        active.append(len(points) - 1)
+
+    add((float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))))
+    while active:
+        idx = int(rng.integers(len(active)))
+        px, py = points[active[idx]]
+        radius = rng.uniform(min_distance, 2 * min_distance, size=attempts)
+        angle = rng.uniform(0.0, 2 * math.pi, size=attempts)
+        for r, a in zip(radius, angle, strict=True):
+            cand = (px + r * math.cos(a), py + r * math.sin(a))
+            if fits(cand):
+                add(cand)
+                break
+        else:
+            active[idx] = active[-1]
+            active.pop()
+    return np.array(points).reshape(-1, 2)
+
+
+@pytest.mark.parametrize(("seed", "spacing"), [(0, 1.5), (3, 2.0), (7, 0.7)])
+def test_poisson_disk_draws_the_same_worlds_as_the_plain_algorithm(seed, spacing):
+    bounds = (0.0, 0.0, 20.0, 15.0)
+    fast = poisson_disk(np.random.default_rng(seed), bounds, spacing)
+    plain = _poisson_disk_plain(np.random.default_rng(seed), bounds, spacing)
+    np.testing.assert_array_equal(fast, plain)
+    d = np.linalg.norm(fast[:, None] - fast[None], axis=-1) + np.eye(len(fast)) * 1e9
+    assert d.min() >= spacing

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 
@@ -41,50 +42,74 @@ def poisson_disk(
     attempts: int = 30,
 ) -> np.ndarray:
     """Bridson's Poisson-disk sampling: points ``(K, 2)`` in ``bounds`` no two closer than
-    ``min_distance``, packed until no more fit (``attempts`` candidates per active point)."""
+    ``min_distance``, packed until no more fit (``attempts`` candidates per active point).
+
+    The random draws stay in numpy, in the order of the plain algorithm, so that a world
+    depends on the generator's state only; the candidates' tests run in numba (in Python they
+    were half of a ClutteredNav reset)."""
     if not min_distance > 0:
         raise ValueError(f"min_distance must be > 0 m, got {min_distance}")
     x0, y0, x1, y1 = bounds
     cell = min_distance / math.sqrt(2.0)
     nx, ny = math.ceil((x1 - x0) / cell), math.ceil((y1 - y0) / cell)
     grid = -np.ones((ny, nx), dtype=np.int64)
-    points: list[tuple[float, float]] = []
-
-    def fits(p: tuple[float, float]) -> bool:
-        if not (x0 <= p[0] < x1 and y0 <= p[1] < y1):
-            return False
-        gx, gy = int((p[0] - x0) / cell), int((p[1] - y0) / cell)
-        for j in range(max(gy - 2, 0), min(gy + 3, ny)):
-            for i in range(max(gx - 2, 0), min(gx + 3, nx)):
-                k = grid[j, i]
-                if (
-                    k >= 0
-                    and (points[k][0] - p[0]) ** 2 + (points[k][1] - p[1]) ** 2 < min_distance**2
-                ):
-                    return False
-        return True
-
-    def add(p: tuple[float, float]) -> None:
-        grid[int((p[1] - y0) / cell), int((p[0] - x0) / cell)] = len(points)
-        points.append(p)
-        active.append(len(points) - 1)
+    # At most one point per grid cell: the capacity never runs out.
+    points = np.empty((nx * ny + 1, 2), dtype=np.float64)
+    count = 0
+    area = np.array([x0, y0, x1, y1, cell, min_distance])
 
     active: list[int] = []
-    add((float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))))
+    first = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
+    _add(points, grid, count, first[0], first[1], area)
+    active.append(count)
+    count += 1
     while active:
         idx = int(rng.integers(len(active)))
-        px, py = points[active[idx]]
+        k = active[idx]
         radius = rng.uniform(min_distance, 2 * min_distance, size=attempts)
         angle = rng.uniform(0.0, 2 * math.pi, size=attempts)
-        for r, a in zip(radius, angle, strict=True):
-            cand = (px + r * math.cos(a), py + r * math.sin(a))
-            if fits(cand):
-                add(cand)
-                break
+        if _first_fit(points[k, 0], points[k, 1], radius, angle, points, grid, count, area):
+            active.append(count)
+            count += 1
         else:
             active[idx] = active[-1]
             active.pop()
-    return np.array(points, dtype=np.float64).reshape(-1, 2)
+    return points[:count].copy()
+
+
+@numba.njit(cache=True)
+def _add(points, grid, count, px, py, area):
+    """Store point number ``count`` and mark its grid cell."""
+    x0, y0, cell = area[0], area[1], area[4]
+    points[count, 0] = px
+    points[count, 1] = py
+    grid[int((py - y0) / cell), int((px - x0) / cell)] = count
+
+
+@numba.njit(cache=True)
+def _first_fit(px, py, radius, angle, points, grid, count, area):
+    """Add the first candidate ``(px + r cos a, py + r sin a)`` that lies in the area and is
+    at least the minimum distance from every point so far; ``False`` when none fits."""
+    x0, y0, x1, y1, cell, min_distance = area[0], area[1], area[2], area[3], area[4], area[5]
+    ny, nx = grid.shape
+    for c in range(radius.shape[0]):
+        qx = px + radius[c] * math.cos(angle[c])
+        qy = py + radius[c] * math.sin(angle[c])
+        if not (x0 <= qx < x1 and y0 <= qy < y1):
+            continue
+        gx, gy = int((qx - x0) / cell), int((qy - y0) / cell)
+        fits = True
+        for j in range(max(gy - 2, 0), min(gy + 3, ny)):
+            for i in range(max(gx - 2, 0), min(gx + 3, nx)):
+                k = grid[j, i]
+                if k >= 0:
+                    dx, dy = points[k, 0] - qx, points[k, 1] - qy
+                    if dx * dx + dy * dy < min_distance * min_distance:
+                        fits = False
+        if fits:
+            _add(points, grid, count, qx, qy, area)
+            return True
+    return False
 
 
 @dataclass(frozen=True)
