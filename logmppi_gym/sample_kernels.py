@@ -20,6 +20,10 @@ vectorising the loops; ``error_model="numpy"`` lifts that, and then this generat
 normals about 4x faster than ``torch.randn`` on two cores here.
 
 This module depends on neither ``envs`` nor ``agents``: both import it.
+
+numba caches each kernel keyed on its own file only: after editing this module in a checkout,
+remove the cache files of the kernels that use it (``__pycache__/kernels.*.nbi`` and ``.nbc``
+in ``agents/`` and ``envs/navigation/``), or they keep the old building blocks.
 """
 
 from __future__ import annotations
