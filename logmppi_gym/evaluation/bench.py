@@ -74,20 +74,23 @@ class Case:
         cfg = _config(self.task, scheme, self.samples, self.horizon, device)
         return MPPIController(problem, cfg, seed=0)
 
-    def pytorch_mppi(self) -> Callable[[], Any] | None:
-        """pytorch-mppi's MPPI on this problem, or ``None`` without the ``bench`` extra."""
+    def pytorch_mppi(self, device: str = "cpu") -> Callable[[], Any] | None:
+        """pytorch-mppi's MPPI on this problem on ``device`` (call after :meth:`controller`
+        for the same device, which binds the problem there), or ``None`` without the
+        ``bench`` extra."""
         from logmppi_gym.agents.sampling import GaussianSampler
         from logmppi_gym.evaluation.peers import pytorch_mppi_controller
 
-        cfg = _config(self.task, "mppi", self.samples, self.horizon, "cpu")
+        cfg = _config(self.task, "mppi", self.samples, self.horizon, device)
         covariance = GaussianSampler(cfg.noise_sigma, self.problem.control_dim).covariance
         try:
             peer = pytorch_mppi_controller(
-                self.problem, covariance, self.samples, self.horizon, cfg.lambda_
+                self.problem, covariance, self.samples, self.horizon, cfg.lambda_, device
             )
         except ImportError:
             return None
-        return lambda: peer.command(self.state)
+        state = self.state.to(device)
+        return lambda: peer.command(state)
 
 
 def _buffers_mb(controller: MPPIController) -> float:
@@ -215,7 +218,7 @@ def controller_record(
     pytorch-mppi's MPPI alternately in the same run and add its median and the ratio."""
     controller = case.controller(scheme, device)
     fns = [lambda: controller.command(case.obs)]
-    peer = case.pytorch_mppi() if peers and device == "cpu" else None
+    peer = case.pytorch_mppi(device) if peers else None
     if peer is not None:
         fns.append(peer)
     times = time_calls(fns, repeats, warmup, device)

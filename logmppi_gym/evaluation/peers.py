@@ -90,13 +90,16 @@ def pytorch_mppi_controller(
     num_samples: int,
     horizon: int,
     lambda_: float,
+    device: str = "cpu",
 ) -> object:
     """pytorch-mppi's ``MPPI`` on the same step functions with noise covariance ``covariance``
-    ``(m, m)`` (float32, CPU). Raises ``ImportError`` without the ``bench`` extra."""
+    ``(m, m)``, float32 on ``device`` (the problem must be bound to the same device). Raises
+    ``ImportError`` without the ``bench`` extra."""
     from pytorch_mppi import MPPI
 
     funcs = step_functions(problem)
-    sigma = torch.as_tensor(covariance, dtype=torch.float32)
+    kw = {"dtype": torch.float32, "device": device}
+    sigma = torch.as_tensor(covariance, **kw)
     return MPPI(
         funcs[0],
         funcs[1],
@@ -105,7 +108,7 @@ def pytorch_mppi_controller(
         num_samples=num_samples,
         horizon=horizon,
         lambda_=lambda_,
-        u_min=torch.as_tensor(problem.control_low, dtype=torch.float32),
-        u_max=torch.as_tensor(problem.control_high, dtype=torch.float32),
-        device="cpu",
+        u_min=torch.as_tensor(problem.control_low, **kw),
+        u_max=torch.as_tensor(problem.control_high, **kw),
+        device=device,
     )
