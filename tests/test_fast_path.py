@@ -150,6 +150,27 @@ def test_navigation_kernel_reads_samples_last_views(dtype):
     assert (ref > 1e5).any() and (ref < 1e5).any()  # some rollouts hit trees, some do not
 
 
+def test_navigation_kernel_takes_both_turn_branches():
+    """Steps whose turns all stay below the Taylor limit rotate by the series, the others by
+    cos and sin; either way the kernel matches the torch reference."""
+    from logmppi_gym.envs.navigation.kernels import TAYLOR_LIMIT
+
+    problem = _nav_problem()
+    problem.bind(torch.device("cpu"), torch.float64)
+    problem.update(bench._nav_obs(paper_costmap()))
+    g = torch.Generator().manual_seed(5)
+    rows = torch.rand(120, 2, 300, generator=g, dtype=torch.float64)
+    rows[:, 0] *= 1.5
+    fast_turn = 10 * TAYLOR_LIMIT / problem.dt
+    rows[:, 1] = (rows[:, 1] - 0.5) * fast_turn  # some steps of some blocks turn fast
+    rows[::2, 1] *= 0.1  # every other step stays below the limit everywhere
+    view = rows.permute(2, 0, 1)
+    x0 = torch.tensor([0.3, -0.2, 0.4], dtype=torch.float64)
+    fast = problem.evaluate(x0, view).cost
+    ref = problem.evaluate_reference(x0, view.contiguous()).cost
+    torch.testing.assert_close(fast, ref, rtol=1e-10, atol=1e-8)
+
+
 @pytest.mark.parametrize("chunk_rows", [450, planning.COST_CHUNK_ROWS])
 @pytest.mark.parametrize("batch_cost", [True, False])
 @pytest.mark.parametrize("task", ["navigation", "cartpole"])
