@@ -42,6 +42,12 @@ _ONE_BITS = np.uint32(0x3F800000)
 _MASK64 = (1 << 64) - 1
 _LN2 = math.log(2.0)
 _LOG2E = 1.0 / _LN2
+# Importance weights exp(-(S - min S) / lambda) below exp(WEIGHT_FLOOR) are set to 0: next to
+# the best sample's 1 they are below float64's resolution by ~250 orders of magnitude, and
+# products of a weight near float64's smallest normal (exp(-708)) with a perturbation are
+# subnormal, which costs ~100 cycles a multiplication (log-MPPI's spread-out costs put dozens
+# of samples in that band: 4.2 ms instead of 2.9 for the navigation kernel).
+WEIGHT_FLOOR = -600.0
 _jit = numba.njit(fastmath=True, error_model="numpy", cache=True)
 _f32 = np.float32
 
@@ -271,7 +277,8 @@ def block_update(costs, e_block, count, lambda_, index, shifts, norms, sums):
     ``norms[index] = sum_b w_b`` and ``sums[index, r] = sum_b w_b e_block[r, b]`` with
     ``w_b = exp(-(S_b - shift) / lambda)``, costs and weights as in
     :func:`~logmppi_gym.agents.kernels.importance_weights_into` (NaN and +inf count as the
-    largest finite cost; weights below ``exp(-708)`` are 0). Strict IEEE here, for the NaNs."""
+    largest finite cost; weights below ``exp(WEIGHT_FLOOR)`` are 0). Strict IEEE here, for the
+    NaNs."""
     big = np.finfo(np.float64).max
     weights = np.empty(count, np.float64)
     lowest = big
@@ -286,7 +293,7 @@ def block_update(costs, e_block, count, lambda_, index, shifts, norms, sums):
     total = 0.0
     for b in range(count):
         exponent = -(weights[b] - lowest) / lambda_
-        weights[b] = math.exp(exponent) if exponent > -708.0 else 0.0
+        weights[b] = math.exp(exponent) if exponent > WEIGHT_FLOOR else 0.0
         total += weights[b]
     shifts[index] = lowest
     norms[index] = total

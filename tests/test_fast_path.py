@@ -315,3 +315,21 @@ def test_sample_controls_draws_again_what_the_pass_drew(nln):
     sample_controls(key, samples, picked, nominal, nln, std, mu, sl, low, high, True, True, out)
     # To the last bit but for a few elements: vectorised and scalar code round differently.
     np.testing.assert_allclose(out, v[:, picked].T, rtol=3e-7, atol=1e-7)
+
+
+def test_weights_below_the_floor_are_zero_and_above_it_kept():
+    """exp(WEIGHT_FLOOR) next to the best sample's 1 is far below float64 resolution; setting
+    such weights to 0 keeps the update's products out of subnormal range."""
+    from logmppi_gym.agents.kernels import importance_weights_into
+    from logmppi_gym.sample_kernels import WEIGHT_FLOOR, block_update
+
+    lambda_ = 0.5
+    costs = np.array([0.0, -0.99 * WEIGHT_FLOOR * lambda_, -1.01 * WEIGHT_FLOOR * lambda_, 1.0])
+    weights = np.empty(4)
+    importance_weights_into(costs, lambda_, weights)
+    assert weights[1] > 0 and weights[2] == 0
+    e = np.ones((3, 4))
+    shifts, norms, sums = np.empty(1), np.empty(1), np.empty((1, 3))
+    block_update(costs, e, 4, lambda_, 0, shifts, norms, sums)
+    assert norms[0] == pytest.approx(1.0 + math.exp(-2.0))  # the best one and cost 1.0
+    assert sums[0].tolist() == pytest.approx([norms[0]] * 3)

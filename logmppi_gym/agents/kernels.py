@@ -12,7 +12,7 @@ import math
 import numba
 import numpy as np
 
-from logmppi_gym.sample_kernels import _perturb_row, scratch_buffers, standard_rows
+from logmppi_gym.sample_kernels import WEIGHT_FLOOR, _perturb_row, scratch_buffers, standard_rows
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
@@ -104,8 +104,8 @@ def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndar
 def importance_weights_into(costs: np.ndarray, lambda_: float, out: np.ndarray) -> tuple:
     """Normalised weights ``exp(-(S - min S) / lambda)`` into ``out`` ``(M,)`` float64, as
     :func:`logmppi_gym.agents.mppi.importance_weights` (NaN and +inf count as the largest finite
-    cost; weights below ``exp(-708)`` before normalising are 0); returns ``(ess, index of the
-    best sample)``. Strict IEEE arithmetic here: the NaN handling is the point."""
+    cost; weights below ``exp(WEIGHT_FLOOR)`` before normalising are 0); returns ``(ess, index
+    of the best sample)``. Strict IEEE arithmetic here: the NaN handling is the point."""
     big = np.finfo(np.float64).max
     lowest = big
     best = 0
@@ -121,9 +121,9 @@ def importance_weights_into(costs: np.ndarray, lambda_: float, out: np.ndarray) 
     total = 0.0
     for i in range(out.shape[0]):
         exponent = -(out[i] - lowest) / lambda_
-        # Below exp(-708) a weight is subnormal: worth nothing next to the best one's 1, and
-        # subnormal arithmetic would make the update ~10x slower.
-        out[i] = math.exp(exponent) if exponent > -708.0 else 0.0
+        # Worth nothing next to the best one's 1, and near float64's smallest normal it would
+        # make the update's products subnormal (WEIGHT_FLOOR).
+        out[i] = math.exp(exponent) if exponent > WEIGHT_FLOOR else 0.0
         total += out[i]
     squares = 0.0
     for i in range(out.shape[0]):
@@ -161,7 +161,7 @@ def combine_block_updates(shifts, norms, sums, lambda_, out):
     total = 0.0
     for j in range(shifts.shape[0]):
         exponent = -(shifts[j] - lowest) / lambda_
-        scales[j] = math.exp(exponent) if exponent > -708.0 else 0.0
+        scales[j] = math.exp(exponent) if exponent > WEIGHT_FLOOR else 0.0
         total += scales[j] * norms[j]
     for r in range(out.shape[0]):
         acc = 0.0
