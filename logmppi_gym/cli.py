@@ -41,7 +41,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.scaling:
         bench.run_scaling(schemes, args.repeats, args.warmup, args.device)
         return 0
-    cases = args.cases.split(",") if args.cases else [*bench.CASES, *bench.ENV_CASES]
+    cases = (
+        args.cases.split(",")
+        if args.cases
+        else [*bench.CASES, *bench.EPISODE_CASES, *bench.ENV_CASES]
+    )
     bench.run(
         cases, schemes, args.repeats, args.warmup, args.device, args.threads,
         peers=not args.no_peers,

@@ -333,3 +333,10 @@ def test_weights_below_the_floor_are_zero_and_above_it_kept():
     block_update(costs, e, 4, lambda_, 0, shifts, norms, sums)
     assert norms[0] == pytest.approx(1.0 + math.exp(-2.0))  # the best one and cost 1.0
     assert sums[0].tolist() == pytest.approx([norms[0]] * 3)
+
+
+def test_bench_times_the_controller_inside_an_episode(monkeypatch):
+    monkeypatch.setitem(bench.EPISODE_CASES, "nav-episode", ("logmppi_gym/ClutteredNav-v0", 3))
+    record = bench.episode_record("nav-episode", "log-mppi", warmup=1, device="cpu")
+    assert record["steps"] == 3 and record["M"] == 2500 and record["N"] == 250
+    assert 0 < record["ms_median"] <= record["ms_p95"]

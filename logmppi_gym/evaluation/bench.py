@@ -168,6 +168,51 @@ ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
 }
 
 
+# name -> (env id, steps): the controller inside an episode, where the state, the costmap and the
+# spread of the costs change from step to step (a fixed observation cannot show data-dependent
+# costs such as subnormal arithmetic in the weights).
+EPISODE_CASES: dict[str, tuple[str, int]] = {
+    "nav-episode": ("logmppi_gym/ClutteredNav-v0", 300),
+}
+
+
+def episode_record(
+    name: str, scheme: str, warmup: int, device: str, seed: int = 1
+) -> dict[str, Any]:
+    """Run ``scheme`` for the case's steps of one seeded episode (restarting the episode if it
+    ends) and report the median and p95 of the controller's own iteration times after
+    ``warmup`` steps."""
+    import gymnasium as gym
+
+    import logmppi_gym  # noqa: F401
+    from logmppi_gym.agents import make_agent
+
+    env_id, steps = EPISODE_CASES[name]
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=seed)
+    agent = make_agent(scheme, env, seed=seed, device=device)
+    times = []
+    for _ in range(warmup + steps):
+        obs, _, terminated, truncated, _ = env.step(agent.act(obs))
+        times.append(agent.plan.iteration_ms)
+        if terminated or truncated:
+            obs, _ = env.reset(seed=seed)
+            agent.reset(seed=seed)
+    env.close()
+    cfg = agent.controller.config
+    return {
+        "case": name,
+        "env_id": env_id,
+        "scheme": scheme,
+        "M": cfg.num_samples,
+        "N": cfg.horizon,
+        "device": device,
+        "threads": torch.get_num_threads(),
+        "steps": steps,
+        **_stats(times[warmup:]),
+    }
+
+
 def time_call(fn: Callable[[], Any], repeats: int, warmup: int, device: str) -> list[float]:
     """Wall times [ms] of ``repeats`` calls after ``warmup`` calls."""
     return time_calls([fn], repeats, warmup, device)[0]
@@ -273,8 +318,14 @@ def run(
             print(json.dumps(record), file=out, flush=True)
             records.append(record)
             continue
+        if name in EPISODE_CASES:
+            for scheme in schemes:
+                record = episode_record(name, scheme, max(warmup, 20), device)
+                print(json.dumps(record), file=out, flush=True)
+                records.append(record)
+            continue
         if name not in CASES:
-            allowed = sorted(CASES) + sorted(ENV_CASES)
+            allowed = sorted(CASES) + sorted(ENV_CASES) + sorted(EPISODE_CASES)
             raise ValueError(f"case must be one of {allowed}, got {name!r}")
         task, samples, horizon, path = CASES[name]
         case = Case(task, samples, horizon, path)
