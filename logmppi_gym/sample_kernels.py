@@ -45,8 +45,9 @@ _LOG2E = 1.0 / _LN2
 # Importance weights exp(-(S - min S) / lambda) below exp(WEIGHT_FLOOR) are set to 0: next to
 # the best sample's 1 they are below float64's resolution by ~250 orders of magnitude, and
 # products of a weight near float64's smallest normal (exp(-708)) with a perturbation are
-# subnormal, which costs ~100 cycles a multiplication (log-MPPI's spread-out costs put dozens
-# of samples in that band: 4.2 ms instead of 2.9 for the navigation kernel).
+# subnormal, which is slow: a block's weighted sum (640 samples x 500 rows, one thread) took
+# 36 us with no weight in exp(-708 .. -700), 92 us with 8 and 173 us with 31 (log-MPPI's
+# spread-out costs put 31 of 2500 samples there in one ClutteredNav iteration; MPPI's none).
 WEIGHT_FLOOR = -600.0
 _jit = numba.njit(fastmath=True, error_model="numpy", cache=True)
 _f32 = np.float32
