@@ -140,9 +140,10 @@ class PlanningProblem(Protocol):
 
 
 # Rows per call of a user's running cost when it is batched over the horizon: big enough that
-# torch's per-call overhead vanishes, small enough that a call's temporaries stay in L2 (on the
-# navigation benchmark 65536 rows took 20 ms per iteration, one call on all 625,000 rows 27 ms,
-# and one call per step 70 ms).
+# torch's per-call overhead vanishes, small enough that a call's temporaries stay in cache. The
+# navigation benchmark's whole evaluate (M = 2500, N = 250), minimum of 12 alternated calls:
+# 46-50 ms with 32,768 rows, 36-38 ms with 65,536 or 131,072, 40-42 ms with 262,144, and
+# about 85 ms with one call per step.
 COST_CHUNK_ROWS = 65536
 
 
