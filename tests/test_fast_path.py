@@ -228,9 +228,11 @@ class _TwoPass:
         return getattr(self._problem, name)
 
 
-def _nav_controller(path, scheme, clip, noise_free):
-    problem = _nav_problem()
-    cfg = {**preset("navigation", scheme), "num_samples": 700, "horizon": 60, "sg_window": 11}
+def _controller(task, path, scheme, clip, noise_free):
+    problem = _nav_problem() if task == "navigation" else CartPoleProblem()
+    preset_name = "navigation" if task == "navigation" else "cartpole-swingup"
+    # An odd horizon: the cartpole's Gaussian pairs then straddle the last step.
+    cfg = {**preset(preset_name, scheme), "num_samples": 700, "horizon": 61, "sg_window": 11}
     cfg.update(clip_perturbation=clip, noise_free_sample=noise_free, num_plot_rollouts=9)
     cfg.update(dtype="float64", fused_kernels=path != "torch")
     if path == "two-pass":
@@ -243,19 +245,24 @@ def _nav_controller(path, scheme, clip, noise_free):
 @pytest.mark.parametrize("noise_free", [True, False])
 @pytest.mark.parametrize("clip", [False, True])
 @pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
-def test_navigation_draws_in_its_kernel_as_the_controller_would(scheme, clip, noise_free):
+@pytest.mark.parametrize("task", ["navigation", "cartpole"])
+def test_problem_draws_in_its_kernel_as_the_controller_would(task, scheme, clip, noise_free):
     """Same noise, same controls: the one-pass kernel (draw, roll out and weigh in the
     problem), the two-pass kernels and the torch reference agree, plan included."""
-    obs = bench._nav_obs(paper_costmap())
+    obs = bench._nav_obs(paper_costmap()) if task == "navigation" else None
     runs = {}
     for path in ("one-pass", "two-pass", "torch"):
-        controller = _nav_controller(path, scheme, clip, noise_free)
+        controller = _controller(task, path, scheme, clip, noise_free)
         actions = []
         for k in range(4):
-            obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
+            if task == "navigation":
+                obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
+            else:
+                obs = np.array([0.05 * k, 0.0, 0.3 * k, -0.1])
             actions.append(controller.command(obs))
+        # The one-pass path never makes the (N m, M) arrays; the two-pass path does.
+        assert (controller._noise is None) == (path == "one-pass")
         runs[path] = (np.array(actions), controller.plan)
-    assert runs["one-pass"][1]._problem.evaluate_perturbations  # it took the one-pass path
     u_one, plan_one = runs["one-pass"]
     for path in ("two-pass", "torch"):
         u, plan = runs[path]

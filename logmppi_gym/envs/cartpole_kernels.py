@@ -16,6 +16,7 @@ import numpy as np
 
 from logmppi_gym.envs.cartpole_swingup import build_swing_up_cost
 from logmppi_gym.models.cartpole import build
+from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
 
 _jit = numba.njit(fastmath=True, error_model="numpy", cache=True)
 # Inlined by numba itself: left to LLVM, the step stays a call and the lane loop scalar.
@@ -127,3 +128,69 @@ def swing_up_cost(
         first = index * block
         count = min(block, num_samples - first)
         _block_cost(x0, controls, first, count, constants, weights, out[first : first + count])
+
+
+@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def swing_up_sampled_cost(
+    x0: tuple,
+    constants: tuple,
+    weights: tuple,
+    key: np.uint64,
+    nominal: np.ndarray,
+    nln: bool,
+    std: np.ndarray,
+    mu_ln: np.ndarray,
+    std_ln: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    r_diag: np.ndarray,
+    r_quad: np.ndarray,
+    clip: bool,
+    noise_free: bool,
+    control_constant: float,
+    lambda_: float,
+    block: int,
+    cost_out: np.ndarray,
+    shifts: np.ndarray,
+    norms: np.ndarray,
+    sums: np.ndarray,
+) -> None:
+    """Draw, perturb, roll out and weigh the force sequences in one pass per block (the
+    arguments from ``key`` on as :class:`logmppi_gym.planning.Perturbations` and
+    :class:`logmppi_gym.planning.BlockUpdates`; ``x0`` to ``weights`` as
+    :func:`swing_up_cost`). One force per step: a Gaussian pair serves two steps, its cosine
+    half the even one."""
+    num_samples = cost_out.shape[0]
+    horizon = nominal.shape[0]
+    dt = constants[4]
+    num_blocks = (num_samples + block - 1) // block
+    for index in numba.prange(num_blocks):
+        first = index * block
+        count = min(block, num_samples - first)
+        scratch = scratch_buffers(block)
+        force = np.empty(block, cost_out.dtype)
+        e_block = np.empty((horizon, block), cost_out.dtype)
+        acc = np.zeros(block, cost_out.dtype)
+        x = np.full(count, x0[0])
+        x_dot = np.full(count, x0[1])
+        theta = np.full(count, x0[2])
+        theta_dot = np.full(count, x0[3])
+        total = np.zeros(count)
+        for k in range(horizon):
+            if nln:
+                standard_rows(key, k, num_samples, first, count, nln, mu_ln, std_ln, scratch)
+            elif k % 2 == 0:
+                standard_rows(key, k // 2, num_samples, first, count, nln, mu_ln, std_ln,
+                              scratch)  # fmt: skip
+            z = scratch[1] if not nln and k % 2 == 1 else scratch[0]
+            perturb_lanes(z, k, first, count, nominal, std, low, high, r_diag, r_quad, clip,
+                          noise_free, e_block[k], force, acc)  # fmt: skip
+            for b in range(count):
+                xb, vb, tb, wb = _step(x[b], x_dot[b], theta[b], theta_dot[b], force[b],
+                                       constants)  # fmt: skip
+                x[b], x_dot[b], theta[b], theta_dot[b] = xb, vb, tb, wb
+                total[b] += _q(xb, vb, tb, wb, weights)
+        costs = cost_out[first : first + count]
+        for b in range(count):
+            costs[b] = (total[b] + acc[b] + control_constant) * dt
+        block_update(costs, e_block, count, lambda_, index, shifts, norms, sums)

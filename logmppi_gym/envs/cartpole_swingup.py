@@ -15,7 +15,7 @@ from matplotlib.patches import Rectangle
 from logmppi_gym.envs.rendering import Canvas, check_render_mode, present
 from logmppi_gym.models import cartpole
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
-from logmppi_gym.planning import Rollouts, sample_block_size
+from logmppi_gym.planning import BlockUpdates, Perturbations, Rollouts, sample_block_size
 
 
 def build_swing_up_cost(xp: Any, decorate: Any = lambda f: f) -> Any:
@@ -257,6 +257,29 @@ class CartPoleProblem:
                 cost=cost, recompute=lambda: self.evaluate_reference(x0, controls).states
             )
         return self.evaluate_reference(x0, controls)
+
+    def evaluate_perturbations(
+        self, x0: torch.Tensor, perturbations: Perturbations, out: BlockUpdates
+    ) -> bool:
+        """Draw, perturb, roll out and weigh the samples in one kernel
+        (:func:`~logmppi_gym.envs.cartpole_kernels.swing_up_sampled_cost`); ``False`` off the
+        CPU kernel path."""
+        if not (self.use_kernel and self.device.type == "cpu"):
+            return False
+        from logmppi_gym.envs.cartpole_kernels import swing_up_sampled_cost
+
+        p = perturbations
+        swing_up_sampled_cost(
+            tuple(x0.double().tolist()), self.params.constants, self.cost.weights, p.key,
+            p.nominal, p.nln, p.std, p.mu_ln, p.std_ln, p.low, p.high, p.r_diag, p.r_quad,
+            p.clip, p.noise_free, p.control_constant, p.lambda_, p.block, out.cost, out.shifts,
+            out.norms, out.sums,
+        )  # fmt: skip
+        return True
+
+    def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
+        """States ``(M, N + 1, 4)`` of ``controls`` ``(M, N, 1)`` from ``x0``."""
+        return self.evaluate_reference(x0, controls).states
 
     def evaluate_reference(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
         """The torch path: any device, vectorised over samples, a loop over the horizon."""
