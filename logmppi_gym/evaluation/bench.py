@@ -94,14 +94,21 @@ class Case:
 
 
 def _buffers_mb(controller: MPPIController) -> float:
-    """Memory the controller keeps between iterations [MB]: its tensors and the problem's map."""
-    total = sum(
-        t.numel() * t.element_size()
-        for t in vars(controller).values()
-        if isinstance(t, torch.Tensor)
-    )
+    """Memory the controller keeps between iterations [MB]: its tensors and arrays (also those
+    in tuples, such as the per-block sums) and the problem's map."""
+
+    def nbytes(value: Any) -> int:
+        if isinstance(value, torch.Tensor):
+            return value.numel() * value.element_size()
+        if isinstance(value, np.ndarray):
+            return value.nbytes
+        if isinstance(value, tuple):
+            return sum(nbytes(v) for v in value)
+        return 0
+
+    total = sum(nbytes(v) for v in vars(controller).values())
     mask = getattr(controller.problem, "_mask_np", None)
-    return round((total + (mask.nbytes if mask is not None else 0)) / 2**20, 2)
+    return round((total + (mask.nbytes if mask is not None else 0)) / 2**20, 3)
 
 
 # name -> (task, M, N, path)
