@@ -314,13 +314,14 @@ def _weighted_rows(rows, weights, count, out):
 
 
 @_jit  # the flags of the passes it repeats: fastmath contracts u + s z into one FMA
-def sample_controls(key, num_samples, samples, nominal, nln, std, mu_ln, std_ln, low, high,
-                    clip, noise_free, v_out):  # fmt: skip
+def sample_controls(p, num_samples, samples, v_out):
     """The controls ``v_out`` ``(K, N * m)`` of the samples ``samples`` ``(K,)`` of an
-    iteration of ``num_samples`` samples with key ``key``, drawn again: the values the pass
-    over all samples gave them, to the last bit or two (a problem that draws in its own
-    kernel keeps no controls). Runs of consecutive sample numbers are drawn together, in
-    lanes."""
+    iteration of ``num_samples`` samples drawn by the recipe ``p``
+    (:class:`logmppi_gym.planning.Perturbations`), drawn again: the values the pass over all
+    samples gave them, to the last bit or two (a problem that draws in its own kernel keeps no
+    controls). Runs of consecutive sample numbers are drawn together, in lanes."""
+    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
+    clip, noise_free = p.clip, p.noise_free
     dim = std.shape[0]
     rows = v_out.shape[1]
     count = samples.shape[0]

@@ -22,6 +22,7 @@ from logmppi_gym.envs.navigation import NavigationProblem
 from logmppi_gym.evaluation import bench
 from logmppi_gym.evaluation.bench import paper_costmap
 from logmppi_gym.evaluation.peers import generic_problem
+from logmppi_gym.planning import Perturbations
 from logmppi_gym.sample_kernels import iteration_key
 
 ONES = np.ones(2, np.float32)
@@ -91,6 +92,15 @@ def test_counter_noise_is_reproducible_and_advances():
     assert not torch.equal(a.normal(x), first)
 
 
+def recipe(key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip, noise_free,
+           block):  # fmt: skip
+    return Perturbations(
+        key=key, nominal=nominal, nln=nln, std=std, mu_ln=mu_ln, std_ln=std_ln, low=low,
+        high=high, r_diag=r_diag, r_quad=r_quad, clip=clip, noise_free=noise_free,
+        control_constant=0.0, lambda_=1.0, block=block,
+    )  # fmt: skip
+
+
 def test_perturbation_kernel_applies_bounds_and_cost():
     rows, samples = 20, 300
     nominal = np.linspace(-0.5, 0.5, rows).astype(np.float32)
@@ -101,7 +111,7 @@ def test_perturbation_kernel_applies_bounds_and_cost():
     cost = np.empty(samples, np.float32)
     key = iteration_key(2, 0)
     args = (nominal, False, std, ONES, ONES, low, high, r, 0.25 * r)
-    sample_perturbations(key, *args, False, True, 64, e, v, cost)
+    sample_perturbations(recipe(key, *args, False, True, 64), e, v, cost)
     z = draw(key, rows, samples)
     channel = np.arange(rows) % 2
     du = std[channel][:, None] * z
@@ -112,7 +122,7 @@ def test_perturbation_kernel_applies_bounds_and_cost():
     )
     expected = (r[channel][:, None] * (0.25 * du**2 + nominal[:, None] * du)).sum(0)
     np.testing.assert_allclose(cost, expected, rtol=1e-4, atol=1e-4)
-    sample_perturbations(key, *args, True, True, 64, e, v, cost)  # clipping
+    sample_perturbations(recipe(key, *args, True, True, 64), e, v, cost)  # clipping
     np.testing.assert_allclose(e, v - nominal[:, None], atol=1e-6)
     expected = (r[channel][:, None] * (0.25 * e**2 + nominal[:, None] * e)).sum(0)
     np.testing.assert_allclose(cost, expected, rtol=1e-4, atol=1e-4)
@@ -316,10 +326,11 @@ def test_sample_controls_draws_again_what_the_pass_drew(nln):
     mu, sl = np.array([0.1, 0.2], np.float32), np.array([0.3, 0.4], np.float32)
     e, v = np.empty((rows, samples), np.float32), np.empty((rows, samples), np.float32)
     args = (nominal, nln, std, mu, sl, low, high, ONES, ONES)
-    sample_perturbations(key, *args, True, True, 64, e, v, np.empty(samples, np.float32))
+    p = recipe(key, *args, True, True, 64)
+    sample_perturbations(p, e, v, np.empty(samples, np.float32))
     picked = np.array([0, 17, 300, 301, 302, 499], np.int64)  # singles and a run
     out = np.empty((len(picked), rows), np.float32)
-    sample_controls(key, samples, picked, nominal, nln, std, mu, sl, low, high, True, True, out)
+    sample_controls(p, samples, picked, out)
     # To the last bit but for a few elements: vectorised and scalar code round differently.
     np.testing.assert_allclose(out, v[:, picked].T, rtol=3e-7, atol=1e-7)
 

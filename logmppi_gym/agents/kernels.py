@@ -12,45 +12,27 @@ import math
 import numba
 import numpy as np
 
+from logmppi_gym.planning import Perturbations
 from logmppi_gym.sample_kernels import WEIGHT_FLOOR, _perturb_row, scratch_buffers, standard_rows
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def sample_perturbations(
-    key: np.uint64,
-    nominal: np.ndarray,
-    nln: bool,
-    std: np.ndarray,
-    mu_ln: np.ndarray,
-    std_ln: np.ndarray,
-    low: np.ndarray,
-    high: np.ndarray,
-    r_diag: np.ndarray,
-    r_quad: np.ndarray,
-    clip: bool,
-    noise_free_sample: bool,
-    block: int,
-    e_out: np.ndarray,
-    v_out: np.ndarray,
-    cost_out: np.ndarray,
+    p: Perturbations, e_out: np.ndarray, v_out: np.ndarray, cost_out: np.ndarray
 ) -> None:
-    """Draw and apply the perturbations of one iteration.
+    """Draw and apply the perturbations of one iteration by the recipe ``p``
+    (:class:`logmppi_gym.planning.Perturbations`; its ``control_constant`` and ``lambda_`` are
+    not used here; ``p.block`` samples per parallel task, the draws do not depend on it).
 
     Args:
-        key: the iteration's generator key (:func:`iteration_key`).
-        nominal: ``(N * m,)`` the flattened nominal sequence ``U``.
-        nln: NLN noise (``std`` is then ``sigma_n``) instead of Gaussian (``std`` per channel).
-        std, mu_ln, std_ln, low, high, r_diag: ``(m,)`` per-channel constants, in the dtype of
-            ``e_out``.
-        r_quad: ``(m,)`` ``R_j (1 - 1/nu) / 2``.
-        clip: ``e = clamp(U + du) - U`` instead of ``e = du``.
-        noise_free_sample: sample 0 gets ``e = 0`` (``clamp(U) - U`` when clipping).
-        block: samples per parallel task (:func:`logmppi_gym.planning.sample_block_size`);
-            the draws do not depend on it.
+        p: the recipe; its fields are named first, as the one-pass kernels do
+            (:func:`logmppi_gym.envs.navigation.kernels.navigation_sampled_cost` says why).
         e_out, v_out: ``(N * m, M)`` the perturbations the update averages and the controls.
         cost_out: ``(M,)`` ``sum_k sum_j (r_quad_j e^2 + R_j U e)`` (no ``dt``, no constant
             term).
     """
+    key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip = p[:11]
+    noise_free_sample, block = p.noise_free, p.block
     rows, num_samples = e_out.shape
     dim = std.shape[0]
     step = 1 if nln else 2
@@ -93,11 +75,13 @@ def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndar
     dim = len(mu_ln)
     big = np.full(dim, np.finfo(np.float32).max, np.float32)
     zeros = np.zeros(dim, np.float32)
-    sample_perturbations(
-        key, np.zeros(out.shape[0], np.float32), nln, np.ones(dim, np.float32),
-        np.asarray(mu_ln, np.float32), np.asarray(std_ln, np.float32), -big, big, zeros, zeros,
-        False, False, block, out, np.empty_like(out), np.empty(out.shape[1], np.float32),
+    recipe = Perturbations(
+        key=np.uint64(key), nominal=np.zeros(out.shape[0], np.float32), nln=bool(nln),
+        std=np.ones(dim, np.float32), mu_ln=np.asarray(mu_ln, np.float32),
+        std_ln=np.asarray(std_ln, np.float32), low=-big, high=big, r_diag=zeros, r_quad=zeros,
+        clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),
     )  # fmt: skip
+    sample_perturbations(recipe, out, np.empty_like(out), np.empty(out.shape[1], np.float32))
 
 
 @numba.njit(fastmath=False, cache=True)

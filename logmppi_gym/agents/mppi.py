@@ -384,9 +384,10 @@ class MPPIController:
         self.U[:-1] = self.U[1:].clone()
         self.U[-1].zero_()
 
-    def _perturbations(self) -> Perturbations:
-        """This iteration's recipe for the samples (fused CPU path); it keeps its own copy of
-        ``U``, so that the plan can draw sample controls again after the update."""
+    def _perturbations(self, block: int) -> Perturbations:
+        """This iteration's recipe for the samples (fused CPU path), ``block`` samples per
+        parallel task; it keeps its own copy of ``U``, so that the plan can draw sample
+        controls again after the update."""
         cfg = self.config
         nln, std, mu_ln, std_ln, low, high, r_diag, r_quad = self._kernel_constants
         return Perturbations(
@@ -394,8 +395,7 @@ class MPPIController:
             mu_ln=mu_ln, std_ln=std_ln, low=low, high=high, r_diag=r_diag, r_quad=r_quad,
             clip=cfg.clip_perturbation, noise_free=cfg.noise_free_sample,
             control_constant=0.5 * float((self.U * self.U * self._R_d).sum()),
-            lambda_=cfg.lambda_,
-            block=sample_block_size(cfg.num_samples, max_block=1024, tasks_per_thread=1),
+            lambda_=cfg.lambda_, block=block,
         )  # fmt: skip
 
     def _draw_in_problem(self, x0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
@@ -407,7 +407,9 @@ class MPPIController:
         from logmppi_gym.agents.kernels import combine_block_updates
 
         cfg = self.config
-        recipe = self._perturbations()
+        recipe = self._perturbations(
+            sample_block_size(cfg.num_samples, max_block=1024, tasks_per_thread=1)
+        )
         blocks = -(-cfg.num_samples // recipe.block)
         out = self._block_updates
         if out is None or out.shifts.shape[0] != blocks:
@@ -445,17 +447,12 @@ class MPPIController:
             self._noise = torch.empty(rows, dtype=self.dtype)
             self._controls = torch.empty(rows, dtype=self.dtype)
         cost = torch.empty(cfg.num_samples, dtype=self.dtype)
-        sample_perturbations(
-            self.noise.key, self.U.view(-1).numpy(), *self._kernel_constants,
-            cfg.clip_perturbation, cfg.noise_free_sample,
-            sample_block_size(cfg.num_samples),
-            self._noise.numpy(), self._controls.numpy(), cost.numpy(),
-        )  # fmt: skip
-        constant = 0.5 * float((self.U * self.U * self._R_d).sum())
+        recipe = self._perturbations(sample_block_size(cfg.num_samples))
+        sample_perturbations(recipe, self._noise.numpy(), self._controls.numpy(), cost.numpy())
         shape = (cfg.horizon, self.problem.control_dim, cfg.num_samples)
         du = self._noise.view(shape).permute(2, 0, 1)
         v = self._controls.view(shape).permute(2, 0, 1)
-        return du, v, cost.add_(constant).mul_(self.problem.dt)
+        return du, v, cost.add_(recipe.control_constant).mul_(self.problem.dt)
 
     def _perturb_reference(self, du: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The torch path of :meth:`_sample_and_perturb` after the draw: any device, any ``R``.
@@ -500,13 +497,9 @@ class MPPIController:
         def draw() -> torch.Tensor:
             from logmppi_gym.sample_kernels import sample_controls
 
-            r = recipe
             out = torch.empty(shape, dtype=dtype)
-            sample_controls(
-                r.key, num_samples, idx.numpy().astype(np.int64), r.nominal, r.nln, r.std,
-                r.mu_ln, r.std_ln, r.low, r.high, r.clip, r.noise_free,
-                out.view(shape[0], -1).numpy(),
-            )  # fmt: skip
+            samples = idx.numpy().astype(np.int64)
+            sample_controls(recipe, num_samples, samples, out.view(shape[0], -1).numpy())
             return out
 
         return draw

@@ -16,6 +16,7 @@ import numpy as np
 
 from logmppi_gym.envs.cartpole_swingup import build_swing_up_cost
 from logmppi_gym.models.cartpole import build
+from logmppi_gym.planning import BlockUpdates, Perturbations
 from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
 
 _jit = numba.njit(fastmath=True, error_model="numpy", cache=True)
@@ -132,34 +133,16 @@ def swing_up_cost(
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def swing_up_sampled_cost(
-    x0: tuple,
-    constants: tuple,
-    weights: tuple,
-    key: np.uint64,
-    nominal: np.ndarray,
-    nln: bool,
-    std: np.ndarray,
-    mu_ln: np.ndarray,
-    std_ln: np.ndarray,
-    low: np.ndarray,
-    high: np.ndarray,
-    r_diag: np.ndarray,
-    r_quad: np.ndarray,
-    clip: bool,
-    noise_free: bool,
-    control_constant: float,
-    lambda_: float,
-    block: int,
-    cost_out: np.ndarray,
-    shifts: np.ndarray,
-    norms: np.ndarray,
-    sums: np.ndarray,
+    x0: tuple, constants: tuple, weights: tuple, p: Perturbations, out: BlockUpdates
 ) -> None:
-    """Draw, perturb, roll out and weigh the force sequences in one pass per block (the
-    arguments from ``key`` on as :class:`logmppi_gym.planning.Perturbations` and
-    :class:`logmppi_gym.planning.BlockUpdates`; ``x0`` to ``weights`` as
-    :func:`swing_up_cost`). One force per step: a Gaussian pair serves two steps, its cosine
+    """Draw, perturb, roll out and weigh the force sequences by the recipe ``p`` in one pass
+    per block, into ``out`` (as :func:`logmppi_gym.envs.navigation.kernels.
+    navigation_sampled_cost`, which says why the fields are named first; ``x0`` to ``weights``
+    as :func:`swing_up_cost`). One force per step: a Gaussian pair serves two steps, its cosine
     half the even one."""
+    key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip = p[:11]
+    noise_free, control_constant, lambda_, block = p[11:]
+    cost_out, shifts, norms, sums = out
     num_samples = cost_out.shape[0]
     horizon = nominal.shape[0]
     dt = constants[4]

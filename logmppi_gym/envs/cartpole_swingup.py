@@ -268,13 +268,13 @@ class CartPoleProblem:
             return False
         from logmppi_gym.envs.cartpole_kernels import swing_up_sampled_cost
 
-        p = perturbations
         swing_up_sampled_cost(
-            tuple(x0.double().tolist()), self.params.constants, self.cost.weights, p.key,
-            p.nominal, p.nln, p.std, p.mu_ln, p.std_ln, p.low, p.high, p.r_diag, p.r_quad,
-            p.clip, p.noise_free, p.control_constant, p.lambda_, p.block, out.cost, out.shifts,
-            out.norms, out.sums,
-        )  # fmt: skip
+            tuple(x0.double().tolist()),
+            self.params.constants,
+            self.cost.weights,
+            perturbations,
+            out,
+        )
         return True
 
     def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:

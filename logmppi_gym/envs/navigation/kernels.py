@@ -20,6 +20,7 @@ import math
 import numba
 import numpy as np
 
+from logmppi_gym.planning import BlockUpdates, Perturbations
 from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
 
 # Rotation by the Taylor series is exact to < 1e-12 per step below this |dt w| [rad]; a block's
@@ -231,35 +232,23 @@ def navigation_sampled_cost(
     mask: np.ndarray,
     height: int,
     width: int,
-    key: np.uint64,
-    nominal: np.ndarray,
-    nln: bool,
-    std: np.ndarray,
-    mu_ln: np.ndarray,
-    std_ln: np.ndarray,
-    low: np.ndarray,
-    high: np.ndarray,
-    r_diag: np.ndarray,
-    r_quad: np.ndarray,
-    clip: bool,
-    noise_free: bool,
-    control_constant: float,
-    lambda_: float,
-    block: int,
-    cost_out: np.ndarray,
-    shifts: np.ndarray,
-    norms: np.ndarray,
-    sums: np.ndarray,
+    p: Perturbations,
+    out: BlockUpdates,
 ) -> None:
-    """Draw, perturb and roll out the samples, and weigh them, in one pass per block of samples
-    (:class:`logmppi_gym.planning.Perturbations` says what each argument from ``key`` to
-    ``block`` is; ``pose`` to ``width`` as :func:`navigation_cost`).
+    """Draw, perturb and roll out the samples by the recipe ``p``, and weigh them, in one pass
+    per block of ``p.block`` samples (``pose`` to ``width`` as :func:`navigation_cost`).
 
-    Writes ``cost_out`` ``(M,)``, the total cost ``S`` (state and control), and block ``j``'s
-    share of the update into ``shifts[j]``, ``norms[j]``, ``sums[j]`` ``(2 N,)``
+    Writes ``out.cost`` ``(M,)``, the total cost ``S`` (state and control), and block ``j``'s
+    share of the update into ``out.shifts[j]``, ``out.norms[j]``, ``out.sums[j]`` ``(2 N,)``
     (:func:`logmppi_gym.sample_kernels.block_update`). A block's perturbations never leave
     its task: no ``(2 N, M)`` array is written or read.
     """
+    # The recipe's fields into names before the parallel loop: numba drops writes made inside
+    # a prange to arrays reached through a tuple, and reading a tuple's arrays there at every
+    # step (each read takes a reference) made the iteration 3-6 % slower.
+    key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip = p[:11]
+    noise_free, control_constant, lambda_, block = p[11:]
+    cost_out, shifts, norms, sums = out
     num_samples = cost_out.shape[0]
     rows = nominal.shape[0]
     consts = _constants(width, height, cost_out)

@@ -134,14 +134,11 @@ class NavigationProblem:
             return False
         from logmppi_gym.envs.navigation.kernels import navigation_sampled_cost
 
-        p = perturbations
         dtype = out.cost.dtype
         h, w = self._map_shape
         navigation_sampled_cost(
             self._kernel_pose(x0, dtype), self._kernel_params(dtype), self._kernel_mask(dtype),
-            h, w, p.key, p.nominal, p.nln, p.std, p.mu_ln, p.std_ln, p.low, p.high, p.r_diag,
-            p.r_quad, p.clip, p.noise_free, p.control_constant, p.lambda_, p.block, out.cost,
-            out.shifts, out.norms, out.sums,
+            h, w, perturbations, out,
         )  # fmt: skip
         return True
 
