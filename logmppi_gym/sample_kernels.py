@@ -224,51 +224,40 @@ def perturb_lanes(z, row, first, count, nominal, std, low, high, r_diag, r_quad,
 
 
 @_jit
-def _perturb_row(z, row, first, count, nominal, std, low, high, r_diag, r_quad, clip, e_out,
-                 v_out, acc):  # fmt: skip
-    """:func:`perturb_lanes` into the samples-last arrays ``e_out``, ``v_out`` ``(N m, M)``."""
-    e_row = e_out[row, first : first + count]
-    v_row = v_out[row, first : first + count]
-    perturb_lanes(z, row, first, count, nominal, std, low, high, r_diag, r_quad, clip, False,
-                  e_row, v_row, acc)  # fmt: skip
-
-
-@_jit
-def draw_step(key, k, dim, num_samples, first, count, nln, mu_ln, std_ln, scratch, z_out):
-    """Unscaled noise of the ``dim`` rows of step ``k`` (rows ``k dim .. k dim + dim - 1``) for
-    samples ``first .. first + count`` into ``z_out[:dim, :count]``: the very values
-    :func:`~logmppi_gym.agents.kernels.sample_perturbations` draws. (For odd ``dim`` a Gaussian
-    pair that straddles two steps is drawn at both.)"""
-    base = k * dim
-    row = base
-    while row < base + dim:
-        if nln:
-            standard_rows(key, row, num_samples, first, count, nln, mu_ln, std_ln, scratch)
-            z_out[row - base, :count] = scratch[0][:count]
-            row += 1
-        else:
-            standard_rows(key, row // 2, num_samples, first, count, nln, mu_ln, std_ln, scratch)
-            if row % 2 == 0:
-                z_out[row - base, :count] = scratch[0][:count]
-                if row + 1 < base + dim:
-                    z_out[row + 1 - base, :count] = scratch[1][:count]
-                row += 2
-            else:
-                z_out[row - base, :count] = scratch[1][:count]
-                row += 1
-
-
-@_jit
-def perturb_step(z, k, first, count, nominal, std, low, high, r_diag, r_quad, clip, noise_free,
-                 e_block, v_out, acc):  # fmt: skip
-    """Apply the noise ``z`` ``(m, >= count)`` of step ``k``: ``v_out[j, b]`` the controls,
-    ``e_block[k m + j, b]`` the perturbations the update averages (``(N m, >= count)``, the
-    block's own columns), the control cost into ``acc`` (:func:`perturb_lanes`)."""
+def perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip,
+                  noise_free, num_samples, first, count, scratch, e_out, v_out, column,
+                  acc):  # fmt: skip
+    """Draw and apply all rows of samples ``first .. first + count``, the recipe's fields first
+    (:class:`logmppi_gym.planning.Perturbations`): perturbations into ``e_out`` and controls
+    into ``v_out`` (``(N m, .)``, columns ``column .. column + count``; slices of whole rows
+    keep numba's contiguous layout, which a block of columns would not), control costs into
+    ``acc`` (:func:`perturb_lanes`). With ``noise_free``, sample 0 (when in the block) gets
+    ``e = 0`` (``clamp(U) - U`` when clipping), its cost summed in float64."""
+    rows = e_out.shape[0]
     dim = std.shape[0]
-    for j in range(dim):
-        row = k * dim + j
-        perturb_lanes(z[j], row, first, count, nominal, std, low, high, r_diag, r_quad, clip,
-                      noise_free, e_block[row], v_out[j], acc)  # fmt: skip
+    step = 1 if nln else 2
+    last = column + count
+    for q in range((rows + step - 1) // step):
+        standard_rows(key, q, num_samples, first, count, nln, mu_ln, std_ln, scratch)
+        row = q if nln else 2 * q
+        perturb_lanes(scratch[0], row, first, count, nominal, std, low, high, r_diag, r_quad,
+                      clip, False, e_out[row, column:last], v_out[row, column:last],
+                      acc)  # fmt: skip
+        if not nln and row + 1 < rows:
+            perturb_lanes(scratch[1], row + 1, first, count, nominal, std, low, high, r_diag,
+                          r_quad, clip, False, e_out[row + 1, column:last],
+                          v_out[row + 1, column:last], acc)  # fmt: skip
+    if noise_free and first == 0:
+        total = 0.0
+        for row in range(rows):
+            j = row % dim
+            u = nominal[row]
+            v = min(max(u, low[j]), high[j])
+            d = v - u if clip else u - u
+            e_out[row, column] = d
+            v_out[row, column] = v
+            total += (r_quad[j] * d + r_diag[j] * u) * d
+        acc[0] = total
 
 
 @numba.njit(fastmath=False, cache=True)
@@ -320,29 +309,21 @@ def sample_controls(p, num_samples, samples, v_out):
     (:class:`logmppi_gym.planning.Perturbations`), drawn again: the values the pass over all
     samples gave them, to the last bit or two (a problem that draws in its own kernel keeps no
     controls). Runs of consecutive sample numbers are drawn together, in lanes."""
-    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
-    clip, noise_free = p.clip, p.noise_free
-    dim = std.shape[0]
+    key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip = p[:11]
+    noise_free = p.noise_free
     rows = v_out.shape[1]
     count = samples.shape[0]
-    zeros = np.zeros(dim, v_out.dtype)
     start = 0
     while start < count:
         stop = start + 1
         while stop < count and samples[stop] == samples[stop - 1] + 1:
             stop += 1
         run = stop - start
-        scratch = scratch_buffers(run)
-        z = np.empty((dim, run), v_out.dtype)
         e = np.empty((rows, run), v_out.dtype)
-        v = np.empty((dim, run), v_out.dtype)
-        acc = np.zeros(run, v_out.dtype)
-        first = samples[start]
-        for k in range(rows // dim):
-            draw_step(key, k, dim, num_samples, first, run, nln, mu_ln, std_ln, scratch, z)
-            perturb_step(z, k, first, run, nominal, std, low, high, zeros, zeros, clip,
-                         noise_free, e, v, acc)  # fmt: skip
-            for j in range(dim):
-                for b in range(run):
-                    v_out[start + b, k * dim + j] = v[j, b]
+        v = np.empty((rows, run), v_out.dtype)
+        perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip,
+                      noise_free, num_samples, samples[start], run, scratch_buffers(run), e, v,
+                      0, np.zeros(run, v_out.dtype))  # fmt: skip
+        for b in range(run):
+            v_out[start + b] = v[:, b]
         start = stop

@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from logmppi_gym.planning import Perturbations
-from logmppi_gym.sample_kernels import WEIGHT_FLOOR, _perturb_row, scratch_buffers, standard_rows
+from logmppi_gym.sample_kernels import WEIGHT_FLOOR, perturb_block, scratch_buffers
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
@@ -32,38 +32,18 @@ def sample_perturbations(
             term).
     """
     key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip = p[:11]
-    noise_free_sample, block = p.noise_free, p.block
-    rows, num_samples = e_out.shape
-    dim = std.shape[0]
-    step = 1 if nln else 2
+    noise_free, block = p.noise_free, p.block
+    num_samples = e_out.shape[1]
     num_blocks = (num_samples + block - 1) // block
     for index in numba.prange(num_blocks):
         first = index * block
         count = min(block, num_samples - first)
-        scratch = scratch_buffers(block)
         acc = np.zeros(block, e_out.dtype)
-        for q in range((rows + step - 1) // step):
-            standard_rows(key, q, num_samples, first, count, nln, mu_ln, std_ln, scratch)
-            row = q if nln else 2 * q
-            _perturb_row(scratch[0], row, first, count, nominal, std, low, high, r_diag, r_quad,
-                         clip, e_out, v_out, acc)  # fmt: skip
-            if not nln and row + 1 < rows:
-                _perturb_row(scratch[1], row + 1, first, count, nominal, std, low, high, r_diag,
-                             r_quad, clip, e_out, v_out, acc)  # fmt: skip
+        perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip,
+                      noise_free, num_samples, first, count, scratch_buffers(block),
+                      e_out, v_out, first, acc)  # fmt: skip
         for b in range(count):
             cost_out[first + b] = acc[b]
-        if noise_free_sample and first == 0:
-            # du = 0; with clipping e = clamp(U) - U, as the reference path has it.
-            total = 0.0
-            for row in range(rows):
-                j = row % dim
-                u = nominal[row]
-                v = min(max(u, low[j]), high[j])
-                d = v - u if clip else u - u
-                e_out[row, 0] = d
-                v_out[row, 0] = v
-                total += (r_quad[j] * d + r_diag[j] * u) * d
-            cost_out[0] = total
 
 
 def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndarray,
