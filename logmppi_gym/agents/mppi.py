@@ -348,29 +348,25 @@ class MPPIController:
         start = time.perf_counter()
         cfg = self.config
         self.noise.advance()
+        # The update comes with the draw where the problem's kernel drew the samples.
         drawn = self._draw_in_problem(x0)
         if drawn is not None:
-            from logmppi_gym.agents.kernels import importance_weights_into
-
-            costs, update = drawn
-            v = None
-            weights = torch.empty(cfg.num_samples, dtype=torch.float64)
-            ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights.numpy())
-        elif self._fused is None:
+            (costs, update), v = drawn, None
+        else:
             du, v, control_cost = self._sample_and_perturb()
-            costs = self.problem.evaluate(x0, v).cost + control_cost
+            costs, update = self.problem.evaluate(x0, v).cost + control_cost, None
+        if self._fused is None:
             weights = importance_weights(costs, cfg.lambda_)
             ess, best = float(1.0 / weights.square().sum()), int(torch.argmax(weights))
             update = torch.tensordot(weights.to(self.dtype), du, dims=1)  # (N, m)
         else:
             from logmppi_gym.agents.kernels import importance_weights_into, weighted_sum
 
-            du, v, control_cost = self._sample_and_perturb()
-            costs = self.problem.evaluate(x0, v).cost + control_cost
             weights = torch.empty(cfg.num_samples, dtype=torch.float64)
             ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights.numpy())
-            update = torch.empty_like(self.U)
-            weighted_sum(self._noise.numpy(), weights.numpy(), update.view(-1).numpy())
+            if update is None:
+                update = torch.empty_like(self.U)
+                weighted_sum(self._noise.numpy(), weights.numpy(), update.view(-1).numpy())
         u_new = self.U + update
         if self.smoother is not None:
             u_new = self.smoother(u_new)
