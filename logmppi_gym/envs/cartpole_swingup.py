@@ -253,9 +253,7 @@ class CartPoleProblem:
                 tuple(x0.double().tolist()), forces, self.params.constants, self.cost.weights,
                 block, cost.numpy(),
             )  # fmt: skip
-            return Rollouts(
-                cost=cost, recompute=lambda: self.evaluate_reference(x0, controls).states
-            )
+            return Rollouts(cost=cost, recompute=lambda: self.rollout(x0, controls))
         return self.evaluate_reference(x0, controls)
 
     def evaluate_perturbations(
