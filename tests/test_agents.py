@@ -67,3 +67,42 @@ def test_predict_keeps_one_warm_start_per_env():
     agent.predict(obs, episode_start=np.array([True, False]))
     assert agent._memories[0].abs().sum() > 0
     assert not np.array_equal(agent._memories[1].numpy(), first[1].numpy())
+
+
+class _ConstantPolicy:
+    """An agent without a plan (as an RL policy is): ``play`` times its ``act``."""
+
+    def __init__(self, action):
+        self.action = np.asarray(action, dtype=np.float32)
+        self.calls = 0
+
+    def reset(self, seed=None):
+        pass
+
+    def act(self, obs):
+        self.calls += 1
+        return self.action
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self.action, state
+
+
+@pytest.mark.parametrize("agent_kind", ["policy", "mppi"])
+def test_play_steps_one_episode_to_its_end(agent_kind):
+    from logmppi_gym.evaluation.episode import play
+
+    env = gym.make(CARTPOLE, max_episode_steps=30)
+    obs, _ = env.reset(seed=3)
+    if agent_kind == "policy":
+        agent = _ConstantPolicy([1.0])
+    else:
+        agent = make_agent("mppi", env, seed=3, **FAST)
+    steps = list(play(env, agent, obs))
+    assert len(steps) == 30
+    assert [s.truncated for s in steps] == [False] * 29 + [True]
+    assert not any(s.terminated for s in steps)
+    assert all(s.controller_ms > 0 for s in steps)
+    if agent_kind == "mppi":
+        assert steps[-1].controller_ms == agent.plan.iteration_ms
+    else:
+        assert agent.calls == 30 and np.all(steps[0].action == 1.0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import resource
 import statistics
@@ -193,18 +194,18 @@ def episode_record(
 
     import logmppi_gym  # noqa: F401
     from logmppi_gym.agents import make_agent
+    from logmppi_gym.evaluation.episode import play
 
     env_id, steps = EPISODE_CASES[name]
     env = gym.make(env_id)
     obs, _ = env.reset(seed=seed)
     agent = make_agent(scheme, env, seed=seed, device=device)
-    times = []
-    for _ in range(warmup + steps):
-        obs, _, terminated, truncated, _ = env.step(agent.act(obs))
-        times.append(agent.plan.iteration_ms)
-        if terminated or truncated:
-            obs, _ = env.reset(seed=seed)
-            agent.reset(seed=seed)
+    times: list[float] = []
+    while len(times) < warmup + steps:  # the same episode again if it ends first
+        episode = itertools.islice(play(env, agent, obs), warmup + steps - len(times))
+        times += [step.controller_ms for step in episode]
+        obs, _ = env.reset(seed=seed)
+        agent.reset(seed=seed)
     env.close()
     cfg = agent.controller.config
     return {

@@ -13,6 +13,7 @@ import numpy as np
 from tqdm import tqdm
 
 from logmppi_gym.agents import make_agent
+from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import RecordWriter, pending, read_records
 
@@ -61,15 +62,12 @@ def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dic
     obs, _ = env.reset(seed=seed)
     agent = make_agent(config.scheme, env, seed=seed, **config.overrides())
     xs, thetas, forces, costs, iter_ms = [float(obs[0])], [float(obs[2])], [], [], []
-    truncated = terminated = False
-    while not (terminated or truncated):
-        action = agent.act(obs)
-        iter_ms.append(agent.plan.iteration_ms)
-        obs, _, terminated, truncated, info = env.step(action)
-        xs.append(float(obs[0]))
-        thetas.append(float(obs[2]))
-        forces.append(float(info["force"]))
-        costs.append(float(info["cost"]))
+    for step in play(env, agent, obs):
+        iter_ms.append(step.controller_ms)
+        xs.append(float(step.obs[0]))
+        thetas.append(float(step.obs[2]))
+        forces.append(float(step.info["force"]))
+        costs.append(float(step.info["cost"]))
     dt = env.unwrapped.params.dt
     env.close()
     return {

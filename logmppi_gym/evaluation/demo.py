@@ -16,6 +16,7 @@ from matplotlib.patches import Circle
 from PIL import Image
 
 from logmppi_gym.agents import make_agent
+from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.runner import episode_outcome
 
 ENV_ID = "logmppi_gym/ClutteredNav-v0"
@@ -29,16 +30,15 @@ def run_scheme(
     obs, info = env.reset(seed=seed)
     agent = make_agent(scheme, env, seed=seed, **overrides)
     path, speeds, frames, ms = [tuple(obs["pose"][:2])], [], [], []
-    terminated = truncated = False
     start = time.perf_counter()
-    while not (terminated or truncated):
-        obs, _, terminated, truncated, info = env.step(agent.act(obs))
-        ms.append(agent.plan.iteration_ms)
-        path.append(tuple(obs["pose"][:2]))
-        speeds.append(float(info["speed"]))
+    for step in play(env, agent, obs):
+        ms.append(step.controller_ms)
+        path.append(tuple(step.obs["pose"][:2]))
+        speeds.append(float(step.info["speed"]))
         if frame_every and len(speeds) % frame_every == 0:
             env.unwrapped.attach_plan(agent.plan)
             frames.append(env.render())
+    info = step.info
     world = env.unwrapped.world
     env.close()
     outcome = episode_outcome(info)

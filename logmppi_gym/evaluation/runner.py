@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.records import RecordWriter, pending, read_records
 
 
@@ -71,15 +72,13 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     env = gym.make(spec.env_id, **spec.env_kwargs)
     obs, info = env.reset(seed=spec.seed)
     agent = make_agent(spec.agent, env, seed=spec.seed, **spec.agent_kwargs)
-    terminated = truncated = False
     speeds, iter_ms, xy = [], [], []
     start = time.perf_counter()
-    while not (terminated or truncated):
-        action = agent.act(obs)
-        iter_ms.append(agent.plan.iteration_ms)
-        obs, _, terminated, truncated, info = env.step(action)
-        speeds.append(float(info["speed"]))
-        xy.append([round(float(obs["pose"][0]), 3), round(float(obs["pose"][1]), 3)])
+    for step in play(env, agent, obs):
+        iter_ms.append(step.controller_ms)
+        speeds.append(float(step.info["speed"]))
+        xy.append([round(float(step.obs["pose"][0]), 3), round(float(step.obs["pose"][1]), 3)])
+    info = step.info
     env.close()
     outcome = episode_outcome(info)
     return {
