@@ -5,26 +5,32 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 
 def read_records(path: str | os.PathLike) -> list[dict[str, Any]]:
-    """All complete records of ``path`` (a torn last line from a crash is ignored)."""
+    """All complete records of ``path``. A line that is not JSON (the torn last line of a run
+    that was killed while writing) is skipped with a warning naming it: its episode is not in
+    the result, so a resumed run plays it again."""
     path = Path(path)
     if not path.exists():
         return []
     records = []
     with path.open() as f:
-        for line in f:
+        for number, line in enumerate(f, start=1):
             line = line.strip()
             if not line:
                 continue
             try:
                 records.append(json.loads(line))
             except json.JSONDecodeError:
-                continue
+                warnings.warn(
+                    f"{path}:{number}: not a JSON record (a torn write?), skipped: {line[:60]!r}",
+                    stacklevel=2,
+                )
     return records
 
 
@@ -35,6 +41,10 @@ class RecordWriter:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = self.path.open("a")
+        if self._file.tell() > 0 and not _ends_with_newline(self.path):
+            # A torn last line: end it, or the next record would be glued to it and lost too.
+            self._file.write("\n")
+            self._file.flush()
 
     def write(self, record: dict[str, Any]) -> None:
         self._file.write(json.dumps(record) + "\n")
@@ -49,6 +59,12 @@ class RecordWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _ends_with_newline(path: Path) -> bool:
+    with path.open("rb") as f:
+        f.seek(-1, os.SEEK_END)
+        return f.read(1) == b"\n"
 
 
 def pending(

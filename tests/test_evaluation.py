@@ -1,0 +1,102 @@
+"""The evaluation harness: episode records, resuming, the runner's and the cartpole
+experiment's records, and the swing-up metrics."""
+
+import json
+
+import numpy as np
+import pytest
+
+from logmppi_gym.evaluation import cartpole_experiment, runner
+from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
+from logmppi_gym.evaluation.records import RecordWriter, read_records
+
+NAV = "logmppi_gym/ClutteredNav-v0"
+FAST = {"num_samples": 64, "horizon": 25, "sg_window": 11}
+
+
+def test_a_torn_last_line_loses_no_record_written_after_it(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    with RecordWriter(path) as w:
+        w.write({"seed": 0})
+        w.write({"seed": 1})
+    with path.open("a") as f:
+        f.write('{"seed": 2, "outc')  # killed while writing
+    with RecordWriter(path) as w:
+        w.write({"seed": 2})
+    with pytest.warns(UserWarning, match=r"episodes.jsonl:3: not a JSON record"):
+        records = read_records(path)
+    assert [r["seed"] for r in records] == [0, 1, 2]
+
+
+def _fake_episode(calls, fail_on=None):
+    def episode(spec):
+        if spec.seed == fail_on:
+            raise RuntimeError("killed")
+        calls.append(spec.key)
+        return {"group": spec.group, "agent": spec.agent, "seed": spec.seed}
+
+    return episode
+
+
+def test_run_specs_resumes_where_it_stopped(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    specs = runner.specs_for(NAV, ["mppi", "log-mppi"], tasks=3, group="g")
+    calls = []
+    with pytest.raises(RuntimeError, match="killed"):
+        runner.run_specs(specs, path, progress=False, episode_fn=_fake_episode(calls, fail_on=1))
+    assert calls == [("g", "mppi", 0), ("g", "log-mppi", 0)]
+    assert len(read_records(path)) == 2
+    calls.clear()
+    records = runner.run_specs(specs, path, progress=False, episode_fn=_fake_episode(calls))
+    assert calls == [(s.group, s.agent, s.seed) for s in specs[2:]]
+    assert sorted((r["agent"], r["seed"]) for r in records) == sorted(
+        (s.agent, s.seed) for s in specs
+    )
+    calls.clear()
+    runner.run_specs(specs, path, progress=False, episode_fn=_fake_episode(calls))
+    assert calls == []  # nothing left to run
+
+
+@pytest.mark.parametrize("bad", [{"workers": 0}, {"tasks": 0}])
+def test_runner_rejects_bad_counts(bad, tmp_path):
+    with pytest.raises(ValueError, match=next(iter(bad))):
+        if "tasks" in bad:
+            runner.specs_for(NAV, ["mppi"], **bad)
+        else:
+            runner.run_specs([], tmp_path / "x.jsonl", progress=False, **bad)
+
+
+def test_run_episode_records_a_short_navigation_episode():
+    spec = runner.EpisodeSpec(NAV, 4, "mppi", {"time_limit": 0.4}, FAST, "short")
+    record = runner.run_episode(spec)
+    assert record["outcome"] == "timeout" and not record["is_success"]
+    assert record["steps"] == 20  # 0.4 s at dt = 0.02 s
+    assert 0 < record["path_length_m"] < 0.4 * 1.5 + 1e-6
+    assert record["controller_ms_median"] > 0
+    assert len(record["path"]) == 2  # every 10th pose
+    assert record["code"].startswith(runner.code_version().split("+")[0])
+    json.dumps(record)  # a JSON line as it is
+
+
+def test_cartpole_experiment_runs_and_resumes(tmp_path):
+    config = cartpole_experiment.CartPoleConfig("MPPI M=5", "mppi", 5, None, "b")
+    first = cartpole_experiment.run(tmp_path, seeds=[0], configs=[config], progress=False)
+    again = cartpole_experiment.run(tmp_path, seeds=[0], configs=[config], progress=False)
+    assert first == again and len(first) == 1
+    record = first[0]
+    assert len(record["x"]) == len(record["force"]) + 1 == 601  # 12 s at 50 Hz and the start
+    assert record["sigma_u"] == pytest.approx(cartpole_experiment.SIGMA_U, abs=5e-4)
+    assert record["num_samples"] == 5
+
+
+def test_swing_up_metrics_on_a_made_up_episode():
+    dt = 0.1
+    theta = np.concatenate([np.linspace(0.0, np.pi + 0.3, 31), np.full(20, np.pi)])
+    x = np.concatenate([np.full(40, 0.2), np.zeros(11)])
+    m = swing_up_metrics(x, theta, dt, SwingUpTolerance(x=0.05, theta=0.05))
+    assert m["converged"] and m["convergence_time_s"] == pytest.approx(4.0)
+    assert m["overshoot_rad"] == pytest.approx(0.3)
+    assert m["final_abs_x_m"] == 0.0
+    never = swing_up_metrics(np.zeros(5), np.zeros(5), dt)
+    assert not never["converged"] and never["convergence_time_s"] is None
+    assert never["overshoot_rad"] is None
