@@ -84,7 +84,7 @@ class Perturbations(NamedTuple):
     noise_free: bool  # sample 0 gets no noise
     control_constant: float  # sum_k u_k^T R u_k / 2, the same for every sample
     lambda_: float  # inverse temperature of the weights
-    block: int  # samples per block (sample_block_size with max_block=1024, tasks_per_thread=1)
+    block: int  # samples per block (sample_block_size with max_block=1024, tasks=4)
 
 
 class BlockUpdates(NamedTuple):
@@ -305,23 +305,25 @@ def _check_shape(name: str, value: Any, shape: tuple[int, ...]) -> None:
         raise ValueError(f"{name} must return a tensor of shape {shape}, got {got}")
 
 
-def sample_block_size(num_samples: int, max_block: int = 256, tasks_per_thread: int = 4) -> int:
+def sample_block_size(num_samples: int, max_block: int = 256, tasks: int = 8) -> int:
     """Samples per parallel task of the CPU kernels (controller and problems alike), a multiple
-    of 16 from 16 to ``max_block``: about ``tasks_per_thread`` tasks per numba thread, more
-    (a multiple of the threads, so that they finish together) where a task would exceed
-    ``max_block``. Results never depend on it.
+    of 16 from 16 to ``max_block``: the samples split into a multiple of ``tasks`` blocks.
+
+    It depends on ``num_samples`` only, never on the number of threads: the one-pass kernels
+    sum the update per block, so the blocking sets the rounding, and a seeded episode must not
+    change with ``--workers`` or the machine's core count. ``tasks`` is the number of threads
+    the split keeps balanced (any divisor of it too).
 
     Kernels that stream rows through memory use the defaults (a block's scratch stays in L1);
     one-pass kernels that keep a block's whole state in lanes gain from fewer, larger blocks
-    (``max_block=1024, tasks_per_thread=1``: the fixed cost per block and step is paid less
-    often; the navigation kernel took 1.8 ms with blocks of 640 samples against 2.2 ms with
-    256, M = 2500, N = 250, 2 threads).
+    (``max_block=1024, tasks=4``: the fixed cost per block and step is paid less often; at
+    M = 2500, N = 250 on 2 threads the navigation iteration took 2.3 ms with 4 blocks of 640,
+    2.6-2.8 ms with 8 of 320 and 2.9-3.1 ms with 3 of 848).
     """
-    import numba
-
-    threads = numba.get_num_threads()
-    tasks = max(1, tasks_per_thread * threads)
-    if -(-num_samples // tasks) > max_block:
-        tasks = threads * -(-num_samples // (threads * max_block))
-    per_task = -(-num_samples // tasks)
+    if num_samples < 1:
+        raise ValueError(f"num_samples must be >= 1, got {num_samples}")
+    if tasks < 1:
+        raise ValueError(f"tasks must be >= 1, got {tasks}")
+    count = tasks * -(-num_samples // (tasks * max_block))
+    per_task = -(-num_samples // count)
     return int(min(max_block, max(16, -(-per_task // 16) * 16)))

@@ -28,6 +28,12 @@ from logmppi_gym.sample_kernels import iteration_key
 ONES = np.ones(2, np.float32)
 
 
+def numba_threads():
+    import numba
+
+    return numba.config.NUMBA_NUM_THREADS
+
+
 def draw(key, rows, samples, nln=False, mu=ONES, std_ln=ONES, block=64):
     out = np.empty((rows, samples), np.float32)
     standard_noise(np.uint64(key), nln, mu, std_ln, block, out)
@@ -358,3 +364,35 @@ def test_bench_times_the_controller_inside_an_episode(monkeypatch):
     record = bench.episode_record("nav-episode", "log-mppi", warmup=1, device="cpu")
     assert record["steps"] == 3 and record["M"] == 2500 and record["N"] == 250
     assert 0 < record["ms_median"] <= record["ms_p95"]
+
+
+@pytest.mark.skipif(numba_threads() < 2, reason="needs numba with 2 threads")
+@pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
+@pytest.mark.parametrize("task", ["navigation", "cartpole"])
+def test_seeded_controls_do_not_depend_on_the_thread_count(task, scheme):
+    """Bit for bit: the blocks (and so the rounding of the per-block sums) depend on the
+    sample count only, so ``--workers`` and the core count cannot change a seeded episode."""
+    import numba
+
+    obs = bench._nav_obs(paper_costmap()) if task == "navigation" else np.array([0.1, 0, 0.4, 0])
+    runs = []
+    before = numba.get_num_threads()
+    try:
+        for threads in (2, 1):
+            numba.set_num_threads(threads)
+            controller = _controller(task, "one-pass", scheme, True, True)
+            runs.append(np.array([controller.command(obs) for _ in range(3)]))
+    finally:
+        numba.set_num_threads(before)
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize(
+    ("samples", "max_block", "tasks", "block"),
+    [(2500, 1024, 4, 640), (1000, 1024, 4, 256), (2500, 256, 8, 160), (5, 256, 8, 16),
+     (16384, 1024, 4, 1024)],
+)  # fmt: skip
+def test_block_size_depends_on_the_sample_count_only(samples, max_block, tasks, block):
+    assert planning.sample_block_size(samples, max_block, tasks) == block
+    with pytest.raises(ValueError, match="num_samples must be >= 1, got 0"):
+        planning.sample_block_size(0)
