@@ -134,7 +134,7 @@ def _command() -> str:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     import json
 
-    from logmppi_gym.evaluation.report import navigation_table
+    from logmppi_gym.evaluation.report import episode_table, navigation_table
     from logmppi_gym.evaluation.runner import run_specs, specs_for
 
     env_kwargs = json.loads(args.env_kwargs) if args.env_kwargs else {}
@@ -145,7 +145,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     records = run_specs(
         specs, out / "episodes.jsonl", workers=args.workers, progress=not args.quiet
     )
-    table = navigation_table(records)
+    navigation = all(r.get("path_length_m") is not None for r in records)
+    table = (navigation_table if navigation else episode_table)(records)
     (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
     print(table)
     return 0

@@ -11,6 +11,7 @@ from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import RecordWriter, read_records
 
 NAV = "logmppi_gym/ClutteredNav-v0"
+CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
 FAST = {"num_samples": 64, "horizon": 25, "sg_window": 11}
 
 
@@ -28,14 +29,60 @@ def test_a_torn_last_line_loses_no_record_written_after_it(tmp_path):
     assert [r["seed"] for r in records] == [0, 1, 2]
 
 
+def _record(spec):
+    return {"group": spec.group, "agent": spec.agent, "seed": spec.seed, "env_id": spec.env_id,
+            "env_kwargs": spec.env_kwargs, "agent_kwargs": spec.agent_kwargs}  # fmt: skip
+
+
 def _fake_episode(calls, fail_on=None):
     def episode(spec):
         if spec.seed == fail_on:
             raise RuntimeError("killed")
-        calls.append(spec.key)
-        return {"group": spec.group, "agent": spec.agent, "seed": spec.seed}
+        calls.append((spec.group, spec.agent, spec.seed))
+        return _record(spec)
 
     return episode
+
+
+def _slow_or_failing_episode(spec):
+    """For worker processes (module level, so that it pickles): seed 0 fails at once, the
+    others take a moment."""
+    import time
+
+    if spec.seed == 0:
+        raise RuntimeError("episode 0 failed")
+    time.sleep(1.0)
+    return _record(spec)
+
+
+def test_a_failing_worker_episode_keeps_the_episodes_running_beside_it(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    specs = runner.specs_for(NAV, ["mppi"], tasks=4)
+    with pytest.raises(RuntimeError, match="episode 0 failed"):
+        runner.run_specs(specs, path, workers=2, threads_per_worker=1, progress=False,
+                         episode_fn=_slow_or_failing_episode)  # fmt: skip
+    # Seed 1 was running beside seed 0: it is written; no episode starts after the failure.
+    assert [r["seed"] for r in read_records(path)] == [1]
+
+
+def test_other_settings_are_other_episodes(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    calls = []
+    dense = runner.specs_for(NAV, ["mppi"], tasks=2, env_kwargs={"obstacle_spacing": 1.5})
+    sparse = runner.specs_for(NAV, ["mppi"], tasks=2, env_kwargs={"obstacle_spacing": 3.0})
+    runner.run_specs(dense, path, progress=False, episode_fn=_fake_episode(calls))
+    records = runner.run_specs(sparse, path, progress=False, episode_fn=_fake_episode(calls))
+    assert len(calls) == 4  # the sparse worlds ran: same seeds, other kwargs
+    assert all(r["env_kwargs"] == {"obstacle_spacing": 3.0} for r in records)
+    assert len(read_records(path)) == 4
+
+
+def test_the_same_episode_twice_is_an_error(tmp_path):
+    with pytest.raises(ValueError, match=r"agents must be distinct, got \['mppi', 'mppi'\]"):
+        runner.specs_for(NAV, ["mppi", "mppi"], tasks=1)
+    spec = runner.EpisodeSpec(NAV, 0, "mppi")
+    with pytest.raises(ValueError, match="the same episode is listed twice"):
+        runner.run_specs([spec, spec], tmp_path / "x.jsonl", progress=False)
 
 
 def test_run_specs_resumes_where_it_stopped(tmp_path):
@@ -78,6 +125,15 @@ def test_run_episode_records_a_short_navigation_episode():
     json.dumps(record)  # a JSON line as it is
 
 
+def test_run_episode_records_an_env_without_navigation_info():
+    spec = runner.EpisodeSpec(CARTPOLE, 0, "mppi", {"max_episode_steps": 15}, FAST)
+    record = runner.run_episode(spec)
+    assert record["outcome"] == "timeout" and record["steps"] == 15
+    assert record["path_length_m"] is None and record["mean_speed_mps"] is None
+    assert record["return"] < 0  # the cartpole's reward is minus its cost
+    assert record["path"] == []
+
+
 def test_cartpole_experiment_runs_and_resumes(tmp_path):
     config = cartpole_experiment.CartPoleConfig("MPPI M=5", "mppi", 5, None, "b")
     first = cartpole_experiment.run(tmp_path, seeds=[0], configs=[config], progress=False)
@@ -87,6 +143,13 @@ def test_cartpole_experiment_runs_and_resumes(tmp_path):
     assert len(record["x"]) == len(record["force"]) + 1 == 601  # 12 s at 50 Hz and the start
     assert record["sigma_u"] == pytest.approx(cartpole_experiment.SIGMA_U, abs=5e-4)
     assert record["num_samples"] == 5
+    assert record["code"] == runner.code_version()
+    # Another tolerance: the metrics differ, so the episode is run again.
+    loose = cartpole_experiment.SwingUpTolerance(x=0.5, theta=0.5)
+    other = cartpole_experiment.run(tmp_path, seeds=[0], configs=[config], tol=loose,
+                                    progress=False)  # fmt: skip
+    assert other[0]["tolerance"] == {"x": 0.5, "theta": 0.5}
+    assert len(read_records(tmp_path / "episodes.jsonl")) == 2
 
 
 def test_swing_up_metrics_on_a_made_up_episode():

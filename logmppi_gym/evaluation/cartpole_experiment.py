@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -16,6 +17,7 @@ from logmppi_gym.agents import make_agent
 from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import RecordWriter, pending, read_records
+from logmppi_gym.evaluation.runner import code_version
 
 ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"
 SIGMA_U = 0.283  # Fig. 5a/b: the same noise variance for both schemes
@@ -72,6 +74,7 @@ def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dic
     env.close()
     return {
         "config": config.name,
+        "tolerance": {"x": tol.x, "theta": tol.theta},
         "panel": config.panel,
         "scheme": config.scheme,
         "num_samples": config.num_samples,
@@ -81,10 +84,21 @@ def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dic
         "mean_cost": float(np.mean(costs)),
         "controller_ms_median": float(np.median(iter_ms)),
         "dt": dt,
+        "code": code_version(),
         "x": [round(v, 5) for v in xs],
         "theta": [round(v, 5) for v in thetas],
         "force": [round(v, 4) for v in forces],
     }
+
+
+def _canonical(value: Any) -> str:
+    return json.dumps(value, sort_keys=True)
+
+
+def _record_key(record: dict[str, Any]) -> tuple:
+    # Records made before the tolerance was stored had the default one.
+    default = {"x": DEFAULT_TOLERANCE.x, "theta": DEFAULT_TOLERANCE.theta}
+    return (record["config"], record["seed"], _canonical(record.get("tolerance", default)))
 
 
 def run(
@@ -97,15 +111,17 @@ def run(
     """Run every (config, seed) not yet in ``out_dir/episodes.jsonl``; return all records."""
     configs = list(configs or paper_configs())
     path = Path(out_dir) / "episodes.jsonl"
-    keys = [(c.name, s) for c in configs for s in seeds]
-    todo = list(pending(keys, read_records(path), ("config", "seed")))
+    tolerance = {"x": tol.x, "theta": tol.theta}
+    # The tolerance is part of the key: the metrics of a record were computed with it.
+    keys = [(c.name, s, _canonical(tolerance)) for c in configs for s in seeds]
+    todo = list(pending(keys, read_records(path), _record_key))
     by_name = {c.name: c for c in configs}
     start = time.perf_counter()
     with RecordWriter(path) as writer:
-        for name, seed in tqdm(todo, desc="cartpole episodes", disable=not progress):
+        for name, seed, _ in tqdm(todo, desc="cartpole episodes", disable=not progress):
             writer.write(run_episode(by_name[name], seed, tol))
-    wanted = {c.name for c in configs}
-    records = [r for r in read_records(path) if r["config"] in wanted and r["seed"] in set(seeds)]
+    wanted = set(keys)
+    records = [r for r in read_records(path) if _record_key(r) in wanted]
     if progress and todo:
         print(f"{len(todo)} episodes in {time.perf_counter() - start:.0f} s")
     return records

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import os
 import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Hashable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -68,8 +68,8 @@ def _ends_with_newline(path: Path) -> bool:
 
 
 def pending(
-    keys: Iterable[tuple], done: Iterable[dict[str, Any]], fields: tuple[str, ...]
-) -> Iterator[tuple]:
-    """The ``keys`` not yet in ``done``, matched on ``fields``."""
-    finished = {tuple(r[f] for f in fields) for r in done}
+    keys: Iterable[Hashable], done: Iterable[dict[str, Any]], key_of: Callable[[dict], Hashable]
+) -> Iterator[Hashable]:
+    """The ``keys`` that no record in ``done`` has (``key_of(record)``), in order."""
+    finished = {key_of(r) for r in done}
     return (k for k in keys if k not in finished)

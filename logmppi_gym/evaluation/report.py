@@ -92,6 +92,29 @@ def cartpole_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None
     fig.savefig(path)
 
 
+def episode_table(records: Sequence[dict[str, Any]]) -> str:
+    """Any env's runner records per group and agent, as Markdown: episodes, how they ended,
+    the return (sum of rewards) and the episode length, mean +- std, and the controller's
+    time (median over episodes of each episode's median)."""
+    lines = [
+        "| group | agent | episodes | outcomes | return | steps | controller ms |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for grp, rs in group(records, "group").items():
+        for agent, ar in group(rs, "agent").items():
+            counts: dict[str, int] = {}
+            for r in ar:
+                counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
+            outcomes = ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+            ms = np.median([r["controller_ms_median"] for r in ar])
+            lines.append(
+                f"| {grp} | {agent} | {len(ar)} | {outcomes} | "
+                f"{_fmt([r.get('return') for r in ar])} | {_fmt([r['steps'] for r in ar], 0)} | "
+                f"{ms:.2f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
 def navigation_table(records: Sequence[dict[str, Any]]) -> str:
     """The paper's Table I metrics per group (scenario) and agent, as Markdown.
 

@@ -7,6 +7,7 @@ the world) and the agent (``agent.reset(seed=...)``), so every scheme meets the 
 from __future__ import annotations
 
 import functools
+import json
 import multiprocessing
 import os
 import subprocess
@@ -37,12 +38,40 @@ class EpisodeSpec:
 
     @property
     def key(self) -> tuple:
-        return (self.group, self.agent, self.seed)
+        """What makes an episode the same episode: env id, its kwargs, agent, its kwargs, seed
+        and group (a record made with other settings is another episode)."""
+        return episode_key(self.env_id, self.env_kwargs, self.agent, self.agent_kwargs,
+                           self.seed, self.group)  # fmt: skip
 
 
-def episode_outcome(info: dict[str, Any]) -> str:
-    """``"success"``, ``"collision"`` or ``"timeout"`` from a navigation env's last ``info``."""
-    return "success" if info["is_success"] else "collision" if info["collision"] else "timeout"
+def episode_key(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    agent: str,
+    agent_kwargs: dict[str, Any],
+    seed: int,
+    group: str,
+) -> tuple:
+    """The key of an episode; kwargs compared as canonical JSON, as a record stores them."""
+    canonical = functools.partial(json.dumps, sort_keys=True)
+    return (env_id, canonical(env_kwargs), agent, canonical(agent_kwargs), seed, group)
+
+
+def record_key(record: dict[str, Any]) -> tuple:
+    """The :func:`episode_key` of a record."""
+    return episode_key(record["env_id"], record["env_kwargs"], record["agent"],
+                       record["agent_kwargs"], record["seed"], record["group"])  # fmt: skip
+
+
+def episode_outcome(info: dict[str, Any], terminated: bool = False) -> str:
+    """How an episode ended, from its last ``info``: ``"success"`` (``info["is_success"]``),
+    ``"collision"`` (``info["collision"]``), else ``"terminated"`` or ``"timeout"``
+    (truncated). Envs without those keys (the cartpole) end terminated or by timeout."""
+    if info.get("is_success"):
+        return "success"
+    if info.get("collision"):
+        return "collision"
+    return "terminated" if terminated else "timeout"
 
 
 @functools.cache
@@ -72,15 +101,18 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     env = gym.make(spec.env_id, **spec.env_kwargs)
     obs, info = env.reset(seed=spec.seed)
     agent = make_agent(spec.agent, env, seed=spec.seed, **spec.agent_kwargs)
-    speeds, iter_ms, xy = [], [], []
+    speeds, iter_ms, xy, episode_return = [], [], [], 0.0
     start = time.perf_counter()
     for step in play(env, agent, obs):
         iter_ms.append(step.controller_ms)
-        speeds.append(float(step.info["speed"]))
-        xy.append([round(float(step.obs["pose"][0]), 3), round(float(step.obs["pose"][1]), 3)])
+        episode_return += step.reward
+        if "speed" in step.info:
+            speeds.append(float(step.info["speed"]))
+        if isinstance(step.obs, dict) and "pose" in step.obs:
+            xy.append([round(float(step.obs["pose"][0]), 3), round(float(step.obs["pose"][1]), 3)])
     info = step.info
     env.close()
-    outcome = episode_outcome(info)
+    path_length = info.get("path_length")
     return {
         "group": spec.group,
         "env_id": spec.env_id,
@@ -88,19 +120,27 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
         "agent": spec.agent,
         "agent_kwargs": spec.agent_kwargs,
         "seed": spec.seed,
-        "outcome": outcome,
-        "is_success": bool(info["is_success"]),
-        "goals_reached": int(info["goals_reached"]),
-        "steps": len(speeds),
-        "path_length_m": float(info["path_length"]),
-        "mean_speed_mps": float(np.mean(speeds)) if speeds else 0.0,
-        "speed_std_mps": float(np.std(speeds)) if speeds else 0.0,
+        "outcome": episode_outcome(info, step.terminated),
+        "is_success": bool(info.get("is_success", False)),
+        "goals_reached": int(info["goals_reached"]) if "goals_reached" in info else None,
+        "steps": len(iter_ms),
+        "return": episode_return,
+        "path_length_m": float(path_length) if path_length is not None else None,
+        "mean_speed_mps": float(np.mean(speeds)) if speeds else None,
+        "speed_std_mps": float(np.std(speeds)) if speeds else None,
         "controller_ms_median": float(np.median(iter_ms)),
         "controller_ms_p95": float(np.percentile(iter_ms, 95)),
         "wall_s": time.perf_counter() - start,
+        "threads": _threads(),
         "code": code_version(),
         "path": xy[::10],
     }
+
+
+def _threads() -> int:
+    import torch
+
+    return torch.get_num_threads()
 
 
 def _init_worker(threads: int) -> None:
@@ -132,10 +172,14 @@ def run_specs(
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    by_key: dict[tuple, EpisodeSpec] = {}
+    for spec in specs:
+        if spec.key in by_key:
+            raise ValueError(f"the same episode is listed twice: {spec}")
+        by_key[spec.key] = spec
     out_path = Path(out_path)
     done = read_records(out_path)
-    todo = list(pending([s.key for s in specs], done, ("group", "agent", "seed")))
-    by_key = {s.key: s for s in specs}
+    todo = list(pending(by_key, done, record_key))
     threads = threads_per_worker or max((os.cpu_count() or 1) // workers, 1)
     bar = tqdm(total=len(todo), desc="episodes", disable=not progress)
     with RecordWriter(out_path) as writer:
@@ -145,22 +189,44 @@ def run_specs(
                 writer.write(episode_fn(by_key[key]))
                 bar.update()
         else:
-            # "spawn": forked children inherit the parent's OpenMP thread pools, which then crawl.
-            ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(
-                workers, mp_context=ctx, initializer=_init_worker, initargs=(threads,)
-            ) as pool:
-                queue = iter(todo)
-                running = {pool.submit(episode_fn, by_key[k]) for k in _take(queue, workers)}
-                while running:
-                    finished, running = wait(running, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        writer.write(fut.result())
-                        bar.update()
-                        running |= {pool.submit(episode_fn, by_key[k]) for k in _take(queue, 1)}
+            _run_in_workers([by_key[k] for k in todo], workers, threads, episode_fn, writer, bar)
     bar.close()
-    keys = set(by_key)
-    return [r for r in read_records(out_path) if (r["group"], r["agent"], r["seed"]) in keys]
+    return [r for r in read_records(out_path) if record_key(r) in by_key]
+
+
+def _run_in_workers(
+    todo: Sequence[EpisodeSpec],
+    workers: int,
+    threads: int,
+    episode_fn: Callable[[EpisodeSpec], dict[str, Any]],
+    writer: RecordWriter,
+    bar: tqdm,
+) -> None:
+    """Run ``todo`` in ``workers`` processes, writing each record as it finishes. If an episode
+    fails, no new one starts, the ones running finish and are written, and the error is
+    raised."""
+    # "spawn": forked children inherit the parent's OpenMP thread pools, which then crawl.
+    ctx = multiprocessing.get_context("spawn")
+    error: BaseException | None = None
+    with ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_init_worker, initargs=(threads,)
+    ) as pool:
+        queue = iter(todo)
+        running = {pool.submit(episode_fn, s) for s in _take(queue, workers)}
+        while running:
+            finished, running = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                try:
+                    record = fut.result()
+                except Exception as exc:  # raised below, once the others have finished
+                    error = error or exc
+                    continue
+                writer.write(record)
+                bar.update()
+                if error is None:
+                    running |= {pool.submit(episode_fn, s) for s in _take(queue, 1)}
+    if error is not None:
+        raise error
 
 
 def _take(it: Iterable, n: int) -> list:
@@ -185,6 +251,8 @@ def specs_for(
     """Every agent on tasks ``0..tasks-1`` (seeds ``base_seed + i``), task-major order."""
     if tasks < 1:
         raise ValueError(f"tasks must be >= 1, got {tasks}")
+    if len(set(agents)) != len(agents):
+        raise ValueError(f"agents must be distinct, got {list(agents)}")
     return [
         EpisodeSpec(
             env_id,
