@@ -30,7 +30,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     )
     runs = demo.run(out, seed=args.seed, frame_every=args.frame_every, **kwargs)
     print(demo.table(runs))
-    print(f"wrote {out / 'fig6.png'}, {out / 'mppi.gif'}, {out / 'log-mppi.gif'}")
+    gifs = [out / f"{r['scheme']}.gif" for r in runs if r["frames"]]
+    print("wrote " + ", ".join(str(p) for p in [out / "table.md", out / "fig6.png", *gifs]))
     return 0
 
 
@@ -152,7 +153,15 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _non_negative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
+    """The ``logmppi-gym`` argument parser, one sub-command per entry of the README."""
     parser = argparse.ArgumentParser(prog="logmppi-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -161,7 +170,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--world-size", type=float, default=50.0, help="navigation: side [m]")
     demo.add_argument("--spacing", type=float, default=2.0, help="navigation: obstacle spacing [m]")
-    demo.add_argument("--frame-every", type=int, default=25, help="navigation: GIF frame period")
+    demo.add_argument("--frame-every", type=_non_negative_int, default=25,
+                      help="navigation: a GIF frame every this many steps; 0: no GIF")  # fmt: skip
     demo.add_argument("--out", default="demo-output", help="output folder")
     demo.set_defaults(func=_cmd_demo)
 
@@ -213,6 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the `logmppi-gym` command with `argv` (default: the process arguments); the exit
+    status."""
     args = build_parser().parse_args(argv)
     for name in ("seeds", "tasks", "workers"):
         if getattr(args, name, 1) < 1:

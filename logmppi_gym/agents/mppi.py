@@ -66,7 +66,8 @@ class MPPIConfig:
             switches smoothing off.
         clip_perturbation: use the applied (clamped) perturbation in the cost and update.
         noise_free_sample: make sample 0 noise-free (authors' code).
-        num_plot_rollouts: how many sampled rollouts the plan diagnostics keep.
+        num_plot_rollouts: how many sampled rollouts the plan diagnostics keep, at most
+            ``num_samples``; ``None``: 64, or every sample when there are fewer.
         fused_kernels: on the CPU, draw, perturb and cost the samples in one numba pass, samples
             last (where the noise and ``R`` are diagonal); ``False`` uses the torch reference
             path. On the CPU both draw the same noise (:class:`CounterNoise`).
@@ -89,7 +90,7 @@ class MPPIConfig:
     sg_order: int = 3  # Sec. IV-B1
     clip_perturbation: bool = False
     noise_free_sample: bool = True
-    num_plot_rollouts: int = 64
+    num_plot_rollouts: int | None = None
     fused_kernels: bool = True
     device: str = "cpu"
     dtype: str = "float32"
@@ -97,23 +98,26 @@ class MPPIConfig:
     def __post_init__(self) -> None:
         for name in ("num_samples", "horizon", "num_plot_rollouts"):
             value = getattr(self, name)
+            if name == "num_plot_rollouts" and value is None:
+                continue
             minimum = 0 if name == "num_plot_rollouts" else 1
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | np.integer)
-                or value < minimum
-            ):
+            if not _is_int(value) or value < minimum:
                 raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-        if not (isinstance(self.lambda_, int | float) and math.isfinite(self.lambda_)) or (
-            self.lambda_ <= 0
-        ):
+        if self.num_plot_rollouts is not None and self.num_plot_rollouts > self.num_samples:
+            raise ValueError(
+                f"num_plot_rollouts must be at most num_samples ({self.num_samples}), got "
+                f"{self.num_plot_rollouts}"
+            )
+        if not (_is_number(self.lambda_) and math.isfinite(self.lambda_)) or self.lambda_ <= 0:
             raise ValueError(f"lambda_ must be a finite number > 0, got {self.lambda_!r}")
         if self.sampler not in SAMPLERS:
             raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
-        if not (isinstance(self.nu, int | float) and self.nu >= 1):
+        if not (_is_number(self.nu) and self.nu >= 1):
             raise ValueError(f"nu must be a number >= 1, got {self.nu!r}")
-        if not (isinstance(self.control_cost_scale, int | float) and self.control_cost_scale >= 0):
-            raise ValueError(f"control_cost_scale must be >= 0, got {self.control_cost_scale!r}")
+        if not (_is_number(self.control_cost_scale) and 0 <= self.control_cost_scale < math.inf):
+            raise ValueError(
+                f"control_cost_scale must be a finite number >= 0, got {self.control_cost_scale!r}"
+            )
         if self.sg_window is not None:
             check_savgol(self.sg_window, self.sg_order, self.horizon)
         if self.dtype not in _DTYPES:
@@ -123,9 +127,27 @@ class MPPIConfig:
         except (RuntimeError, TypeError):
             raise ValueError(f"device must be a torch device string, got {self.device!r}") from None
 
+    @property
+    def plot_rollouts(self) -> int:
+        """The number of sampled rollouts the plan keeps (``num_plot_rollouts`` resolved)."""
+        if self.num_plot_rollouts is None:
+            return min(64, self.num_samples)
+        return self.num_plot_rollouts
+
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
+        """The names of the settings (what ``make_agent`` accepts as overrides)."""
         return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
+        value, bool | np.bool_
+    )
 
 
 @dataclass
@@ -315,7 +337,7 @@ class MPPIController:
             )  # fmt: skip
         self.noise = CounterNoise() if self.device.type == "cpu" else NoiseStreams(self.device)
         self.U = torch.zeros((config.horizon, m), **kw)
-        k = min(config.num_plot_rollouts, config.num_samples)
+        k = config.plot_rollouts
         # The last k samples: i.i.d. draws, so a uniformly random subset, and adjacent in the
         # samples-last storage, so the plan's copy reads whole cache lines.
         self._plot_index = torch.arange(

@@ -99,7 +99,7 @@ class CartPoleSwingUpEnv(gym.Env):
     ## Starting State
     At rest, pole hanging down: ``[0, 0, 0, 0]``. ``reset(options={"state": s})`` starts from a
     given state; ``reset(options={"low": a, "high": b})`` draws each state variable uniformly
-    from ``[a, b]`` (scalars or 4-vectors) with the env's ``np_random``.
+    from ``[a, b]`` (both given, each a number or a 4-vector) with the env's ``np_random``.
 
     ## Episode End
     Truncated after 600 steps (12 s, the paper's episode; registered with
@@ -158,8 +158,7 @@ class CartPoleSwingUpEnv(gym.Env):
                 )
             self.state = state.copy()
         elif "low" in options or "high" in options:
-            low = np.broadcast_to(np.asarray(options.get("low", 0.0), dtype=np.float64), (4,))
-            high = np.broadcast_to(np.asarray(options.get("high", 0.0), dtype=np.float64), (4,))
+            low, high = (_state_bound(options, key) for key in ("low", "high"))
             if np.any(low > high):
                 raise ValueError(f"options['low'] {low} must not exceed options['high'] {high}")
             self.state = self.np_random.uniform(low, high)
@@ -334,3 +333,15 @@ class _CartPoleViewer:
         self.arrow.xy = (shown + arrow, -0.3)
         self.arrow.set_position((shown, -0.3))
         self.label.set_text(f"x={x:+.2f} m  theta={theta:+.2f} rad  F={force:+.1f} N")
+
+
+def _state_bound(options: dict[str, Any], key: str) -> np.ndarray:
+    """``options[key]``: one finite number or 4 of them, as a ``(4,)`` array."""
+    if key not in options:
+        raise ValueError("reset options 'low' and 'high' go together; got only one of them")
+    value = np.asarray(options[key], dtype=np.float64)
+    if value.shape not in ((), (4,)) or not np.all(np.isfinite(value)):
+        raise ValueError(
+            f"options[{key!r}] must be one finite number or 4 of them, got {options[key]!r}"
+        )
+    return np.broadcast_to(value, (4,))

@@ -57,6 +57,8 @@ def run_scheme(
 
 
 def table(runs: list[dict[str, Any]]) -> str:
+    """The runs as Markdown: outcome, path length [m], speed [m/s] mean +- std, time [s] and the
+    controller's median iteration [ms]."""
     lines = [
         "| scheme | outcome | path length [m] | speed [m/s] | time [s] | controller ms, median |",
         "|---|---|---|---|---|---|",
@@ -112,6 +114,8 @@ def run(
 ) -> list[dict]:
     """Both schemes on world ``seed``; writes ``fig6.png``, ``<scheme>.gif`` and
     ``table.md`` to ``out_dir`` and returns the runs."""
+    if not (isinstance(frame_every, int) and frame_every >= 0):
+        raise ValueError(f"frame_every must be an integer >= 0 (0: no GIF), got {frame_every!r}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     overrides = agent_overrides or {}

@@ -29,6 +29,13 @@ class DiffDriveParams:
     footprint_radius: float = 0.22  # [m], [code]
     dt: float = 0.02  # [s], 50 Hz, Sec. IV-B1
 
+    def __post_init__(self) -> None:
+        for name, unit in (("v_max", "m/s"), ("w_max", "rad/s"), ("footprint_radius", "m"),
+                           ("dt", "s")):  # fmt: skip
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and 0 < value < math.inf):
+                raise ValueError(f"{name} must be a finite number > 0 {unit}, got {value!r}")
+
 
 JACKAL = DiffDriveParams()
 

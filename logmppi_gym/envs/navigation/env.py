@@ -39,9 +39,28 @@ class CostmapConfig:
     inflation_radius: float = 0.23
     cost_scaling_factor: float = 10.0
 
+    def __post_init__(self) -> None:
+        _check_positive("resolution", self.resolution, "m")
+        if self.window is not None:
+            _check_positive("window", self.window, "m")
+        if not 0 <= self.inscribed_radius < math.inf:
+            raise ValueError(f"inscribed_radius must be >= 0 m, got {self.inscribed_radius}")
+        if not self.inscribed_radius <= self.inflation_radius < math.inf:
+            raise ValueError(
+                f"inflation_radius must be finite and >= inscribed_radius "
+                f"({self.inscribed_radius} m), got {self.inflation_radius}"
+            )
+        _check_positive("cost_scaling_factor", self.cost_scaling_factor, "1/m")
+
     def window_cells(self, v_des: float) -> int:
+        """Side of the window [cells] at desired speed ``v_des`` [m/s]."""
         side = self.window if self.window is not None else 2.0 * (5.0 * v_des + 1.0)
         return math.ceil(side / self.resolution)
+
+
+def _check_positive(name: str, value: float, unit: str) -> None:
+    if not (isinstance(value, int | float) and 0 < value < math.inf):
+        raise ValueError(f"{name} must be a finite number > 0 {unit}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -53,6 +72,12 @@ class RewardConfig:
     goal_bonus: float = 10.0
     collision_penalty: float = 50.0
     time_penalty: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name in ("progress", "goal_bonus", "collision_penalty", "time_penalty"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise ValueError(f"reward {name} must be a finite number, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -76,11 +101,14 @@ class Mission:
     def __post_init__(self) -> None:
         if len(self.goals) == 0:
             raise ValueError("mission goals must hold at least one (x, y, theta) pose")
-        for g in self.goals:
-            if len(g) != 3:
-                raise ValueError(f"mission goals must be (x, y, theta) poses, got {g!r}")
-        if not self.position_tolerance > 0:
-            raise ValueError(f"position_tolerance must be > 0 m, got {self.position_tolerance}")
+        for label, poses in (("goals", self.goals), ("start", (self.start,))):
+            for g in poses:
+                if len(g) != 3 or not all(math.isfinite(float(c)) for c in g):
+                    raise ValueError(
+                        f"mission {label} must be finite (x, y, theta) poses, got {g!r}"
+                    )
+        _check_positive("position_tolerance", self.position_tolerance, "m")
+        _check_positive("heading_tolerance", self.heading_tolerance, "rad")
 
 
 def wrap_angle(a: float) -> float:

@@ -1,0 +1,74 @@
+"""Bad settings raise a ValueError that names the parameter, the value and what is allowed."""
+
+import gymnasium as gym
+import pytest
+
+from logmppi_gym.agents.mppi import MPPIConfig
+from logmppi_gym.cli import main
+from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, RewardConfig
+from logmppi_gym.evaluation import demo
+from logmppi_gym.models.unicycle import DiffDriveParams
+
+CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: MPPIConfig(lambda_=True), "lambda_ must be a finite number > 0, got True"),
+        (lambda: MPPIConfig(nu=True), "nu must be a number >= 1, got True"),
+        (lambda: MPPIConfig(num_samples=True), "num_samples must be an integer >= 1, got True"),
+        (lambda: MPPIConfig(control_cost_scale=float("inf")), "control_cost_scale must be a"),
+        (lambda: MPPIConfig(num_samples=5, num_plot_rollouts=64),
+         r"num_plot_rollouts must be at most num_samples \(5\), got 64"),
+        (lambda: CostmapConfig(resolution=0.0), "resolution must be a finite number > 0 m"),
+        (lambda: CostmapConfig(window=-1.0), "window must be a finite number > 0 m, got -1.0"),
+        (lambda: CostmapConfig(inscribed_radius=0.3),
+         r"inflation_radius must be finite and >= inscribed_radius \(0.3 m\), got 0.23"),
+        (lambda: CostmapConfig(cost_scaling_factor=0), "cost_scaling_factor must be a finite"),
+        (lambda: RewardConfig(goal_bonus=float("nan")), "reward goal_bonus must be a finite"),
+        (lambda: Mission(start=(0.0, 0.0)), "mission start must be finite"),
+        (lambda: Mission(goals=((1.0, float("inf"), 0.0),)), "mission goals must be finite"),
+        (lambda: Mission(heading_tolerance=0.0), "heading_tolerance must be a finite number > 0"),
+        (lambda: DiffDriveParams(dt=0.0), "dt must be a finite number > 0 s, got 0.0"),
+        (lambda: DiffDriveParams(w_max=-1.0), "w_max must be a finite number > 0 rad/s"),
+    ],
+)  # fmt: skip
+def test_bad_settings_name_themselves(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+def test_plot_rollouts_default_to_64_or_every_sample():
+    assert MPPIConfig().plot_rollouts == 64
+    assert MPPIConfig(num_samples=5).plot_rollouts == 5
+    assert MPPIConfig(num_samples=5, num_plot_rollouts=3).plot_rollouts == 3
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"low": float("nan"), "high": 1.0}, r"options\['low'\] must be one finite number or 4"),
+        ({"low": [0, 0, 0], "high": 1.0}, r"options\['low'\] must be one finite number or 4"),
+        ({"low": -1.0}, "'low' and 'high' go together"),
+        ({"low": 1.0, "high": 0.0}, r"must not exceed options\['high'\]"),
+    ],
+)
+def test_cartpole_reset_options_are_checked(options, message):
+    env = gym.make(CARTPOLE)
+    with pytest.raises(ValueError, match=message):
+        env.reset(seed=0, options=options)
+
+
+def test_cartpole_reset_draws_between_the_bounds():
+    env = gym.make(CARTPOLE)
+    obs, _ = env.reset(seed=0, options={"low": [-1, 0, 2, 0], "high": [1, 0, 3, 0.5]})
+    assert -1 <= obs[0] <= 1 and obs[1] == 0 and 2 <= obs[2] <= 3 and 0 <= obs[3] <= 0.5
+
+
+def test_demo_and_its_command_reject_a_negative_frame_period(tmp_path, capsys):
+    with pytest.raises(ValueError, match="frame_every must be an integer >= 0"):
+        demo.run(tmp_path, frame_every=-1)
+    with pytest.raises(SystemExit):
+        main(["demo", "--frame-every", "-1", "--out", str(tmp_path)])
+    assert "must be an integer >= 0, got -1" in capsys.readouterr().err
