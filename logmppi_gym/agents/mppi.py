@@ -7,7 +7,7 @@ draw ``du`` ``(M, N, m)`` -> ``v = clamp(U + du)`` -> problem rolls out ``v`` ->
 -> add the control cost -> weights ``exp(-(S - min S) / lambda)`` -> ``U += sum_m w_m du_m`` ->
 Savitzky-Golay smoothing -> clamp ``U`` to the bounds -> apply ``U[0]`` -> shift ``U`` one step.
 
-Control cost per step (paper Eq. 4), integrated with ``dt`` like the state cost:
+Control cost per step (paper Eq. 3), integrated with ``dt`` like the state cost:
 ``(1 - 1/nu)/2 du^T R du + u^T R du + 1/2 u^T R u``. By default (as in the authors' code) ``du``
 there and in the update is the *drawn* perturbation, before clamping; with
 ``clip_perturbation=True`` it is the perturbation actually applied, ``clamp(U + du) - U``.

@@ -144,7 +144,7 @@ def as_channel_vector(value: ArrayLike, name: str, control_dim: int | None = Non
 
 
 def nln_parameters(std_n: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The paper's rule for the log-normal factor of the NLN mixture (Sec. III, Eq. 6-7).
+    """The paper's rule for the log-normal factor of the NLN mixture (Sec. III, Eq. 6 and 8).
 
     The paper takes the mean and variance of ``LN(0, sigma^2)`` with ``sigma^2 = sigma_n`` (the
     *standard deviation* of the normal factor, used where a variance would stand) as the

@@ -9,7 +9,7 @@ ENV_IDS: dict[str, dict] = {
         "entry_point": "logmppi_gym.envs.cartpole_swingup:CartPoleSwingUpEnv",
         "max_episode_steps": 600,  # 12 s at 50 Hz, Sec. IV-A1
     },
-    # The env truncates at its own time_limit (default 150 s), so no TimeLimit wrapper here.
+    # The env truncates at its own time_limit (default 100 s), so no TimeLimit wrapper here.
     "logmppi_gym/ClutteredNav-v0": {
         "entry_point": "logmppi_gym.envs.navigation.cluttered:ClutteredNavEnv",
     },

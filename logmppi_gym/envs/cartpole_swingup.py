@@ -35,7 +35,7 @@ _COST = {"math": build_swing_up_cost(math), "torch": build_swing_up_cost(torch)}
 @dataclass(frozen=True)
 class SwingUpCost:
     """Running cost ``q = w_x x^2 + w_theta (1 + cos theta)^2 + w_thd thd^2 + w_xd xd^2``
-    (Sec. IV-A1, Eq. 9)."""
+    (Sec. IV-A1, Eq. 10)."""
 
     w_x: float = 10.0
     w_theta: float = 1000.0
@@ -93,7 +93,7 @@ class CartPoleSwingUpEnv(gym.Env):
 
     ## Rewards
     ``-q(x) * dt`` with ``q = 10 x^2 + 1000 (1 + cos theta)^2 + 2 theta_dot^2 + 2 x_dot^2`` (the
-    paper's running cost, Eq. 9), so the return is minus the integrated cost. Hanging at rest
+    paper's running cost, Eq. 10), so the return is minus the integrated cost. Hanging at rest
     costs ``-80`` per step; upright at rest at ``x = 0``, ``0``.
 
     ## Starting State
@@ -102,13 +102,16 @@ class CartPoleSwingUpEnv(gym.Env):
     from ``[a, b]`` (both given, each a number or a 4-vector) with the env's ``np_random``.
 
     ## Episode End
-    Truncated after 600 steps (12 s, the paper's episode; registered with
-    ``max_episode_steps=600``). Never terminated unless ``track_limit`` is set, in which case
+    Truncated after 600 steps (12 s, the paper's episode) by the ``TimeLimit`` wrapper that
+    ``gym.make`` adds (registered with ``max_episode_steps=600``); the class itself never
+    truncates. Never terminated unless ``track_limit`` is set, in which case
     ``|x| > track_limit`` terminates.
 
     ## Arguments
     ``gym.make("logmppi_gym/CartPoleSwingUp-v0", render_mode=None, params=CartPoleParams(),
-    track_limit=None)``
+    track_limit=None, cost=SwingUpCost())``: the model's constants and the running cost's
+    weights (``CartPoleParams`` of :mod:`logmppi_gym.models.cartpole`, ``SwingUpCost`` of this
+    module; both default to the paper's values).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

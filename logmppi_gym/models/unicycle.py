@@ -1,4 +1,4 @@
-"""Unicycle (differential-drive) kinematics, Eq. 8 of the paper, with explicit Euler at ``dt``.
+"""Unicycle (differential-drive) kinematics, Eq. 11 of the paper, with explicit Euler at ``dt``.
 
 ``x_{k+1} = x_k + dt v_k cos th_k``, ``y_{k+1} = y_k + dt v_k sin th_k``,
 ``th_{k+1} = th_k + dt w_k``. State ``[x, y, theta]`` [m, m, rad]; control ``[v, w]``

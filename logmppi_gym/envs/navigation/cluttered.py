@@ -26,7 +26,8 @@ class ClutteredNavEnv(NavigationEnv):
 
     Reverse is allowed, as in the authors' controller, which clamps v to [-v_max, v_max]
     (``DiffDriveParams(allow_reverse=False)`` makes the bound 0). An action outside the box is
-    saturated at the robot's limits; a non-finite action raises ``ValueError``.
+    saturated at the box, as an actuator would (``info["action_saturated"]`` says when; the
+    applied velocity is ``obs["velocity"]``); a non-finite action raises ``ValueError``.
 
     ## Observation Space
     ``Dict``:

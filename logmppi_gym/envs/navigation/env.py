@@ -203,6 +203,7 @@ class NavigationEnv(gym.Env):
         self._build_global_costmap()
         self.pose = tuple(float(v) for v in self.mission.start)
         self.velocity = (0.0, 0.0)
+        self._saturated = False
         self.goal_index = 0
         self.steps = 0
         self.path_length = 0.0
@@ -214,12 +215,14 @@ class NavigationEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (2,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be two finite numbers [v m/s, w rad/s], got {action!r}")
-        # Saturation at the robot's limits (its motor controller's), reported in info.
+        # Saturated at the action box (the motor controller's limits), as an actuator does;
+        # info["action_saturated"] says when.
         low, high = (
             self.action_space.low.astype(np.float64),
             self.action_space.high.astype(np.float64),
         )
         v, w = np.clip(a, low, high)
+        self._saturated = bool(v != a[0] or w != a[1])
         x0, y0, _ = self.pose
         self.pose = unicycle.step(*self.pose, float(v), float(w), self.robot.dt)
         self.velocity = (float(v), float(w))
@@ -333,6 +336,7 @@ class NavigationEnv(gym.Env):
             "path_length": self.path_length,
             "reward_terms": parts,
             "speed": self.velocity[0],
+            "action_saturated": self._saturated,
         }
 
     def render(self) -> np.ndarray | None:

@@ -1,6 +1,6 @@
 """Goal-directed navigation on a costmap as a :class:`~logmppi_gym.planning.PlanningProblem`.
 
-Cost of a rollout (Sec. IV-B1, Eq. 9, and the authors' code):
+Cost of a rollout (Sec. IV-B1, Eq. 12, and the authors' code):
 ``dt * sum_{k=1..N} [(x_k - x_f)^T Q (x_k - x_f) + 1e7 C_crash(x_k)]``, with
 ``Q = Diag(5, 5, 2)`` for ``v_des <= 1`` m/s, else ``Diag(2.5, 2.5, 2)``. The heading error is
 wrapped to ``[-pi, pi)``. Heading target (authors' rule): the robot's current heading while it is
@@ -30,7 +30,7 @@ from logmppi_gym.planning import BlockUpdates, Perturbations, Rollouts, sample_b
 class NavigationCost:
     """Weights of the navigation cost (Sec. IV-B1)."""
 
-    collision_cost: float = 1e7  # per colliding step, Eq. 9
+    collision_cost: float = 1e7  # per colliding step, Eq. 12
     heading_switch_distance: float = 0.4  # [m], authors' code
 
     @staticmethod

@@ -23,7 +23,7 @@ class NavigationViewer:
         # No ticks: drawing tick labels took more than half of a frame; a text gives the pose.
         self.ax.set_axis_off()
         self.view = view
-        self._world_id: int | None = None
+        self._world: Any = None  # the world whose obstacles are drawn
         self._costmap = self.ax.imshow(np.zeros((2, 2, 4), dtype=np.uint8), origin="lower",
                                        interpolation="nearest", zorder=0)  # fmt: skip
         # Cost -> RGBA once, as a lookup table: faster than colormapping every frame.
@@ -44,7 +44,7 @@ class NavigationViewer:
 
     def draw(self, env: Any) -> None:
         world = env.world
-        if id(world) != self._world_id:
+        if world is not self._world:
             if self._obstacles is not None:
                 self._obstacles.remove()
             # One circle path with per-obstacle offsets: faster to draw than a patch per tree.
@@ -54,7 +54,7 @@ class NavigationViewer:
                 offset_transform=self.ax.transData, color="tab:red", zorder=2,
             )  # fmt: skip
             self.ax.add_collection(self._obstacles)
-            self._world_id = id(world)
+            self._world = world  # a reference: an id could be reused by the next world
         cm = env.local_costmap()
         h, w = cm.shape
         # Every other cell: the overlay is resampled to the screen, and half the cells cost a
