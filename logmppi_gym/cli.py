@@ -15,7 +15,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
 
         configs = [c for c in ce.paper_configs() if c.num_samples == 1000 and c.sigma_u is None]
-        print(f"Cartpole swing-up, MPPI vs log-MPPI (Sigma_u = 0.283, M = 1000), seed {args.seed}")
+        print(
+            f"Cartpole swing-up, MPPI vs log-MPPI (Sigma_u = {ce.SIGMA_U}, "
+            f"M = 1000), seed {args.seed}"
+        )
         records = [ce.run_episode(c, args.seed, ce.DEFAULT_TOLERANCE) for c in configs]
         print(cartpole_table(records))
         cartpole_figure(records, out / "cartpole.png")

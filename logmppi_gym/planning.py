@@ -298,6 +298,11 @@ class DynamicsProblem:
         return value
 
 
+def numpy_dtype(dtype: torch.dtype) -> np.dtype:
+    """The numpy dtype of a torch dtype (``torch.float32`` -> ``float32``)."""
+    return torch.empty(0, dtype=dtype).numpy().dtype
+
+
 def _check_shape(name: str, value: Any, shape: tuple[int, ...]) -> None:
     """A clear error when a user function returns the wrong shape (broadcasting would hide it)."""
     if not isinstance(value, torch.Tensor) or tuple(value.shape) != shape:

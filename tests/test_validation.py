@@ -24,7 +24,8 @@ CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
         (lambda: CostmapConfig(resolution=0.0), "resolution must be a finite number > 0 m"),
         (lambda: CostmapConfig(window=-1.0), "window must be a finite number > 0 m, got -1.0"),
         (lambda: CostmapConfig(inscribed_radius=0.3),
-         r"inflation_radius must be finite and >= inscribed_radius \(0.3 m\), got 0.23"),
+         r"inflation_radius must be finite and >= the inscribed radius \(0.3 m\), got 0.23"),
+        (lambda: CostmapConfig(lookahead=0.0), "lookahead must be a finite number > 0 s"),
         (lambda: CostmapConfig(cost_scaling_factor=0), "cost_scaling_factor must be a finite"),
         (lambda: RewardConfig(goal_bonus=float("nan")), "reward goal_bonus must be a finite"),
         (lambda: Mission(start=(0.0, 0.0)), "mission start must be finite"),
@@ -72,3 +73,26 @@ def test_demo_and_its_command_reject_a_negative_frame_period(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["demo", "--frame-every", "-1", "--out", str(tmp_path)])
     assert "must be an integer >= 0, got -1" in capsys.readouterr().err
+
+
+def test_a_footprint_wider_than_the_inflation_fails_at_make():
+    from logmppi_gym.models.unicycle import DiffDriveParams
+
+    with pytest.raises(ValueError, match=r"the inscribed radius \(0.3 m\), got 0.23"):
+        gym.make("logmppi_gym/ClutteredNav-v0", robot=DiffDriveParams(footprint_radius=0.3))
+
+
+def test_the_config_defaults_are_the_navigation_mppi_preset():
+    from logmppi_gym.agents.presets import preset
+
+    defaults = MPPIConfig()
+    for name, value in preset("navigation", "mppi").items():
+        assert getattr(defaults, name) == value, name
+
+
+def test_the_cartpole_sigma_u_is_the_nln_rule_to_its_digits():
+    from logmppi_gym.agents.presets import _CARTPOLE_SIGMA_N, CARTPOLE_SIGMA_U
+    from logmppi_gym.agents.sampling import NLNSampler
+
+    exact = NLNSampler(_CARTPOLE_SIGMA_N**0.5, 1).variance[0]
+    assert round(exact, 3) == CARTPOLE_SIGMA_U

@@ -33,14 +33,16 @@ from logmppi_gym.agents.sampling import (
     as_channel_vector,
 )
 from logmppi_gym.agents.smoothing import SavitzkyGolay, check_savgol
-from logmppi_gym.planning import BlockUpdates, Perturbations, PlanningProblem, sample_block_size
+from logmppi_gym.planning import (
+    BlockUpdates,
+    Perturbations,
+    PlanningProblem,
+    numpy_dtype,
+    sample_block_size,
+)
 
 SAMPLERS = ("gaussian", "nln")
 _DTYPES = {"float32": torch.float32, "float64": torch.float64}
-
-
-def _numpy_dtype(dtype: torch.dtype) -> np.dtype:
-    return torch.empty(0, dtype=dtype).numpy().dtype
 
 
 @dataclass
@@ -325,7 +327,7 @@ class MPPIController:
             self._noise: torch.Tensor | None = None
             self._controls: torch.Tensor | None = None
             self._block_updates: BlockUpdates | None = None
-            np_dtype = _numpy_dtype(self.dtype)
+            np_dtype = numpy_dtype(self.dtype)
             nln, std, mu_ln, std_ln = self._fused
             self._kernel_constants = (
                 nln,
@@ -431,7 +433,7 @@ class MPPIController:
         if out is None or out.shifts.shape[0] != blocks:
             rows = cfg.horizon * self.problem.control_dim
             out = self._block_updates = BlockUpdates(
-                cost=np.empty(cfg.num_samples, _numpy_dtype(self.dtype)),
+                cost=np.empty(cfg.num_samples, numpy_dtype(self.dtype)),
                 shifts=np.empty(blocks),
                 norms=np.empty(blocks),
                 sums=np.empty((blocks, rows)),

@@ -1,4 +1,6 @@
-"""The paper's controller settings, by (task, scheme). The one place they live.
+"""The paper's controller settings, by (task, scheme). The one place they live
+(:class:`~logmppi_gym.agents.mppi.MPPIConfig`'s defaults are the navigation MPPI entry; a test
+keeps the two equal).
 
 Keys are :attr:`PlanningProblem.name` and the scheme (``"mppi"`` or ``"log-mppi"``); values are
 :class:`~logmppi_gym.agents.mppi.MPPIConfig` fields. Each entry names where its numbers come from.
@@ -15,6 +17,9 @@ SCHEMES = ("mppi", "log-mppi")
 # R = lambda/2 * Sigma_n^(-1/2) with Sigma_n = 0.0225 (log-MPPI), SG order 5, window 51.
 _CARTPOLE_LAMBDA = 0.07
 _CARTPOLE_SIGMA_N = 0.0225
+# Fig. 5a/b: the Sigma_u both schemes share, as the paper states it (the NLN rule gives
+# 0.28297 for Sigma_n = 0.0225; a test checks that they agree to the three digits).
+CARTPOLE_SIGMA_U = 0.283
 _CARTPOLE_COMMON: dict[str, Any] = {
     "num_samples": 1000,
     "horizon": 100,
@@ -45,7 +50,7 @@ PRESETS: dict[tuple[str, str], dict[str, Any]] = {
     ("cartpole-swingup", "mppi"): {
         **_CARTPOLE_COMMON,
         "sampler": "gaussian",
-        "noise_sigma": 0.283,  # the same Sigma_u as log-MPPI, Fig. 5a
+        "noise_sigma": CARTPOLE_SIGMA_U,  # the same Sigma_u as log-MPPI, Fig. 5a
         # "the same R" as log-MPPI (Fig. 5 footnote: R = 0.233)
         "control_cost_R": _CARTPOLE_LAMBDA / 2 / math.sqrt(_CARTPOLE_SIGMA_N),
     },

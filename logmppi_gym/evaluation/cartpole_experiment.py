@@ -14,13 +14,14 @@ import numpy as np
 from tqdm import tqdm
 
 from logmppi_gym.agents import make_agent
+from logmppi_gym.agents.presets import CARTPOLE_SIGMA_U
 from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import RecordWriter, pending, read_records
 from logmppi_gym.evaluation.runner import code_version
 
 ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"
-SIGMA_U = 0.283  # Fig. 5a/b: the same noise variance for both schemes
+SIGMA_U = CARTPOLE_SIGMA_U  # Fig. 5a/b: the same noise variance for both schemes
 DEFAULT_TOLERANCE = SwingUpTolerance()
 
 
@@ -31,7 +32,7 @@ class CartPoleConfig:
     name: str
     scheme: str
     num_samples: int
-    sigma_u: float | None = None  # MPPI's Sigma_u; None keeps the preset (0.283)
+    sigma_u: float | None = None  # MPPI's Sigma_u; None keeps the preset (CARTPOLE_SIGMA_U)
     panel: str = "a"  # the Fig. 5 panel it belongs to
 
     def overrides(self) -> dict[str, Any]:
@@ -42,7 +43,8 @@ class CartPoleConfig:
 
 
 def paper_configs() -> list[CartPoleConfig]:
-    """Fig. 5: (a) both schemes at Sigma_u = 0.283, M = 1000; (b) the same at M = 5; (c) MPPI at
+    """Fig. 5: (a) both schemes at Sigma_u = 0.283 (SIGMA_U), M = 1000; (b) the same at M = 5;
+    (c) MPPI at
     M = 1000 with Sigma_u 25 %, 50 %, 73 % and 100 % larger."""
     configs = [
         CartPoleConfig("log-MPPI M=1000", "log-mppi", 1000, None, "a"),

@@ -12,8 +12,10 @@ import torch
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from logmppi_gym.agents.presets import preset
 from logmppi_gym.agents.sampling import GaussianSampler, NLNSampler, NoiseStreams, nln_parameters
 from logmppi_gym.models import unicycle
+from logmppi_gym.models.unicycle import JACKAL
 
 SIGMA_N_SQ = 0.002  # Fig. 3 and 4: the normal factor's variance
 SAMPLES = 2500
@@ -71,7 +73,7 @@ def figure3(path: str | Path, seed: int = 0) -> None:
 def figure4(path: str | Path, seed: int = 0) -> None:
     """2500 rollouts over the navigation horizon from (0, 0, 0) with command u = [1.5, 0]:
     MPPI with du ~ N(0, 0.002 I) and log-MPPI with du ~ NLN(0, 0.017 I)."""
-    horizon, dt = 250, 0.02
+    horizon, dt = preset("navigation", "mppi")["horizon"], JACKAL.dt
     std_n = float(np.sqrt(SIGMA_N_SQ))
     samplers = {
         "MPPI, du ~ N(0, 0.002 I)": GaussianSampler(SIGMA_N_SQ, 2),

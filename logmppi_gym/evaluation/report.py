@@ -61,9 +61,12 @@ def cartpole_table(records: Sequence[dict[str, Any]]) -> str:
 def cartpole_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
     """Fig. 5 of the paper: x, theta and u over time per panel, mean with a 10-90 % band over
     seeds (mirrored so that every seed swings up to +pi)."""
-    panels = {"a": "(a) Sigma_u = 0.283, M = 1000", "b": "(b) Sigma_u = 0.283, M = 5",
-              "c": "(c) MPPI, larger Sigma_u, M = 1000"}  # fmt: skip
     by_panel = group(records, "panel")
+    # Panels (a) and (b) share one Sigma_u; the records say which.
+    sigma = {p: f"{rs[0]['sigma_u']:.3f}" for p, rs in by_panel.items()}
+    panels = {"a": f"(a) Sigma_u = {sigma.get('a', '?')}, M = 1000",
+              "b": f"(b) Sigma_u = {sigma.get('b', '?')}, M = 5",
+              "c": "(c) MPPI, larger Sigma_u, M = 1000"}  # fmt: skip
     cols = [p for p in panels if p in by_panel]
     fig = Figure(figsize=(5 * len(cols), 8), dpi=100)
     FigureCanvasAgg(fig)

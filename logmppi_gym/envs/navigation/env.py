@@ -27,34 +27,47 @@ class CostmapConfig:
     Attributes:
         resolution: cell side [m] (0.05, the paper's local costmap).
         window: side of the robot-centred square window [m]; ``None`` sizes it so that every
-            obstacle a 5 s horizon at ``v_des`` can reach is inside: ``2 (5 v_des + 1)``.
-        inscribed_radius: the footprint's inscribed radius [m] (the 0.22 m disc's).
+            obstacle a horizon of ``lookahead`` at ``v_des`` can reach is inside:
+            ``2 (lookahead v_des + 1)``.
+        lookahead: that horizon [s] (the controller's t_p = 5 s, Sec. IV-B1).
+        inscribed_radius: the footprint's inscribed radius [m]; ``None``: the robot's
+            ``footprint_radius`` (0.22 m, the authors' footprint).
         inflation_radius: [m], 0.23 as in the authors' costmap parameters.
         cost_scaling_factor: costmap_2d's decay rate ``k`` [1/m] (its default, 10).
     """
 
     resolution: float = 0.05
     window: float | None = None
-    inscribed_radius: float = 0.22
-    inflation_radius: float = 0.23
+    lookahead: float = 5.0  # t_p, Sec. IV-B1
+    inscribed_radius: float | None = None
+    inflation_radius: float = 0.23  # [code] costmap parameters
     cost_scaling_factor: float = 10.0
 
     def __post_init__(self) -> None:
         _check_positive("resolution", self.resolution, "m")
         if self.window is not None:
             _check_positive("window", self.window, "m")
-        if not 0 <= self.inscribed_radius < math.inf:
-            raise ValueError(f"inscribed_radius must be >= 0 m, got {self.inscribed_radius}")
-        if not self.inscribed_radius <= self.inflation_radius < math.inf:
-            raise ValueError(
-                f"inflation_radius must be finite and >= inscribed_radius "
-                f"({self.inscribed_radius} m), got {self.inflation_radius}"
-            )
+        _check_positive("lookahead", self.lookahead, "s")
+        if self.inscribed_radius is not None:
+            self.inscribed(self.inscribed_radius)
         _check_positive("cost_scaling_factor", self.cost_scaling_factor, "1/m")
+
+    def inscribed(self, footprint_radius: float) -> float:
+        """The inscribed radius [m] for a robot of ``footprint_radius`` [m], checked against
+        the inflation radius."""
+        r = footprint_radius if self.inscribed_radius is None else self.inscribed_radius
+        if not 0 <= r < math.inf:
+            raise ValueError(f"inscribed_radius must be >= 0 m, got {r}")
+        if not r <= self.inflation_radius < math.inf:
+            raise ValueError(
+                f"inflation_radius must be finite and >= the inscribed radius ({r} m), got "
+                f"{self.inflation_radius}"
+            )
+        return r
 
     def window_cells(self, v_des: float) -> int:
         """Side of the window [cells] at desired speed ``v_des`` [m/s]."""
-        side = self.window if self.window is not None else 2.0 * (5.0 * v_des + 1.0)
+        side = self.window if self.window is not None else 2.0 * (self.lookahead * v_des + 1.0)
         return math.ceil(side / self.resolution)
 
 
@@ -160,6 +173,7 @@ class NavigationEnv(gym.Env):
         self.mission = mission or Mission()
         self.robot = robot
         self.costmap_config = costmap or CostmapConfig()
+        self.costmap_config.inscribed(robot.footprint_radius)  # fails here, not at reset
         self.reward_config = reward or RewardConfig()
         self.max_steps = round(time_limit / robot.dt)
         self.render_mode = render_mode
@@ -293,7 +307,8 @@ class NavigationEnv(gym.Env):
         lethal = rasterize_circles(
             self.world.centers, self.world.radii, shape, origin, cfg.resolution
         )
-        data = inflate(lethal, cfg.resolution, cfg.inscribed_radius, cfg.inflation_radius,
+        data = inflate(lethal, cfg.resolution, cfg.inscribed(self.robot.footprint_radius),
+                       cfg.inflation_radius,
                        cfg.cost_scaling_factor)  # fmt: skip
         self.global_costmap = Costmap(data, origin, cfg.resolution)
 

@@ -23,7 +23,13 @@ import torch
 from logmppi_gym.envs.navigation.costmap import NO_INFORMATION, Costmap
 from logmppi_gym.models import unicycle
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
-from logmppi_gym.planning import BlockUpdates, Perturbations, Rollouts, sample_block_size
+from logmppi_gym.planning import (
+    BlockUpdates,
+    Perturbations,
+    Rollouts,
+    numpy_dtype,
+    sample_block_size,
+)
 
 
 @dataclass(frozen=True)
@@ -37,10 +43,6 @@ class NavigationCost:
     def state_weights(v_des: float) -> tuple[float, float, float]:
         """Diagonal of ``Q``: (5, 5, 2) for ``v_des <= 1`` m/s, else (2.5, 2.5, 2) (Sec. IV-B1)."""
         return (5.0, 5.0, 2.0) if v_des <= 1.0 else (2.5, 2.5, 2.0)
-
-
-def _numpy_dtype(dtype: torch.dtype) -> np.dtype:
-    return torch.empty(0, dtype=dtype).numpy().dtype
 
 
 class NavigationProblem:
@@ -91,7 +93,7 @@ class NavigationProblem:
         self.device, self.dtype = torch.device(device), dtype
         self._mask = None  # made again, on the new device, when the torch path needs it
         if self._mask_np is not None:
-            self._mask_np = self._mask_np.astype(_numpy_dtype(dtype))
+            self._mask_np = self._mask_np.astype(numpy_dtype(dtype))
 
     def set_costmap(self, costmap: Costmap) -> None:
         """Use ``costmap`` for the collision cost (an env's obs does this through ``update``)."""
@@ -100,7 +102,7 @@ class NavigationProblem:
         data = np.ascontiguousarray(costmap.data, dtype=np.uint8)
         h, w = data.shape
         # The kernel gathers from a mask in its own float type (SIMD gathers need 32 bits).
-        self._mask_np = np.empty((h + 2) * (w + 2), dtype=_numpy_dtype(self.dtype))
+        self._mask_np = np.empty((h + 2) * (w + 2), dtype=numpy_dtype(self.dtype))
         occupancy_mask(data, NO_INFORMATION, self._mask_np)
         self._mask = None
         self._map_shape = (h, w)
