@@ -84,7 +84,7 @@ class Perturbations(NamedTuple):
     noise_free: bool  # sample 0 gets no noise
     control_constant: float  # sum_k u_k^T R u_k / 2, the same for every sample
     lambda_: float  # inverse temperature of the weights
-    block: int  # samples per block (sample_block_size with max_block=1024, tasks=4)
+    block: int  # samples per block (sample_block_size)
 
 
 class BlockUpdates(NamedTuple):
@@ -310,7 +310,7 @@ def _check_shape(name: str, value: Any, shape: tuple[int, ...]) -> None:
         raise ValueError(f"{name} must return a tensor of shape {shape}, got {got}")
 
 
-def sample_block_size(num_samples: int, max_block: int = 256, tasks: int = 8) -> int:
+def sample_block_size(num_samples: int, max_block: int = 1024, tasks: int = 4) -> int:
     """Samples per parallel task of the CPU kernels (controller and problems alike), a multiple
     of 16 from 16 to ``max_block``: the samples split into a multiple of ``tasks`` blocks.
 
@@ -319,11 +319,11 @@ def sample_block_size(num_samples: int, max_block: int = 256, tasks: int = 8) ->
     change with ``--workers`` or the machine's core count. ``tasks`` is the number of threads
     the split keeps balanced (any divisor of it too).
 
-    Kernels that stream rows through memory use the defaults (a block's scratch stays in L1);
-    one-pass kernels that keep a block's whole state in lanes gain from fewer, larger blocks
-    (``max_block=1024, tasks=4``: the fixed cost per block and step is paid less often; at
-    M = 2500, N = 250 on 2 threads the navigation iteration took 2.3 ms with 4 blocks of 640,
-    2.6-2.8 ms with 8 of 320 and 2.9-3.1 ms with 3 of 848).
+    Few, large blocks pay the fixed cost per block and step less often. At M = 2500, N = 250 on
+    2 threads (4 blocks of 640 by default): the one-pass navigation iteration took 2.3 ms,
+    against 2.6-2.8 ms with 8 blocks of 320 and 2.9-3.1 ms with 3 of 848; the two-pass one
+    3.4-4.1 ms against 3.8-4.5 ms with blocks of 256; drawing the 1.25 M normals alone 1.1 ms
+    against 1.4 ms with blocks of 256 and 1.8 ms with 160.
     """
     if num_samples < 1:
         raise ValueError(f"num_samples must be >= 1, got {num_samples}")

@@ -427,7 +427,7 @@ class MPPIController:
         from logmppi_gym.agents.kernels import combine_block_updates
 
         cfg = self.config
-        recipe = self._perturbations(sample_block_size(cfg.num_samples, max_block=1024, tasks=4))
+        recipe = self._perturbations(sample_block_size(cfg.num_samples))
         blocks = -(-cfg.num_samples // recipe.block)
         out = self._block_updates
         if out is None or out.shifts.shape[0] != blocks:
