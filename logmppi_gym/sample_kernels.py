@@ -29,9 +29,13 @@ in ``agents/`` and ``envs/navigation/``), or they keep the old building blocks.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
+
+if TYPE_CHECKING:
+    from logmppi_gym.planning import Perturbations
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -171,7 +175,7 @@ def _exp_inplace(values, count, bits):
 
 
 @_jit
-def scratch_buffers(block):
+def scratch_buffers(block: int) -> tuple[np.ndarray, ...]:
     """Per-task buffers of :func:`standard_rows`: ``(z_cos, z_sin, bits, low_bits, expo)``."""
     return (
         np.empty(block, np.float32),
@@ -183,7 +187,8 @@ def scratch_buffers(block):
 
 
 @_jit
-def standard_rows(key, q, num_samples, first, count, nln, mu_ln, std_ln, scratch):
+def standard_rows(key: np.uint64, q: int, num_samples: int, first: int, count: int, nln: bool,
+                  mu_ln: np.ndarray, std_ln: np.ndarray, scratch: tuple) -> None:  # fmt: skip
     """Unscaled noise of samples ``first .. first + count`` into ``scratch[0]`` (and
     ``scratch[1]``): NLN, row ``q``: ``z_n exp(mu_ln + std_ln z_ln)``; Gaussian, rows ``2q`` and
     ``2q + 1``: the two halves of the Box-Muller pairs."""
@@ -201,8 +206,10 @@ def standard_rows(key, q, num_samples, first, count, nln, mu_ln, std_ln, scratch
 
 
 @_jit
-def perturb_lanes(z, row, first, count, nominal, std, low, high, r_diag, r_quad, clip,
-                  noise_free, e_row, v_row, acc):  # fmt: skip
+def perturb_lanes(z: np.ndarray, row: int, first: int, count: int, nominal: np.ndarray,
+                  std: np.ndarray, low: np.ndarray, high: np.ndarray, r_diag: np.ndarray,
+                  r_quad: np.ndarray, clip: bool, noise_free: bool, e_row: np.ndarray,
+                  v_row: np.ndarray, acc: np.ndarray) -> None:  # fmt: skip
     """Row ``row`` of the flattened ``(N, m)`` for samples ``first .. first + count`` from their
     noise ``z``: ``e = std z``, ``v = clamp(U + e)``, ``e = v - U`` when clipping, into
     ``e_row`` and ``v_row`` ``(>= count,)``, and the control cost ``(r_quad e + R U) e`` added
@@ -224,9 +231,11 @@ def perturb_lanes(z, row, first, count, nominal, std, low, high, r_diag, r_quad,
 
 
 @_jit
-def perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip,
-                  noise_free, num_samples, first, count, scratch, e_out, v_out, column,
-                  acc):  # fmt: skip
+def perturb_block(key: np.uint64, nominal: np.ndarray, nln: bool, std: np.ndarray,
+                  mu_ln: np.ndarray, std_ln: np.ndarray, low: np.ndarray, high: np.ndarray,
+                  r_diag: np.ndarray, r_quad: np.ndarray, clip: bool, noise_free: bool,
+                  num_samples: int, first: int, count: int, scratch: tuple, e_out: np.ndarray,
+                  v_out: np.ndarray, column: int, acc: np.ndarray) -> None:  # fmt: skip
     """Draw and apply all rows of samples ``first .. first + count``, the recipe's fields first
     (:class:`logmppi_gym.planning.Perturbations`): perturbations into ``e_out`` and controls
     into ``v_out`` (``(N m, .)``, columns ``column .. column + count``; slices of whole rows
@@ -261,7 +270,8 @@ def perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_qu
 
 
 @numba.njit(fastmath=False, cache=True)
-def block_update(costs, e_block, count, lambda_, index, shifts, norms, sums):
+def block_update(costs: np.ndarray, e_block: np.ndarray, count: int, lambda_: float, index: int,
+                 shifts: np.ndarray, norms: np.ndarray, sums: np.ndarray) -> None:  # fmt: skip
     """Block ``index``'s share of the update, from its ``count`` total costs ``costs`` and
     perturbations ``e_block`` ``(R, >= count)``: ``shifts[index]`` its lowest cost,
     ``norms[index] = sum_b w_b`` and ``sums[index, r] = sum_b w_b e_block[r, b]`` with
@@ -303,7 +313,8 @@ def _weighted_rows(rows, weights, count, out):
 
 
 @_jit  # the flags of the passes it repeats: fastmath contracts u + s z into one FMA
-def sample_controls(p, num_samples, samples, v_out):
+def sample_controls(p: Perturbations, num_samples: int, samples: np.ndarray,
+                    v_out: np.ndarray) -> None:  # fmt: skip
     """The controls ``v_out`` ``(K, N * m)`` of the samples ``samples`` ``(K,)`` of an
     iteration of ``num_samples`` samples drawn by the recipe ``p``
     (:class:`logmppi_gym.planning.Perturbations`), drawn again: the values the pass over all

@@ -112,7 +112,8 @@ def weighted_sum(rows: np.ndarray, weights: np.ndarray, out: np.ndarray) -> None
 
 
 @numba.njit(fastmath=False, cache=True)
-def combine_block_updates(shifts, norms, sums, lambda_, out):
+def combine_block_updates(shifts: np.ndarray, norms: np.ndarray, sums: np.ndarray, lambda_: float,
+                          out: np.ndarray) -> None:  # fmt: skip
     """``out`` ``(R,)`` = ``sum_i w_i e_i`` with normalised weights, from the blocks' shares
     (:func:`logmppi_gym.sample_kernels.block_update`): block ``j`` weighed its samples
     relative to its own lowest cost ``shifts[j]``; here the blocks are rescaled to the lowest

@@ -192,6 +192,7 @@ class Plan:
 
     @property
     def nominal_controls(self) -> np.ndarray:
+        """``(N, m)`` the updated sequence before the shift (``[0]`` was applied)."""
         return self.nominal_controls_t.cpu().numpy()
 
     @property
@@ -204,10 +205,12 @@ class Plan:
 
     @property
     def sample_controls(self) -> np.ndarray:
+        """``(K, N, m)`` the kept sampled control sequences, as numpy."""
         return self.sample_controls_t.cpu().numpy()
 
     @property
     def sample_states(self) -> np.ndarray:
+        """``(K, N + 1, n)`` their rollouts from ``x0``, computed on first access."""
         if self._sample_states is None:
             rollout = self._problem.evaluate(self.x0, self.sample_controls_t)
             self._sample_states = rollout.states.cpu().numpy()

@@ -125,6 +125,8 @@ class CounterNoise:
 
 
 def as_channel_vector(value: ArrayLike, name: str, control_dim: int | None = None) -> np.ndarray:
+    """``value`` (a number or one per channel) as a finite float64 ``(m,)`` vector; a number is
+    repeated over ``control_dim`` channels. ``ValueError`` naming ``name`` otherwise."""
     arr = np.atleast_1d(np.asarray(value, dtype=np.float64))
     if arr.ndim != 1:
         raise ValueError(

@@ -44,6 +44,8 @@ def _nav_obs(costmap: Costmap) -> dict[str, np.ndarray]:
 
 
 def _config(task: str, scheme: str, samples: int, horizon: int, device: str) -> MPPIConfig:
+    """The preset at ``samples`` x ``horizon``; its smoothing window cut to the longest odd
+    window that fits the horizon (49 at N = 50), reported as ``sg_window`` in the records."""
     cfg = {**preset(task, scheme), "num_samples": samples, "horizon": horizon}
     cfg["sg_window"] = min(cfg["sg_window"], horizon - (1 - horizon % 2))
     return MPPIConfig(**cfg, device=device)
@@ -281,6 +283,8 @@ def controller_record(
         "scheme": scheme,
         "M": case.samples,
         "N": case.horizon,
+        # The preset's window (51), shortened to the horizon where the horizon is shorter.
+        "sg_window": controller.config.sg_window,
         "device": device,
         "threads": torch.get_num_threads(),
         "repeats": repeats,
