@@ -83,7 +83,7 @@ class Perturbations(NamedTuple):
     clip: bool  # e = clamp(U + du) - U instead of du
     noise_free: bool  # sample 0 gets no noise
     control_constant: float  # sum_k u_k^T R u_k / 2, the same for every sample
-    lambda_: float  # inverse temperature of the weights
+    lambda_: float  # temperature of the weights exp(-(S - min S) / lambda_)
     block: int  # samples per block (sample_block_size)
 
 

@@ -138,9 +138,11 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
 
 
 def _threads() -> int:
-    import torch
+    """The kernels' (numba's) thread count; results do not depend on it (recorded for the
+    timings)."""
+    import numba
 
-    return torch.get_num_threads()
+    return numba.get_num_threads()
 
 
 def _init_worker(threads: int) -> None:
