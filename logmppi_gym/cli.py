@@ -114,6 +114,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation import cartpole_experiment
     from logmppi_gym.evaluation.figures import figure3, figure4
     from logmppi_gym.evaluation.records import read_records
     from logmppi_gym.evaluation.report import cartpole_figure
@@ -123,7 +124,10 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     figure3(out / "fig3.png")
     figure4(out / "fig4.png")
     made = ["fig3.png", "fig4.png"]
-    cartpole = read_records(Path(args.results) / "cartpole" / "episodes.jsonl")
+    # The paper's configurations at the default tolerance (a file may hold others too).
+    cartpole = cartpole_experiment.select(
+        read_records(Path(args.results) / "cartpole" / "episodes.jsonl")
+    )
     if cartpole:
         cartpole_figure(cartpole, out / "fig5.png")
         made.append("fig5.png")

@@ -21,6 +21,8 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 import torch
 
+from logmppi_gym.checks import is_int
+
 
 class Rollouts:
     """What a problem returns for a batch of control sequences.
@@ -317,7 +319,8 @@ def sample_block_size(num_samples: int, max_block: int = 1024, tasks: int = 4) -
     It depends on ``num_samples`` only, never on the number of threads: the one-pass kernels
     sum the update per block, so the blocking sets the rounding, and a seeded episode must not
     change with ``--workers`` or the machine's core count. ``tasks`` is the number of threads
-    the split keeps balanced (any divisor of it too).
+    the split keeps balanced (any divisor of it too); the price: up to ``tasks * max_block``
+    samples (4096 by default) keep at most ``tasks`` threads busy, whatever the machine has.
 
     Few, large blocks pay the fixed cost per block and step less often. At M = 2500, N = 250 on
     2 threads (4 blocks of 640 by default): the one-pass navigation iteration took 2.3 ms,
@@ -325,10 +328,12 @@ def sample_block_size(num_samples: int, max_block: int = 1024, tasks: int = 4) -
     3.4-4.1 ms against 3.8-4.5 ms with blocks of 256; drawing the 1.25 M normals alone 1.1 ms
     against 1.4 ms with blocks of 256 and 1.8 ms with 160.
     """
-    if num_samples < 1:
-        raise ValueError(f"num_samples must be >= 1, got {num_samples}")
-    if tasks < 1:
-        raise ValueError(f"tasks must be >= 1, got {tasks}")
+    for name, value, minimum in (("num_samples", num_samples, 1), ("tasks", tasks, 1),
+                                 ("max_block", max_block, 16)):  # fmt: skip
+        if not is_int(value) or value < minimum:
+            raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if max_block % 16:
+        raise ValueError(f"max_block must be a multiple of 16, got {max_block}")
     count = tasks * -(-num_samples // (tasks * max_block))
     per_task = -(-num_samples // count)
     return int(min(max_block, max(16, -(-per_task // 16) * 16)))

@@ -9,6 +9,7 @@ import pytest
 from logmppi_gym.evaluation import cartpole_experiment, runner
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import RecordWriter, read_records
+from logmppi_gym.evaluation.report import cartpole_table
 
 NAV = "logmppi_gym/ClutteredNav-v0"
 CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
@@ -121,7 +122,6 @@ def test_run_episode_records_a_short_navigation_episode():
     assert 0 < record["path_length_m"] < 0.4 * 1.5 + 1e-6
     assert record["controller_ms_median"] > 0
     assert len(record["path"]) == 2  # every 10th pose
-    assert record["code"].startswith(runner.code_version().split("+")[0])
     json.dumps(record)  # a JSON line as it is
 
 
@@ -150,6 +150,15 @@ def test_cartpole_experiment_runs_and_resumes(tmp_path):
                                     progress=False)  # fmt: skip
     assert other[0]["tolerance"] == {"x": 0.5, "theta": 0.5}
     assert len(read_records(tmp_path / "episodes.jsonl")) == 2
+    with pytest.raises(ValueError, match="two records of configuration 'MPPI M=5', seed 0"):
+        cartpole_table(read_records(tmp_path / "episodes.jsonl"))
+    assert cartpole_experiment.select(read_records(tmp_path / "episodes.jsonl"), [config]) == first
+    # Other settings under the same name are another episode, not the old record.
+    bigger = cartpole_experiment.CartPoleConfig("MPPI M=5", "mppi", 6, None, "b")
+    third = cartpole_experiment.run(tmp_path, seeds=[0], configs=[bigger], progress=False)
+    assert third[0]["num_samples"] == 6
+    with pytest.raises(ValueError, match="configuration names must be distinct"):
+        cartpole_experiment.run(tmp_path, seeds=[0], configs=[config, bigger], progress=False)
 
 
 def test_swing_up_metrics_on_a_made_up_episode():

@@ -394,5 +394,5 @@ def test_seeded_controls_do_not_depend_on_the_thread_count(task, scheme):
 )  # fmt: skip
 def test_block_size_depends_on_the_sample_count_only(samples, max_block, tasks, block):
     assert planning.sample_block_size(samples, max_block, tasks) == block
-    with pytest.raises(ValueError, match="num_samples must be >= 1, got 0"):
+    with pytest.raises(ValueError, match="num_samples must be an integer >= 1, got 0"):
         planning.sample_block_size(0)

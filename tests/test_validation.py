@@ -1,6 +1,7 @@
 """Bad settings raise a ValueError that names the parameter, the value and what is allowed."""
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 from logmppi_gym.agents.mppi import MPPIConfig
@@ -24,7 +25,13 @@ CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
         (lambda: CostmapConfig(resolution=0.0), "resolution must be a finite number > 0 m"),
         (lambda: CostmapConfig(window=-1.0), "window must be a finite number > 0 m, got -1.0"),
         (lambda: CostmapConfig(inscribed_radius=0.3),
-         r"inflation_radius must be finite and >= the inscribed radius \(0.3 m\), got 0.23"),
+         r"inflation_radius must be >= the inscribed radius \(0.3 m, inscribed_radius\), "
+         r"got 0.23"),
+        (lambda: CostmapConfig(inflation_radius=float("nan")), "inflation_radius must be a finite"),
+        (lambda: CostmapConfig(inscribed_radius="a"), "inscribed_radius must be a finite number"),
+        (lambda: CostmapConfig(resolution=True), "resolution must be a finite number > 0 m"),
+        (lambda: DiffDriveParams(dt=True), "dt must be a finite number > 0 s, got True"),
+        (lambda: Mission(goals=((50, 50, None),)), "mission goals must be finite"),
         (lambda: CostmapConfig(lookahead=0.0), "lookahead must be a finite number > 0 s"),
         (lambda: CostmapConfig(cost_scaling_factor=0), "cost_scaling_factor must be a finite"),
         (lambda: RewardConfig(goal_bonus=float("nan")), "reward goal_bonus must be a finite"),
@@ -78,7 +85,8 @@ def test_demo_and_its_command_reject_a_negative_frame_period(tmp_path, capsys):
 def test_a_footprint_wider_than_the_inflation_fails_at_make():
     from logmppi_gym.models.unicycle import DiffDriveParams
 
-    with pytest.raises(ValueError, match=r"the inscribed radius \(0.3 m\), got 0.23"):
+    match = r"the inscribed radius \(0.3 m, the robot's footprint_radius\), got 0.23"
+    with pytest.raises(ValueError, match=match):
         gym.make("logmppi_gym/ClutteredNav-v0", robot=DiffDriveParams(footprint_radius=0.3))
 
 
@@ -96,3 +104,33 @@ def test_the_cartpole_sigma_u_is_the_nln_rule_to_its_digits():
 
     exact = NLNSampler(_CARTPOLE_SIGMA_N**0.5, 1).variance[0]
     assert round(exact, 3) == CARTPOLE_SIGMA_U
+
+
+def test_numpy_scalars_are_numbers():
+    assert Mission(position_tolerance=np.float32(0.3)).position_tolerance == np.float32(0.3)
+    assert CostmapConfig(resolution=np.float64(0.1)).window_cells(1.0) == 120
+    assert DiffDriveParams(dt=np.float32(0.01)).dt == np.float32(0.01)
+    assert MPPIConfig(num_samples=np.int64(10), lambda_=np.float32(0.5)).num_samples == 10
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"num_samples": 0}, "num_samples must be an integer >= 1, got 0"),
+     ({"num_samples": True}, "num_samples must be an integer >= 1, got True"),
+     ({"num_samples": 10, "max_block": 8}, "max_block must be an integer >= 16, got 8"),
+     ({"num_samples": 10, "max_block": 40}, "max_block must be a multiple of 16, got 40"),
+     ({"num_samples": 10, "tasks": 0}, "tasks must be an integer >= 1, got 0")],
+)  # fmt: skip
+def test_block_size_arguments_are_checked(kwargs, message):
+    from logmppi_gym.planning import sample_block_size
+
+    with pytest.raises(ValueError, match=message):
+        sample_block_size(**kwargs)
+
+
+def test_the_costmap_lookahead_is_the_navigation_horizon():
+    from logmppi_gym.agents.presets import preset
+    from logmppi_gym.models.unicycle import JACKAL
+
+    horizon_s = preset("navigation", "mppi")["horizon"] * JACKAL.dt
+    assert CostmapConfig().lookahead == pytest.approx(horizon_s)

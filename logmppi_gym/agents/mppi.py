@@ -33,6 +33,7 @@ from logmppi_gym.agents.sampling import (
     as_channel_vector,
 )
 from logmppi_gym.agents.smoothing import SavitzkyGolay, check_savgol
+from logmppi_gym.checks import is_int, is_number
 from logmppi_gym.planning import (
     BlockUpdates,
     Perturbations,
@@ -103,20 +104,20 @@ class MPPIConfig:
             if name == "num_plot_rollouts" and value is None:
                 continue
             minimum = 0 if name == "num_plot_rollouts" else 1
-            if not _is_int(value) or value < minimum:
+            if not is_int(value) or value < minimum:
                 raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
         if self.num_plot_rollouts is not None and self.num_plot_rollouts > self.num_samples:
             raise ValueError(
                 f"num_plot_rollouts must be at most num_samples ({self.num_samples}), got "
                 f"{self.num_plot_rollouts}"
             )
-        if not (_is_number(self.lambda_) and math.isfinite(self.lambda_)) or self.lambda_ <= 0:
+        if not (is_number(self.lambda_) and math.isfinite(self.lambda_)) or self.lambda_ <= 0:
             raise ValueError(f"lambda_ must be a finite number > 0, got {self.lambda_!r}")
         if self.sampler not in SAMPLERS:
             raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
-        if not (_is_number(self.nu) and self.nu >= 1):
+        if not (is_number(self.nu) and self.nu >= 1):
             raise ValueError(f"nu must be a number >= 1, got {self.nu!r}")
-        if not (_is_number(self.control_cost_scale) and 0 <= self.control_cost_scale < math.inf):
+        if not (is_number(self.control_cost_scale) and 0 <= self.control_cost_scale < math.inf):
             raise ValueError(
                 f"control_cost_scale must be a finite number >= 0, got {self.control_cost_scale!r}"
             )
@@ -140,16 +141,6 @@ class MPPIConfig:
     def field_names(cls) -> tuple[str, ...]:
         """The names of the settings (what ``make_agent`` accepts as overrides)."""
         return tuple(f.name for f in dataclasses.fields(cls))
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(
-        value, bool | np.bool_
-    )
 
 
 @dataclass

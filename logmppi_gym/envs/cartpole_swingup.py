@@ -342,9 +342,11 @@ def _state_bound(options: dict[str, Any], key: str) -> np.ndarray:
     """``options[key]``: one finite number or 4 of them, as a ``(4,)`` array."""
     if key not in options:
         raise ValueError("reset options 'low' and 'high' go together; got only one of them")
-    value = np.asarray(options[key], dtype=np.float64)
-    if value.shape not in ((), (4,)) or not np.all(np.isfinite(value)):
-        raise ValueError(
-            f"options[{key!r}] must be one finite number or 4 of them, got {options[key]!r}"
-        )
+    message = f"options[{key!r}] must be one finite number or 4 of them, got {options[key]!r}"
+    try:
+        value = np.asarray(options[key], dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(message) from None
+    if value.shape not in ((), (1,), (4,)) or not np.all(np.isfinite(value)):
+        raise ValueError(message)
     return np.broadcast_to(value, (4,))

@@ -217,7 +217,8 @@ def episode_record(
         "M": cfg.num_samples,
         "N": cfg.horizon,
         "device": device,
-        "threads": torch.get_num_threads(),
+        "threads": _numba_threads(),
+        "torch_threads": torch.get_num_threads(),
         "steps": steps,
         **_stats(times[warmup:]),
     }
@@ -253,6 +254,12 @@ def time_calls(
     return times
 
 
+def _numba_threads() -> int:
+    import numba
+
+    return numba.get_num_threads()
+
+
 def _stats(times: list[float]) -> dict[str, float]:
     return {
         "ms_median": round(statistics.median(times), 3),
@@ -286,7 +293,8 @@ def controller_record(
         # The preset's window (51), shortened to the horizon where the horizon is shorter.
         "sg_window": controller.config.sg_window,
         "device": device,
-        "threads": torch.get_num_threads(),
+        "threads": _numba_threads(),
+        "torch_threads": torch.get_num_threads(),
         "repeats": repeats,
         **_stats(times[0]),
         "buffers_mb": _buffers_mb(controller),

@@ -76,6 +76,7 @@ def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dic
     env.close()
     return {
         "config": config.name,
+        "overrides": config.overrides(),
         "tolerance": {"x": tol.x, "theta": tol.theta},
         "panel": config.panel,
         "scheme": config.scheme,
@@ -97,10 +98,18 @@ def _canonical(value: Any) -> str:
     return json.dumps(value, sort_keys=True)
 
 
+def _episode_key(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> tuple:
+    """What makes a record this episode: the configuration's name, scheme and settings, the
+    seed, and the tolerance its metrics were computed with."""
+    tolerance = {"x": tol.x, "theta": tol.theta}
+    return (config.name, config.scheme, _canonical(config.overrides()), seed,
+            _canonical(tolerance))  # fmt: skip
+
+
 def _record_key(record: dict[str, Any]) -> tuple:
-    # Records made before the tolerance was stored had the default one.
-    default = {"x": DEFAULT_TOLERANCE.x, "theta": DEFAULT_TOLERANCE.theta}
-    return (record["config"], record["seed"], _canonical(record.get("tolerance", default)))
+    # Records without "overrides" (made before session 4) match no key and are run again.
+    return (record["config"], record["scheme"], _canonical(record.get("overrides")),
+            record["seed"], _canonical(record.get("tolerance")))  # fmt: skip
 
 
 def run(
@@ -110,20 +119,30 @@ def run(
     tol: SwingUpTolerance = DEFAULT_TOLERANCE,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
-    """Run every (config, seed) not yet in ``out_dir/episodes.jsonl``; return all records."""
+    """Run every (config, seed) not yet in ``out_dir/episodes.jsonl`` (with these settings and
+    this tolerance); return the records of all of them."""
     configs = list(configs or paper_configs())
+    names = [c.name for c in configs]
+    if len(set(names)) != len(names):
+        raise ValueError(f"configuration names must be distinct, got {names}")
     path = Path(out_dir) / "episodes.jsonl"
-    tolerance = {"x": tol.x, "theta": tol.theta}
-    # The tolerance is part of the key: the metrics of a record were computed with it.
-    keys = [(c.name, s, _canonical(tolerance)) for c in configs for s in seeds]
-    todo = list(pending(keys, read_records(path), _record_key))
-    by_name = {c.name: c for c in configs}
+    by_key = {_episode_key(c, s, tol): (c, s) for c in configs for s in seeds}
+    todo = list(pending(by_key, read_records(path), _record_key))
     start = time.perf_counter()
     with RecordWriter(path) as writer:
-        for name, seed, _ in tqdm(todo, desc="cartpole episodes", disable=not progress):
-            writer.write(run_episode(by_name[name], seed, tol))
-    wanted = set(keys)
-    records = [r for r in read_records(path) if _record_key(r) in wanted]
+        for key in tqdm(todo, desc="cartpole episodes", disable=not progress):
+            writer.write(run_episode(*by_key[key], tol))
+    records = [r for r in read_records(path) if _record_key(r) in by_key]
     if progress and todo:
         print(f"{len(todo)} episodes in {time.perf_counter() - start:.0f} s")
     return records
+
+
+def select(
+    records: Sequence[dict[str, Any]],
+    configs: Sequence[CartPoleConfig] | None = None,
+    tol: SwingUpTolerance = DEFAULT_TOLERANCE,
+) -> list[dict[str, Any]]:
+    """The records of ``configs`` (default: the paper's) with tolerance ``tol``, any seed."""
+    wanted = {_episode_key(c, r["seed"], tol) for c in configs or paper_configs() for r in records}
+    return [r for r in records if _record_key(r) in wanted]

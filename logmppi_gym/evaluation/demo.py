@@ -16,6 +16,7 @@ from matplotlib.patches import Circle
 from PIL import Image
 
 from logmppi_gym.agents import make_agent
+from logmppi_gym.checks import is_int
 from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.runner import episode_outcome
 
@@ -114,7 +115,7 @@ def run(
 ) -> list[dict]:
     """Both schemes on world ``seed``; writes ``fig6.png``, ``<scheme>.gif`` and
     ``table.md`` to ``out_dir`` and returns the runs."""
-    if not (isinstance(frame_every, int) and frame_every >= 0):
+    if not (is_int(frame_every) and frame_every >= 0):
         raise ValueError(f"frame_every must be an integer >= 0 (0: no GIF), got {frame_every!r}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -38,8 +38,23 @@ def group(
     return out
 
 
+def _check_one_per_episode(records: Sequence[dict[str, Any]]) -> None:
+    """A cartpole file can hold one trajectory under several tolerances: refuse to count it
+    twice."""
+    seen: set[tuple] = set()
+    for r in records:
+        key = (r["config"], r["seed"])
+        if key in seen:
+            raise ValueError(
+                f"two records of configuration {r['config']!r}, seed {r['seed']} (other "
+                f"tolerances or settings?); pass one record per episode"
+            )
+        seen.add(key)
+
+
 def cartpole_table(records: Sequence[dict[str, Any]]) -> str:
     """The cartpole results as a Markdown table, one row per configuration."""
+    _check_one_per_episode(records)
     lines = [
         "| configuration | Sigma_u | episodes | converged | convergence time [s], median [IQR] | "
         "final abs x [cm] | overshoot past pi [rad] | mean cost q | controller ms |",
@@ -61,6 +76,7 @@ def cartpole_table(records: Sequence[dict[str, Any]]) -> str:
 def cartpole_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
     """Fig. 5 of the paper: x, theta and u over time per panel, mean with a 10-90 % band over
     seeds (mirrored so that every seed swings up to +pi)."""
+    _check_one_per_episode(records)
     by_panel = group(records, "panel")
     # Panels (a) and (b) share one Sigma_u; the records say which.
     sigma = {p: f"{rs[0]['sigma_u']:.3f}" for p, rs in by_panel.items()}

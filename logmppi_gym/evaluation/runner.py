@@ -205,11 +205,11 @@ def _run_in_workers(
     bar: tqdm,
 ) -> None:
     """Run ``todo`` in ``workers`` processes, writing each record as it finishes. If an episode
-    fails, no new one starts, the ones running finish and are written, and the error is
-    raised."""
+    fails, no new one starts, the ones running finish and are written, and the first error is
+    raised (the others, if any, in its notes)."""
     # "spawn": forked children inherit the parent's OpenMP thread pools, which then crawl.
     ctx = multiprocessing.get_context("spawn")
-    error: BaseException | None = None
+    errors: list[Exception] = []
     with ProcessPoolExecutor(
         workers, mp_context=ctx, initializer=_init_worker, initargs=(threads,)
     ) as pool:
@@ -217,18 +217,21 @@ def _run_in_workers(
         running = {pool.submit(episode_fn, s) for s in _take(queue, workers)}
         while running:
             finished, running = wait(running, return_when=FIRST_COMPLETED)
-            for fut in finished:
+            records = []
+            for fut in finished:  # all of the batch first: a failure stops new episodes
                 try:
-                    record = fut.result()
+                    records.append(fut.result())
                 except Exception as exc:  # raised below, once the others have finished
-                    error = error or exc
-                    continue
+                    errors.append(exc)
+            for record in records:
                 writer.write(record)
                 bar.update()
-                if error is None:
-                    running |= {pool.submit(episode_fn, s) for s in _take(queue, 1)}
-    if error is not None:
-        raise error
+            if not errors:
+                running |= {pool.submit(episode_fn, s) for s in _take(queue, len(finished))}
+    if errors:
+        for other in errors[1:]:
+            errors[0].add_note(f"another episode failed too: {other!r}")
+        raise errors[0]
 
 
 def _take(it: Iterable, n: int) -> list:

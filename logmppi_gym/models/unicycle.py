@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import torch
 
+from logmppi_gym.checks import check_positive
+
 
 @dataclass(frozen=True)
 class DiffDriveParams:
@@ -32,9 +34,7 @@ class DiffDriveParams:
     def __post_init__(self) -> None:
         for name, unit in (("v_max", "m/s"), ("w_max", "rad/s"), ("footprint_radius", "m"),
                            ("dt", "s")):  # fmt: skip
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and 0 < value < math.inf):
-                raise ValueError(f"{name} must be a finite number > 0 {unit}, got {value!r}")
+            check_positive(name, getattr(self, name), unit)
 
 
 JACKAL = DiffDriveParams()

@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from logmppi_gym.checks import check_finite, check_non_negative, check_positive, is_number
 from logmppi_gym.envs.navigation.costmap import Costmap, inflate, rasterize_circles
 from logmppi_gym.envs.navigation.problem import NavigationCost, NavigationProblem
 from logmppi_gym.envs.navigation.worlds import World
@@ -44,23 +45,26 @@ class CostmapConfig:
     cost_scaling_factor: float = 10.0
 
     def __post_init__(self) -> None:
-        _check_positive("resolution", self.resolution, "m")
+        check_positive("resolution", self.resolution, "m")
         if self.window is not None:
-            _check_positive("window", self.window, "m")
-        _check_positive("lookahead", self.lookahead, "s")
+            check_positive("window", self.window, "m")
+        check_positive("lookahead", self.lookahead, "s")
+        check_non_negative("inflation_radius", self.inflation_radius, "m")
         if self.inscribed_radius is not None:
+            check_non_negative("inscribed_radius", self.inscribed_radius, "m")
             self.inscribed(self.inscribed_radius)
-        _check_positive("cost_scaling_factor", self.cost_scaling_factor, "1/m")
+        check_positive("cost_scaling_factor", self.cost_scaling_factor, "1/m")
 
     def inscribed(self, footprint_radius: float) -> float:
-        """The inscribed radius [m] for a robot of ``footprint_radius`` [m], checked against
-        the inflation radius."""
-        r = footprint_radius if self.inscribed_radius is None else self.inscribed_radius
-        if not 0 <= r < math.inf:
-            raise ValueError(f"inscribed_radius must be >= 0 m, got {r}")
-        if not r <= self.inflation_radius < math.inf:
+        """The inscribed radius [m]: ``inscribed_radius``, or a robot's ``footprint_radius``
+        [m] when that is ``None``; it must not exceed the inflation radius."""
+        if self.inscribed_radius is None:
+            r, source = footprint_radius, "the robot's footprint_radius"
+        else:
+            r, source = self.inscribed_radius, "inscribed_radius"
+        if not r <= self.inflation_radius:
             raise ValueError(
-                f"inflation_radius must be finite and >= the inscribed radius ({r} m), got "
+                f"inflation_radius must be >= the inscribed radius ({r} m, {source}), got "
                 f"{self.inflation_radius}"
             )
         return r
@@ -69,11 +73,6 @@ class CostmapConfig:
         """Side of the window [cells] at desired speed ``v_des`` [m/s]."""
         side = self.window if self.window is not None else 2.0 * (self.lookahead * v_des + 1.0)
         return math.ceil(side / self.resolution)
-
-
-def _check_positive(name: str, value: float, unit: str) -> None:
-    if not (isinstance(value, int | float) and 0 < value < math.inf):
-        raise ValueError(f"{name} must be a finite number > 0 {unit}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -89,8 +88,7 @@ class RewardConfig:
     def __post_init__(self) -> None:
         for name in ("progress", "goal_bonus", "collision_penalty", "time_penalty"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise ValueError(f"reward {name} must be a finite number, got {value!r}")
+            check_finite(f"reward {name}", value)
 
 
 @dataclass(frozen=True)
@@ -116,12 +114,12 @@ class Mission:
             raise ValueError("mission goals must hold at least one (x, y, theta) pose")
         for label, poses in (("goals", self.goals), ("start", (self.start,))):
             for g in poses:
-                if len(g) != 3 or not all(math.isfinite(float(c)) for c in g):
+                if len(g) != 3 or not all(is_number(c) and math.isfinite(c) for c in g):
                     raise ValueError(
                         f"mission {label} must be finite (x, y, theta) poses, got {g!r}"
                     )
-        _check_positive("position_tolerance", self.position_tolerance, "m")
-        _check_positive("heading_tolerance", self.heading_tolerance, "rad")
+        check_positive("position_tolerance", self.position_tolerance, "m")
+        check_positive("heading_tolerance", self.heading_tolerance, "rad")
 
 
 def wrap_angle(a: float) -> float:
