@@ -153,3 +153,16 @@ def test_log_mppi_swings_up_and_holds():
     upright_error = np.abs(np.angle(np.exp(1j * (np.array(thetas) - np.pi))))
     assert np.all(upright_error[-100:] < 0.1), upright_error[-100:].max()
     assert abs(obs[0]) < 0.1
+
+
+@pytest.mark.parametrize(
+    ("state", "up"),
+    [([0, 0, np.pi, 0], True), ([0.04, 1.0, -np.pi + 0.04, 0], True),
+     ([0, 0, 0, 0], False), ([0.06, 0, np.pi, 0], False), ([0, 0, 3 * np.pi + 0.06, 0], False)],
+)  # fmt: skip
+def test_is_success_says_whether_the_pole_is_up_and_the_cart_centred(state, up):
+    env = gym.make("logmppi_gym/CartPoleSwingUp-v0")
+    _, info = env.reset(seed=0, options={"state": state})
+    assert info["is_success"] is up
+    _, _, _, _, info = env.step(np.zeros(1, np.float32))
+    assert isinstance(info["is_success"], bool)

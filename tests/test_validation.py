@@ -6,6 +6,7 @@ import pytest
 
 from logmppi_gym.agents.mppi import MPPIConfig
 from logmppi_gym.cli import main
+from logmppi_gym.envs.cartpole_swingup import SwingUpTolerance
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, RewardConfig
 from logmppi_gym.evaluation import demo
 from logmppi_gym.models.unicycle import DiffDriveParams
@@ -40,6 +41,7 @@ CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
         (lambda: Mission(heading_tolerance=0.0), "heading_tolerance must be a finite number > 0"),
         (lambda: DiffDriveParams(dt=0.0), "dt must be a finite number > 0 s, got 0.0"),
         (lambda: DiffDriveParams(w_max=-1.0), "w_max must be a finite number > 0 rad/s"),
+        (lambda: SwingUpTolerance(x=0.0), "tolerance x must be a finite number > 0 m, got 0.0"),
     ],
 )  # fmt: skip
 def test_bad_settings_name_themselves(make, message):

@@ -12,6 +12,7 @@ import torch
 from gymnasium import spaces
 from matplotlib.patches import Rectangle
 
+from logmppi_gym.checks import check_positive
 from logmppi_gym.envs.rendering import Canvas, check_render_mode, present
 from logmppi_gym.models import cartpole
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
@@ -51,6 +52,29 @@ class SwingUpCost:
 
 
 SWING_UP_COST = SwingUpCost()
+
+
+def upright_error(theta: Any) -> Any:
+    """``theta - pi`` wrapped to ``[-pi, pi)`` [rad] (numbers or arrays)."""
+    return (np.asarray(theta) - np.pi + np.pi) % (2 * np.pi) - np.pi
+
+
+@dataclass(frozen=True)
+class SwingUpTolerance:
+    """When the pole counts as up: ``|x| < x`` [m] and ``|theta - pi| < theta`` [rad] (angle
+    wrapped). Chosen before any run, not fitted to the paper's numbers; the env's
+    ``info["is_success"]`` and the experiment's convergence use the same one."""
+
+    x: float = 0.05
+    theta: float = 0.05
+
+    def __post_init__(self) -> None:
+        check_positive("tolerance x", self.x, "m")
+        check_positive("tolerance theta", self.theta, "rad")
+
+    def holds(self, x: Any, theta: Any) -> Any:
+        """Whether (each) ``x`` [m], ``theta`` [rad] is within the tolerance."""
+        return (np.abs(x) < self.x) & (np.abs(upright_error(theta)) < self.theta)
 
 
 class CartPoleSwingUpEnv(gym.Env):
@@ -101,6 +125,12 @@ class CartPoleSwingUpEnv(gym.Env):
     given state; ``reset(options={"low": a, "high": b})`` draws each state variable uniformly
     from ``[a, b]`` (both given, each a number or a 4-vector) with the env's ``np_random``.
 
+    ## Success
+    ``info["is_success"]`` on every step: the state is within ``tolerance``
+    (:class:`SwingUpTolerance`, ``|x| < 5 cm`` and ``|theta - pi| < 0.05 rad``), so at the end of
+    an episode it says whether the pole is up and the cart centred (what SB3's ``Monitor`` and
+    ``EvalCallback`` report). It does not end the episode.
+
     ## Episode End
     Truncated after 600 steps (12 s, the paper's episode) by the ``TimeLimit`` wrapper that
     ``gym.make`` adds (registered with ``max_episode_steps=600``); the class itself never
@@ -109,9 +139,10 @@ class CartPoleSwingUpEnv(gym.Env):
 
     ## Arguments
     ``gym.make("logmppi_gym/CartPoleSwingUp-v0", render_mode=None, params=CartPoleParams(),
-    track_limit=None, cost=SwingUpCost())``: the model's constants and the running cost's
-    weights (``CartPoleParams`` of :mod:`logmppi_gym.models.cartpole`, ``SwingUpCost`` of this
-    module; both default to the paper's values).
+    track_limit=None, cost=SwingUpCost(), tolerance=SwingUpTolerance())``: the model's
+    constants, the running cost's weights and the success tolerance (``CartPoleParams`` of
+    :mod:`logmppi_gym.models.cartpole`, the others of this module; the paper's values where it
+    gives them).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -122,6 +153,7 @@ class CartPoleSwingUpEnv(gym.Env):
         params: CartPoleParams = CARTPOLE,
         track_limit: float | None = None,
         cost: SwingUpCost = SWING_UP_COST,
+        tolerance: SwingUpTolerance | None = None,
     ) -> None:
         check_render_mode(render_mode)
         if not isinstance(params, CartPoleParams):
@@ -133,6 +165,7 @@ class CartPoleSwingUpEnv(gym.Env):
             raise ValueError(f"track_limit must be > 0 m or None, got {track_limit}")
         self.params = params
         self.cost = cost
+        self.tolerance = tolerance or SwingUpTolerance()
         self.track_limit = track_limit
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / params.dt)}
@@ -170,7 +203,10 @@ class CartPoleSwingUpEnv(gym.Env):
         self._last_force = 0.0
         if self.render_mode == "human":
             self.render()
-        return self.state.astype(np.float32), {}
+        return self.state.astype(np.float32), {"is_success": self._upright()}
+
+    def _upright(self) -> bool:
+        return bool(self.tolerance.holds(self.state[0], self.state[2]))
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -185,7 +221,7 @@ class CartPoleSwingUpEnv(gym.Env):
         terminated = bool(self.track_limit is not None and abs(x) > self.track_limit)
         if self.render_mode == "human":
             self.render()
-        info = {"force": force, "cost": q}
+        info = {"force": force, "cost": q, "is_success": self._upright()}
         return self.state.astype(np.float32), float(-q * p.dt), terminated, False, info
 
     def planning_problem(self) -> CartPoleProblem:

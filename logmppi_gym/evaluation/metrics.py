@@ -2,28 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from logmppi_gym.envs.cartpole_swingup import SwingUpTolerance, upright_error
 
-@dataclass(frozen=True)
-class SwingUpTolerance:
-    """When a cartpole counts as converged: ``|x| < x`` [m] and ``|theta - pi| < theta`` [rad]
-    (angle wrapped) from some time on until the end of the episode. Chosen before any run, not
-    fitted to the paper's numbers."""
-
-    x: float = 0.05
-    theta: float = 0.05
-
-
-def upright_error(theta: np.ndarray) -> np.ndarray:
-    """``theta - pi`` wrapped to ``[-pi, pi)`` [rad]."""
-    return (np.asarray(theta) - np.pi + np.pi) % (2 * np.pi) - np.pi
+__all__ = ["SwingUpTolerance", "swing_up_metrics", "upright_error"]
 
 
 def swing_up_metrics(
-    x: np.ndarray, theta: np.ndarray, dt: float, tol: SwingUpTolerance = SwingUpTolerance()
+    x: np.ndarray, theta: np.ndarray, dt: float, tol: SwingUpTolerance | None = None
 ) -> dict[str, float | bool | None]:
     """Metrics of one episode from ``x`` and ``theta`` ``(T,)`` sampled every ``dt`` [s]
     (index 0 is the start state).
@@ -35,10 +22,11 @@ def swing_up_metrics(
         angle in the direction of the swing, after the pole first reaches it (0 if it never
         passes it; ``None`` if it never gets there).
     """
+    tol = tol or SwingUpTolerance()
     x = np.asarray(x, dtype=np.float64)
     theta = np.asarray(theta, dtype=np.float64)
     err = upright_error(theta)
-    inside = (np.abs(x) < tol.x) & (np.abs(err) < tol.theta)
+    inside = tol.holds(x, theta)
     converged = bool(inside[-1])
     if converged:
         outside = np.flatnonzero(~inside)
