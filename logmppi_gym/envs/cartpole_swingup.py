@@ -55,8 +55,9 @@ SWING_UP_COST = SwingUpCost()
 
 
 def upright_error(theta: Any) -> Any:
-    """``theta - pi`` wrapped to ``[-pi, pi)`` [rad] (numbers or arrays)."""
-    return (np.asarray(theta) - np.pi + np.pi) % (2 * np.pi) - np.pi
+    """``theta - pi`` wrapped to ``[-pi, pi)`` [rad], for a float or an array (floor modulo in
+    both: a float stays a Python float, which keeps the env's step cheap)."""
+    return theta % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -73,8 +74,9 @@ class SwingUpTolerance:
         check_positive("tolerance theta", self.theta, "rad")
 
     def holds(self, x: Any, theta: Any) -> Any:
-        """Whether (each) ``x`` [m], ``theta`` [rad] is within the tolerance."""
-        return (np.abs(x) < self.x) & (np.abs(upright_error(theta)) < self.theta)
+        """Whether (each) ``x`` [m], ``theta`` [rad] is within the tolerance: a bool for floats,
+        a bool array for arrays."""
+        return (abs(x) < self.x) & (abs(upright_error(theta)) < self.theta)
 
 
 class CartPoleSwingUpEnv(gym.Env):
@@ -203,13 +205,9 @@ class CartPoleSwingUpEnv(gym.Env):
         self._last_force = 0.0
         if self.render_mode == "human":
             self.render()
-        upright = self._upright(float(self.state[0]), float(self.state[2]))
+        # Python floats: numpy scalar arithmetic here cost 20 % of the env's steps per second.
+        upright = self.tolerance.holds(float(self.state[0]), float(self.state[2]))
         return self.state.astype(np.float32), {"is_success": upright}
-
-    def _upright(self, x: float, theta: float) -> bool:
-        # Python floats: numpy's scalar ops here cost 20 % of the env's steps per second.
-        err = theta % (2.0 * math.pi) - math.pi  # = upright_error(theta)
-        return abs(x) < self.tolerance.x and abs(err) < self.tolerance.theta
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -224,7 +222,7 @@ class CartPoleSwingUpEnv(gym.Env):
         terminated = bool(self.track_limit is not None and abs(x) > self.track_limit)
         if self.render_mode == "human":
             self.render()
-        info = {"force": force, "cost": q, "is_success": self._upright(x, theta)}
+        info = {"force": force, "cost": q, "is_success": self.tolerance.holds(x, theta)}
         return self.state.astype(np.float32), float(-q * p.dt), terminated, False, info
 
     def planning_problem(self) -> CartPoleProblem:
