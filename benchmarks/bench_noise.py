@@ -7,12 +7,12 @@
 import argparse
 import json
 
-import numba
 import numpy as np
 import torch
 
 from logmppi_gym.agents.kernels import standard_noise
 from logmppi_gym.evaluation.bench import _stats, time_calls
+from logmppi_gym.evaluation.runner import kernel_threads
 from logmppi_gym.planning import sample_block_size
 from logmppi_gym.sample_kernels import iteration_key
 
@@ -38,7 +38,7 @@ def main() -> None:
     times = time_calls(list(cases.values()), args.repeats, 5, "cpu")
     for name, t in zip(cases, times, strict=True):
         print(json.dumps({"case": "noise", "generator": name, "values": ROWS * SAMPLES,
-                          "threads": numba.get_num_threads(), "torch_threads":
+                          "threads": kernel_threads(), "torch_threads":
                           torch.get_num_threads(), **_stats(t)}))  # fmt: skip
 
 

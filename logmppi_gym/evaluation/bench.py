@@ -19,6 +19,7 @@ from logmppi_gym.agents.presets import preset
 from logmppi_gym.envs.cartpole_swingup import CartPoleProblem
 from logmppi_gym.envs.navigation.costmap import Costmap, inflate, rasterize_circles
 from logmppi_gym.envs.navigation.problem import NavigationProblem
+from logmppi_gym.evaluation.runner import kernel_threads
 
 
 def paper_costmap(seed: int = 0, size: int = 240, resolution: float = 0.05) -> Costmap:
@@ -217,7 +218,7 @@ def episode_record(
         "M": cfg.num_samples,
         "N": cfg.horizon,
         "device": device,
-        "threads": _numba_threads(),
+        "threads": kernel_threads(),
         "torch_threads": torch.get_num_threads(),
         "steps": steps,
         **_stats(times[warmup:]),
@@ -254,12 +255,6 @@ def time_calls(
     return times
 
 
-def _numba_threads() -> int:
-    import numba
-
-    return numba.get_num_threads()
-
-
 def _stats(times: list[float]) -> dict[str, float]:
     return {
         "ms_median": round(statistics.median(times), 3),
@@ -293,7 +288,7 @@ def controller_record(
         # The preset's window (51), shortened to the horizon where the horizon is shorter.
         "sg_window": controller.config.sg_window,
         "device": device,
-        "threads": _numba_threads(),
+        "threads": kernel_threads(),
         "torch_threads": torch.get_num_threads(),
         "repeats": repeats,
         **_stats(times[0]),

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -17,7 +16,7 @@ from logmppi_gym.agents import make_agent
 from logmppi_gym.agents.presets import CARTPOLE_SIGMA_U
 from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
-from logmppi_gym.evaluation.records import RecordWriter, pending, read_records
+from logmppi_gym.evaluation.records import RecordWriter, canonical_json, pending, read_records
 from logmppi_gym.evaluation.runner import code_version
 
 ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"
@@ -94,22 +93,18 @@ def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dic
     }
 
 
-def _canonical(value: Any) -> str:
-    return json.dumps(value, sort_keys=True)
-
-
 def _episode_key(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> tuple:
     """What makes a record this episode: the configuration's name, scheme and settings, the
     seed, and the tolerance its metrics were computed with."""
     tolerance = {"x": tol.x, "theta": tol.theta}
-    return (config.name, config.scheme, _canonical(config.overrides()), seed,
-            _canonical(tolerance))  # fmt: skip
+    return (config.name, config.scheme, canonical_json(config.overrides()), seed,
+            canonical_json(tolerance))  # fmt: skip
 
 
 def _record_key(record: dict[str, Any]) -> tuple:
     # Records without "overrides" (made before session 4) match no key and are run again.
-    return (record["config"], record["scheme"], _canonical(record.get("overrides")),
-            record["seed"], _canonical(record.get("tolerance")))  # fmt: skip
+    return (record["config"], record["scheme"], canonical_json(record.get("overrides")),
+            record["seed"], canonical_json(record.get("tolerance")))  # fmt: skip
 
 
 def run(

@@ -61,6 +61,12 @@ class RecordWriter:
         self.close()
 
 
+def canonical_json(value: Any) -> str:
+    """``value`` as JSON with sorted keys: equal settings give equal text, whether they come
+    from a spec or from a record read back (tuples then read as lists, as JSON has them)."""
+    return json.dumps(value, sort_keys=True)
+
+
 def _ends_with_newline(path: Path) -> bool:
     with path.open("rb") as f:
         f.seek(-1, os.SEEK_END)

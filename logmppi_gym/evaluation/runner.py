@@ -7,7 +7,6 @@ the world) and the agent (``agent.reset(seed=...)``), so every scheme meets the 
 from __future__ import annotations
 
 import functools
-import json
 import multiprocessing
 import os
 import subprocess
@@ -22,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from logmppi_gym.evaluation.episode import play
-from logmppi_gym.evaluation.records import RecordWriter, pending, read_records
+from logmppi_gym.evaluation.records import RecordWriter, canonical_json, pending, read_records
 
 
 @dataclass(frozen=True)
@@ -53,8 +52,7 @@ def episode_key(
     group: str,
 ) -> tuple:
     """The key of an episode; kwargs compared as canonical JSON, as a record stores them."""
-    canonical = functools.partial(json.dumps, sort_keys=True)
-    return (env_id, canonical(env_kwargs), agent, canonical(agent_kwargs), seed, group)
+    return (env_id, canonical_json(env_kwargs), agent, canonical_json(agent_kwargs), seed, group)
 
 
 def record_key(record: dict[str, Any]) -> tuple:
@@ -131,13 +129,13 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
         "controller_ms_median": float(np.median(iter_ms)),
         "controller_ms_p95": float(np.percentile(iter_ms, 95)),
         "wall_s": time.perf_counter() - start,
-        "threads": _threads(),
+        "threads": kernel_threads(),
         "code": code_version(),
         "path": xy[::10],
     }
 
 
-def _threads() -> int:
+def kernel_threads() -> int:
     """The kernels' (numba's) thread count; results do not depend on it (recorded for the
     timings)."""
     import numba

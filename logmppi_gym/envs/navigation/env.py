@@ -171,7 +171,8 @@ class NavigationEnv(gym.Env):
         self.mission = mission or Mission()
         self.robot = robot
         self.costmap_config = costmap or CostmapConfig()
-        self.costmap_config.inscribed(robot.footprint_radius)  # fails here, not at reset
+        # Checked here (against the inflation radius), not at the first reset.
+        self._inscribed_radius = self.costmap_config.inscribed(robot.footprint_radius)
         self.reward_config = reward or RewardConfig()
         self.max_steps = round(time_limit / robot.dt)
         self.render_mode = render_mode
@@ -305,8 +306,7 @@ class NavigationEnv(gym.Env):
         lethal = rasterize_circles(
             self.world.centers, self.world.radii, shape, origin, cfg.resolution
         )
-        data = inflate(lethal, cfg.resolution, cfg.inscribed(self.robot.footprint_radius),
-                       cfg.inflation_radius,
+        data = inflate(lethal, cfg.resolution, self._inscribed_radius, cfg.inflation_radius,
                        cfg.cost_scaling_factor)  # fmt: skip
         self.global_costmap = Costmap(data, origin, cfg.resolution)
 
