@@ -21,7 +21,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 import torch
 
-from logmppi_gym.checks import is_int
+from logmppi_gym.checks import check_positive, is_int
 
 
 class Rollouts:
@@ -187,8 +187,7 @@ class DynamicsProblem:
         state_from_obs: Callable[[Any], np.ndarray] | None = None,
         batch_cost: bool = True,
     ) -> None:
-        if dt <= 0:
-            raise ValueError(f"dt must be > 0 seconds, got {dt}")
+        check_positive("dt", dt, "s")
         self.name = name
         self.state_dim = int(state_dim)
         self.control_dim = int(control_dim)

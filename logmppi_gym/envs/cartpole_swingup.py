@@ -160,11 +160,11 @@ class CartPoleSwingUpEnv(gym.Env):
         check_render_mode(render_mode)
         if not isinstance(params, CartPoleParams):
             raise ValueError(f"params must be a CartPoleParams, got {params!r}")
-        for name in ("cart_mass", "pole_mass", "pole_length", "max_force", "dt"):
-            if not getattr(params, name) > 0:
-                raise ValueError(f"params.{name} must be > 0, got {getattr(params, name)}")
-        if track_limit is not None and not track_limit > 0:
-            raise ValueError(f"track_limit must be > 0 m or None, got {track_limit}")
+        for name, unit in (("cart_mass", "kg"), ("pole_mass", "kg"), ("pole_length", "m"),
+                           ("max_force", "N"), ("dt", "s")):  # fmt: skip
+            check_positive(f"params.{name}", getattr(params, name), unit)
+        if track_limit is not None:
+            check_positive("track_limit", track_limit, "m (or None)")
         self.params = params
         self.cost = cost
         self.tolerance = tolerance or SwingUpTolerance()

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.ndimage
 
+from logmppi_gym.checks import check_positive
+
 FREE = 0
 INSCRIBED = 253
 LETHAL = 254
@@ -40,8 +42,7 @@ class Costmap:
                 f"costmap data must be (H, W) uint8, got {self.data.shape} {self.data.dtype}"
             )
         self.origin = np.asarray(self.origin, dtype=np.float64).reshape(2)
-        if not self.resolution > 0:
-            raise ValueError(f"costmap resolution must be > 0 m, got {self.resolution}")
+        check_positive("costmap resolution", self.resolution, "m")
         self.resolution = float(self.resolution)
 
     @property

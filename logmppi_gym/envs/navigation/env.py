@@ -165,8 +165,7 @@ class NavigationEnv(gym.Env):
         check_render_mode(render_mode)
         if not 0 < v_des <= robot.v_max:
             raise ValueError(f"v_des must be in (0, {robot.v_max}] m/s, got {v_des}")
-        if not time_limit > 0:
-            raise ValueError(f"time_limit must be > 0 s, got {time_limit}")
+        check_positive("time_limit", time_limit, "s")
         self.v_des = float(v_des)
         self.mission = mission or Mission()
         self.robot = robot

@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from logmppi_gym.checks import check_positive
+
 
 @dataclass
 class World:
@@ -47,8 +49,7 @@ def poisson_disk(
     The random draws stay in numpy, in the order of the plain algorithm, so that a world
     depends on the generator's state only; the candidates' tests run in numba (in Python they
     were half of a ClutteredNav reset)."""
-    if not min_distance > 0:
-        raise ValueError(f"min_distance must be > 0 m, got {min_distance}")
+    check_positive("min_distance", min_distance, "m")
     x0, y0, x1, y1 = bounds
     cell = min_distance / math.sqrt(2.0)
     nx, ny = math.ceil((x1 - x0) / cell), math.ceil((y1 - y0) / cell)
@@ -134,8 +135,7 @@ class PoissonForestGenerator:
     )
 
     def __post_init__(self) -> None:
-        if not self.obstacle_spacing > 0:
-            raise ValueError(f"obstacle_spacing must be > 0 m, got {self.obstacle_spacing}")
+        check_positive("obstacle_spacing", self.obstacle_spacing, "m")
         if not 0 < self.obstacle_radius < self.obstacle_spacing / 2:
             raise ValueError(
                 f"obstacle_radius must be in (0, obstacle_spacing / 2) = (0, "
