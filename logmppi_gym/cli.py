@@ -110,7 +110,34 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         print(table)
         print("wrote " + ", ".join(str(p) for p in made))
         return 0
+    if args.experiment in ("table2", "table3"):
+        return _reproduce_unknown_worlds(args)
     raise AssertionError(args.experiment)
+
+
+def _reproduce_unknown_worlds(args: argparse.Namespace) -> int:
+    from logmppi_gym.envs.navigation.scenarios import TABLE2_PAPER, TABLE3_PAPER
+    from logmppi_gym.evaluation import unknown_worlds as uw
+    from logmppi_gym.evaluation.report import route_paths_figure, route_table
+    from logmppi_gym.evaluation.runner import run_specs
+
+    if args.experiment == "table2":
+        specs = uw.table2_specs(args.trials, args.forests)
+        title, paper = "Table II: unknown forests, lidar costmap", TABLE2_PAPER
+    else:
+        specs = uw.table3_specs(args.trials, args.rooms)
+        title, paper = "Table III: indoor cluttered room (simulated), lidar costmap", TABLE3_PAPER
+    out = Path(args.out or f"docs/results/{args.experiment}")
+    records = run_specs(specs, out / "episodes.jsonl", workers=args.workers,
+                        progress=not args.quiet)  # fmt: skip
+    table = route_table(records)
+    (out / "table.md").write_text(
+        f"# {title}\n\nMade by `{_command()}`.\n\n{table}\nThe paper's:\n\n{paper}"
+    )
+    route_paths_figure(records, out / "paths.png")
+    print(table)
+    print(f"wrote {out / 'table.md'}, {out / 'paths.png'}, {out / 'episodes.jsonl'}")
+    return 0
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
@@ -200,10 +227,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=_cmd_bench)
 
     rep = sub.add_parser("reproduce", help="run one of the paper's experiments (resumable)")
-    rep.add_argument("experiment", choices=["cartpole", "table1"])
+    rep.add_argument("experiment", choices=["cartpole", "table1", "table2", "table3"])
     rep.add_argument("--seeds", type=int, default=20, help="cartpole: seeds 0..N-1 per config")
     rep.add_argument("--tasks", type=int, default=50, help="table1: worlds per scenario")
-    rep.add_argument("--workers", type=int, default=1, help="table1: worker processes")
+    rep.add_argument("--workers", type=int, default=1, help="tables: worker processes")
+    rep.add_argument("--trials", type=int, default=10, help="table2/3: trials per scheme")
+    rep.add_argument("--forests", type=int, default=1, help="table2: forests 0..K-1 per route")
+    rep.add_argument("--rooms", type=int, default=1, help="table3: rooms 0..K-1")
     rep.add_argument("--scenario1", action="store_true", help="table1: the lambda/Sigma sweep")
     rep.add_argument("--scenarios", default="", help="table1: e.g. scenario2,scenario3")
     rep.add_argument("--out", default=None, help="output folder (default docs/results/NAME)")
@@ -233,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the `logmppi-gym` command with `argv` (default: the process arguments); the exit
     status."""
     args = build_parser().parse_args(argv)
-    for name in ("seeds", "tasks", "workers"):
+    for name in ("seeds", "tasks", "workers", "trials", "forests", "rooms"):
         if getattr(args, name, 1) < 1:
             raise SystemExit(f"--{name} must be >= 1, got {getattr(args, name)}")
     return args.func(args)

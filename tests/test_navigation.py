@@ -13,13 +13,13 @@ from logmppi_gym import make_agent
 from logmppi_gym.envs.navigation import (
     ClutteredNavEnv,
     Costmap,
+    Inflation,
     NavigationProblem,
     PoissonForestGenerator,
     inflate,
-    inflation_cost,
     poisson_disk,
 )
-from logmppi_gym.envs.navigation.env import footprint_hits_circles
+from logmppi_gym.envs.navigation.worlds import footprint_hits_circles
 from logmppi_gym.models import unicycle
 
 ENV_ID = "logmppi_gym/ClutteredNav-v0"
@@ -68,14 +68,15 @@ def test_inflation_matches_costmap_2d_formula():
     lethal = np.zeros((41, 41), dtype=bool)
     lethal[20, 20] = True
     res = 0.05
-    cost = inflate(lethal, res, 0.1, 0.5, 3.0)
+    inflation = Inflation(res, 0.1, 0.5, 3.0)
+    cost = inflate(lethal, inflation)
     rows, cols = np.indices(lethal.shape)
     d = np.hypot(rows - 20, cols - 20) * res
     expected = np.where(d <= 0.5, np.floor(252 * np.exp(-3.0 * (d - 0.1))), 0)
     expected = np.where(d <= 0.1, 253, expected)
     expected[20, 20] = 254
     np.testing.assert_array_equal(cost, expected.astype(np.uint8))
-    assert inflation_cost(np.array([0.0, 0.05, 0.6]), 0.1, 0.5, 3.0).tolist() == [254, 253, 0]
+    assert inflation.cost(np.array([0.0, 1.0, 12.0])).tolist() == [254, 253, 0]
 
 
 def test_env_and_model_agree():

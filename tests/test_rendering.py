@@ -17,6 +17,8 @@ from logmppi_gym.envs import ENV_IDS
 SMALL = {
     "logmppi_gym/CartPoleSwingUp-v0": {},
     "logmppi_gym/ClutteredNav-v0": {"world_size": 10.0, "obstacle_spacing": 3.0},
+    "logmppi_gym/ForestNav-v0": {"route": "forest2"},
+    "logmppi_gym/IndoorNav-v0": {},
 }
 
 

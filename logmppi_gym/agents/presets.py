@@ -68,6 +68,10 @@ PRESETS: dict[tuple[str, str], dict[str, Any]] = {
     },
 }
 
+# Table III, Sec. V-B: the navigation settings with t_p = 8 s (N = 400 at 50 Hz).
+for _scheme in SCHEMES:
+    PRESETS[("navigation-indoor", _scheme)] = {**PRESETS[("navigation", _scheme)], "horizon": 400}
+
 
 def preset(task: str, scheme: str) -> dict[str, Any]:
     """A copy of the settings for ``task`` and ``scheme``; ``ValueError`` when there are none."""

@@ -13,6 +13,14 @@ ENV_IDS: dict[str, dict] = {
     "logmppi_gym/ClutteredNav-v0": {
         "entry_point": "logmppi_gym.envs.navigation.cluttered:ClutteredNavEnv",
     },
+    # Table II forests and Table III's room, lidar-built costmaps; each truncates at its own
+    # time_limit.
+    "logmppi_gym/ForestNav-v0": {
+        "entry_point": "logmppi_gym.envs.navigation.forest:ForestNavEnv",
+    },
+    "logmppi_gym/IndoorNav-v0": {
+        "entry_point": "logmppi_gym.envs.navigation.indoor:IndoorNavEnv",
+    },
 }
 
 

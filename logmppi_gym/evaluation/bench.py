@@ -17,7 +17,7 @@ import torch
 from logmppi_gym.agents.mppi import MPPIConfig, MPPIController
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.envs.cartpole_swingup import CartPoleProblem
-from logmppi_gym.envs.navigation.costmap import Costmap, inflate, rasterize_circles
+from logmppi_gym.envs.navigation.costmap import Costmap, Inflation, inflate, rasterize_circles
 from logmppi_gym.envs.navigation.problem import NavigationProblem
 from logmppi_gym.evaluation.runner import kernel_threads
 
@@ -31,7 +31,7 @@ def paper_costmap(seed: int = 0, size: int = 240, resolution: float = 0.05) -> C
     radii = rng.uniform(0.1, 0.4, size=len(centers))
     origin = np.array([-half, -half])
     lethal = rasterize_circles(centers, radii, (size, size), origin, resolution)
-    return Costmap(inflate(lethal, resolution, 0.22, 0.5, 10.0), origin, resolution)
+    return Costmap(inflate(lethal, Inflation(resolution, 0.22, 0.5, 10.0)), origin, resolution)
 
 
 def _nav_obs(costmap: Costmap) -> dict[str, np.ndarray]:

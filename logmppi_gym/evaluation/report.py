@@ -134,6 +134,97 @@ def episode_table(records: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def pooled_speed(records: Sequence[dict[str, Any]]) -> str:
+    """Mean +- std of the speed over every step of ``records`` (pooled from each episode's
+    mean, std and step count), or ``"-"`` for none."""
+    if not records:
+        return "-"
+    steps = np.array([r["steps"] for r in records], dtype=float)
+    means = np.array([r["mean_speed_mps"] for r in records])
+    stds = np.array([r["speed_std_mps"] for r in records])
+    mean = float(np.sum(steps * means) / steps.sum())
+    var = float(np.sum(steps * (stds**2 + (means - mean) ** 2)) / steps.sum())
+    return f"{mean:.2f} ± {np.sqrt(var):.2f}"
+
+
+def route_table(records: Sequence[dict[str, Any]]) -> str:
+    """Tables II and III's metrics per group (route, or route and forest) and agent, as
+    Markdown: trials, how they ended (N_crash the collisions), the goals of the route reached
+    (mean), l_av the path length over the trials that completed the route, v_av the speed over
+    every step of every trial (mean +- std), and t_mppi the controller's iteration time over
+    every step (mean +- std)."""
+    lines = [
+        "| route | agent | trials | completed | N_crash | timeouts | goals reached | "
+        "l_av [m] | v_av [m/s] | t_mppi [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for grp, rs in group(records, "group").items():
+        for agent, ar in group(rs, "agent").items():
+            done = [r for r in ar if r["is_success"]]
+            crashes = sum(r["outcome"] == "collision" for r in ar)
+            timeouts = sum(r["outcome"] == "timeout" for r in ar)
+            goals = np.mean([r["goals_reached"] for r in ar])
+            n_goals = len(ar[0].get("route_goals", [])) or "?"
+            steps = np.array([r["steps"] for r in ar], dtype=float)
+            means = np.array([r["controller_ms_mean"] for r in ar])
+            stds = np.array([r["controller_ms_std"] for r in ar])
+            mean = float(np.sum(steps * means) / steps.sum())
+            var = float(np.sum(steps * (stds**2 + (means - mean) ** 2)) / steps.sum())
+            lines.append(
+                f"| {grp} | {agent} | {len(ar)} | {len(done)} | {crashes} | {timeouts} | "
+                f"{goals:.1f} / {n_goals} | {_fmt([r['path_length_m'] for r in done])} | "
+                f"{pooled_speed(ar)} | {mean:.2f} ± {np.sqrt(var):.2f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def route_paths_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
+    """Every trial's path per group (one panel each), both agents over the world's obstacles
+    and the route's goals, as the paper's Fig. 8. Worlds are rebuilt from the records' env id
+    and kwargs (their forest or room seed fixes the world)."""
+    import gymnasium as gym
+    from matplotlib.collections import EllipseCollection, PolyCollection
+
+    import logmppi_gym  # noqa: F401  (registers the env ids)
+    from logmppi_gym.envs.navigation.viewer import _box_corners
+
+    groups = group(records, "group")
+    fig = Figure(figsize=(5.5 * len(groups), 5.8), dpi=100)
+    FigureCanvasAgg(fig)
+    for k, (name, rs) in enumerate(groups.items()):
+        env = gym.make(rs[0]["env_id"], **rs[0]["env_kwargs"])
+        env.reset(seed=rs[0]["seed"])
+        world, mission = env.unwrapped.world, env.unwrapped.mission
+        ax = fig.add_subplot(1, len(groups), k + 1)
+        d = 2 * world.radii
+        ax.add_collection(EllipseCollection(d, d, np.zeros_like(d), units="xy",
+                                            offsets=world.centers, offset_transform=ax.transData,
+                                            color="tab:red", alpha=0.6))  # fmt: skip
+        ax.add_collection(PolyCollection(_box_corners(world.boxes), color="tab:brown", alpha=0.6))
+        route = np.array([mission.start[:2], *[g[:2] for g in mission.goals]])
+        ax.plot(route[:, 0], route[:, 1], ":", color="tab:green", lw=1)
+        ax.plot(route[1:, 0], route[1:, 1], "*", color="tab:green", ms=12)
+        for agent, ar in group(rs, "agent").items():
+            outcomes: dict[str, int] = {}
+            for i, r in enumerate(ar):
+                xy = np.array(r["path"])
+                ax.plot(xy[:, 0], xy[:, 1], lw=1.0, alpha=0.8, color=AGENT_COLORS.get(agent),
+                        label=agent if i == 0 else None)  # fmt: skip
+                outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
+            summary = ", ".join(f"{v} {o}" for o, v in sorted(outcomes.items()))
+            ax.plot([], [], " ", label=f"  {summary}")
+        x0, y0, x1, y1 = world.bounds
+        ax.set_xlim(x0 - 1, x1 + 1)
+        ax.set_ylim(y0 - 1, y1 + 1)
+        ax.set_aspect("equal")
+        ax.set_title(f"{name}: {len(rs)} trials", fontsize=10)
+        ax.legend(fontsize=7, loc="lower right")
+        env.close()
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+
+
 def navigation_table(records: Sequence[dict[str, Any]]) -> str:
     """The paper's Table I metrics per group (scenario) and agent, as Markdown.
 
@@ -159,15 +250,7 @@ def navigation_table(records: Sequence[dict[str, Any]]) -> str:
             ok = [r for r in ar if r["seed"] in common]
             n, succ = len(ar), sum(r["is_success"] for r in ar)
             l_av = f"{np.mean([r['path_length_m'] for r in ok]):.2f}" if ok else "-"
-            if ok:
-                steps = np.array([r["steps"] for r in ok], dtype=float)
-                means = np.array([r["mean_speed_mps"] for r in ok])
-                stds = np.array([r["speed_std_mps"] for r in ok])
-                mean = float(np.sum(steps * means) / steps.sum())
-                var = float(np.sum(steps * (stds**2 + (means - mean) ** 2)) / steps.sum())
-                v_av = f"{mean:.2f} ± {np.sqrt(var):.2f}"
-            else:
-                v_av = "-"
+            v_av = pooled_speed(ok)
             collisions = sum(r["outcome"] == "collision" for r in ar)
             timeouts = sum(r["outcome"] == "timeout" for r in ar)
             ms = np.median([r["controller_ms_median"] for r in ar])

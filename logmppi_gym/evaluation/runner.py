@@ -109,6 +109,7 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
         if isinstance(step.obs, dict) and "pose" in step.obs:
             xy.append([round(float(step.obs["pose"][0]), 3), round(float(step.obs["pose"][1]), 3)])
     info = step.info
+    mission = getattr(env.unwrapped, "mission", None)
     env.close()
     path_length = info.get("path_length")
     return {
@@ -121,12 +122,15 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
         "outcome": episode_outcome(info, step.terminated),
         "is_success": bool(info.get("is_success", False)),
         "goals_reached": int(info["goals_reached"]) if "goals_reached" in info else None,
+        "route_goals": [list(g) for g in mission.goals] if mission is not None else None,
         "steps": len(iter_ms),
         "return": episode_return,
         "path_length_m": float(path_length) if path_length is not None else None,
         "mean_speed_mps": float(np.mean(speeds)) if speeds else None,
         "speed_std_mps": float(np.std(speeds)) if speeds else None,
         "controller_ms_median": float(np.median(iter_ms)),
+        "controller_ms_mean": float(np.mean(iter_ms)),
+        "controller_ms_std": float(np.std(iter_ms)),
         "controller_ms_p95": float(np.percentile(iter_ms, 95)),
         "wall_s": time.perf_counter() - start,
         "threads": kernel_threads(),

@@ -1,23 +1,47 @@
-"""Differential-drive navigation among obstacles: env core, worlds, costmaps, the planning task."""
+"""Differential-drive navigation among obstacles: env core, worlds, sensors (known map, lidar),
+costmaps, the planning task."""
 
 from logmppi_gym.envs.navigation.cluttered import ClutteredNavEnv
-from logmppi_gym.envs.navigation.costmap import Costmap, inflate, inflation_cost
-from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
+from logmppi_gym.envs.navigation.costmap import Costmap, Inflation, inflate, inflate_layer
+from logmppi_gym.envs.navigation.env import Mission, NavigationEnv, RewardConfig
+from logmppi_gym.envs.navigation.forest import ROUTES, ForestNavEnv
+from logmppi_gym.envs.navigation.indoor import IndoorNavEnv
+from logmppi_gym.envs.navigation.lidar import Lidar, LidarConfig, SpatialIndex
 from logmppi_gym.envs.navigation.problem import NavigationCost, NavigationProblem
-from logmppi_gym.envs.navigation.worlds import PoissonForestGenerator, World, poisson_disk
+from logmppi_gym.envs.navigation.rolling import RollingCostmap
+from logmppi_gym.envs.navigation.sensors import CostmapConfig, KnownMapSensor, LidarSensor
+from logmppi_gym.envs.navigation.worlds import (
+    ForestGenerator,
+    IndoorRoomGenerator,
+    PoissonForestGenerator,
+    World,
+    poisson_disk,
+)
 
 __all__ = [
+    "ROUTES",
     "ClutteredNavEnv",
     "Costmap",
     "CostmapConfig",
+    "ForestGenerator",
+    "ForestNavEnv",
+    "IndoorNavEnv",
+    "IndoorRoomGenerator",
+    "Inflation",
+    "KnownMapSensor",
+    "Lidar",
+    "LidarConfig",
+    "LidarSensor",
     "Mission",
     "NavigationCost",
     "NavigationEnv",
     "NavigationProblem",
     "PoissonForestGenerator",
     "RewardConfig",
+    "RollingCostmap",
+    "SpatialIndex",
     "World",
     "inflate",
-    "inflation_cost",
+    "inflate_layer",
     "poisson_disk",
 ]

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
+from logmppi_gym.envs.navigation.lidar import LidarConfig
 from logmppi_gym.envs.navigation.worlds import PoissonForestGenerator, World
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 
@@ -79,7 +80,9 @@ class ClutteredNavEnv(NavigationEnv):
         world_size: float = 50.0,
         time_limit: float = 100.0,
         robot: DiffDriveParams = JACKAL,
-        costmap: CostmapConfig | None = None,
+        costmap: str = "known",
+        costmap_config: CostmapConfig | None = None,
+        lidar: LidarConfig | None = None,
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
     ) -> None:
@@ -93,7 +96,8 @@ class ClutteredNavEnv(NavigationEnv):
             keep_clear=(((0.0, 0.0), 1.0), ((world_size, world_size), 1.0)),
         )
         super().__init__(v_des=v_des, mission=Mission(goals=(goal,)), robot=robot,
-                         costmap=costmap, reward=reward, time_limit=time_limit,
+                         costmap=costmap, costmap_config=costmap_config, lidar=lidar,
+                         reward=reward, time_limit=time_limit,
                          render_mode=render_mode)  # fmt: skip
 
     def _make_world(self) -> World:

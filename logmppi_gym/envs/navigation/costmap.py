@@ -7,10 +7,12 @@ rows grow with ``y``, columns with ``x`` (costmap_2d's layout).
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-import scipy.ndimage
 
 from logmppi_gym.checks import check_positive
 
@@ -55,41 +57,114 @@ class Costmap:
         return np.floor(g[..., 1]).astype(np.int64), np.floor(g[..., 0]).astype(np.int64)
 
 
-def inflation_cost(
-    distance: np.ndarray,
-    inscribed_radius: float,
-    inflation_radius: float,
-    cost_scaling_factor: float,
-) -> np.ndarray:
-    """costmap_2d's inflation of one obstacle cell, by distance ``d`` [m] to it:
-    254 at ``d = 0``, 253 for ``d <= inscribed_radius``, ``252 exp(-k (d - r_inscribed))`` up to
-    ``inflation_radius``, 0 beyond. Returns uint8 of ``distance``'s shape."""
-    d = np.asarray(distance, dtype=np.float64)
-    decay = np.floor(MAX_INFLATED * np.exp(-cost_scaling_factor * (d - inscribed_radius)))
-    cost = np.where(d <= inflation_radius, decay, 0.0)
-    cost = np.where(d <= inscribed_radius, INSCRIBED, cost)
-    cost = np.where(d == 0.0, LETHAL, cost)
-    return cost.astype(np.uint8)
+@dataclass(frozen=True)
+class Inflation:
+    """costmap_2d's InflationLayer parameters.
 
+    Attributes:
+        resolution: cell side [m].
+        inscribed_radius: the footprint's inscribed radius [m].
+        inflation_radius: [m]; as in costmap_2d, cells up to ``ceil(inflation_radius /
+            resolution)`` cells from an obstacle cell are inflated (5 cells, 0.25 m, at the
+            authors' 0.23 m and 0.05 m).
+        cost_scaling_factor: the decay rate ``k`` [1/m].
+    """
 
-def inflate(
-    lethal: np.ndarray,
-    resolution: float,
-    inscribed_radius: float,
-    inflation_radius: float,
-    cost_scaling_factor: float,
-) -> np.ndarray:
-    """Inflate a boolean ``(H, W)`` lethal mask into costs with :func:`inflation_cost`, using the
-    Euclidean distance between cell centres (as costmap_2d's inflation layer)."""
-    if inflation_radius < inscribed_radius:
-        raise ValueError(
-            f"inflation_radius {inflation_radius} must be >= inscribed_radius {inscribed_radius}"
+    resolution: float
+    inscribed_radius: float
+    inflation_radius: float
+    cost_scaling_factor: float
+
+    def __post_init__(self) -> None:
+        check_positive("costmap resolution", self.resolution, "m")
+        if not 0 <= self.inscribed_radius <= self.inflation_radius:
+            raise ValueError(
+                f"inflation_radius {self.inflation_radius} must be >= inscribed_radius "
+                f"{self.inscribed_radius} >= 0"
+            )
+        check_positive("cost_scaling_factor", self.cost_scaling_factor, "1/m")
+
+    @property
+    def cell_radius(self) -> int:
+        """costmap_2d's ``cellDistance(inflation_radius)``: the radius rounded up to cells."""
+        return max(math.ceil(self.inflation_radius / self.resolution), 0)
+
+    def cost(self, distance_cells: np.ndarray) -> np.ndarray:
+        """costmap_2d's ``computeCost`` by distance to the nearest obstacle cell in cells
+        (between cell centres): 254 at 0, 253 while ``d res <= inscribed_radius``, then
+        ``252 exp(-k (d res - inscribed_radius))`` truncated, up to :attr:`cell_radius` cells;
+        0 beyond. uint8 of ``distance_cells``' shape."""
+        d = np.asarray(distance_cells, dtype=np.float64)
+        metres = d * self.resolution
+        decay = np.floor(
+            MAX_INFLATED * np.exp(-self.cost_scaling_factor * (metres - self.inscribed_radius))
         )
-    lethal = np.asarray(lethal, dtype=bool)
-    if not lethal.any():
-        return np.zeros(lethal.shape, dtype=np.uint8)
-    distance = scipy.ndimage.distance_transform_edt(~lethal) * resolution
-    return inflation_cost(distance, inscribed_radius, inflation_radius, cost_scaling_factor)
+        cost = np.where(d <= self.cell_radius, decay, 0.0)
+        cost = np.where(metres <= self.inscribed_radius, INSCRIBED, cost)
+        cost = np.where(d == 0.0, LETHAL, cost)
+        return cost.astype(np.uint8)
+
+    @functools.cached_property
+    def stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Row offsets, column offsets (int32) and costs (uint8) of every cell an obstacle cell
+        inflates, itself included: the ``(2 c + 1)^2`` square of :attr:`cell_radius` ``c``, cells
+        of cost 0 left out."""
+        c = self.cell_radius
+        dr, dc = np.mgrid[-c : c + 1, -c : c + 1]
+        cost = self.cost(np.hypot(dr, dc))
+        keep = cost > 0
+        return dr[keep].astype(np.int32), dc[keep].astype(np.int32), cost[keep]
+
+
+def inflate_layer(obstacles: np.ndarray, inflation: Inflation, out: np.ndarray) -> None:
+    """The master costmap ``out`` from an obstacle layer ``obstacles`` (both ``(H, W)`` uint8
+    of 0, 254 or 255): every lethal cell stamps :attr:`Inflation.stencil`, keeping the larger
+    cost, and an unknown cell takes a cost only from 253 up (costmap_2d's rule without
+    ``inflate_unknown``)."""
+    dr, dc, cost = inflation.stencil
+    _stamp(obstacles, dr, dc, cost, out)
+
+
+@numba.njit(cache=True)
+def _stamp(obstacles, dr, dc, cost, out):
+    height, width = obstacles.shape
+    out[:] = obstacles
+    for row in range(height):
+        for col in range(width):
+            if obstacles[row, col] != LETHAL:
+                continue
+            # Only cells with a non-lethal 4-neighbour: the nearest obstacle cell of any free
+            # cell has one (a step from it towards the free cell is nearer, so not lethal).
+            if (
+                0 < row < height - 1
+                and 0 < col < width - 1
+                and obstacles[row - 1, col] == LETHAL
+                and obstacles[row + 1, col] == LETHAL
+                and obstacles[row, col - 1] == LETHAL
+                and obstacles[row, col + 1] == LETHAL
+            ):
+                continue
+            for i in range(dr.shape[0]):
+                r = row + dr[i]
+                c = col + dc[i]
+                if r < 0 or r >= height or c < 0 or c >= width:
+                    continue
+                old = out[r, c]
+                new = cost[i]
+                if old == NO_INFORMATION:
+                    if new >= INSCRIBED:
+                        out[r, c] = new
+                elif new > old:
+                    out[r, c] = new
+
+
+def inflate(lethal: np.ndarray, inflation: Inflation) -> np.ndarray:
+    """Inflate a boolean ``(H, W)`` lethal mask into costs (:func:`inflate_layer` over a layer
+    with no unknown cells)."""
+    obstacles = np.where(np.asarray(lethal, dtype=bool), LETHAL, FREE).astype(np.uint8)
+    out = np.empty_like(obstacles)
+    inflate_layer(obstacles, inflation, out)
+    return out
 
 
 def rasterize_circles(
@@ -115,4 +190,28 @@ def rasterize_circles(
         ys = origin[1] + (np.arange(r0, r1) + 0.5) * resolution
         inside = (xs[None, :] - cx) ** 2 + (ys[:, None] - cy) ** 2 <= r * r
         mask[r0:r1, c0:c1] |= inside
+    return mask
+
+
+def rasterize_boxes(
+    boxes: np.ndarray, shape: tuple[int, int], origin: np.ndarray, resolution: float
+) -> np.ndarray:
+    """``(H, W)`` bool: cells whose centre lies inside any box ``(B, 5)``: centre x, y [m],
+    half length, half width [m], yaw [rad]."""
+    mask = np.zeros(shape, dtype=bool)
+    h, w = shape
+    for cx, cy, hl, hw, yaw in np.asarray(boxes, dtype=np.float64).reshape(-1, 5):
+        reach = math.hypot(hl, hw)
+        c0 = max(int(np.floor((cx - reach - origin[0]) / resolution)), 0)
+        c1 = min(int(np.ceil((cx + reach - origin[0]) / resolution)) + 1, w)
+        r0 = max(int(np.floor((cy - reach - origin[1]) / resolution)), 0)
+        r1 = min(int(np.ceil((cy + reach - origin[1]) / resolution)) + 1, h)
+        if c0 >= c1 or r0 >= r1:
+            continue
+        dx = origin[0] + (np.arange(c0, c1) + 0.5) * resolution - cx
+        dy = origin[1] + (np.arange(r0, r1) + 0.5) * resolution - cy
+        c, s = math.cos(yaw), math.sin(yaw)
+        along = dx[None, :] * c + dy[:, None] * s
+        across = -dx[None, :] * s + dy[:, None] * c
+        mask[r0:r1, c0:c1] |= (np.abs(along) <= hl) & (np.abs(across) <= hw)
     return mask

@@ -1,6 +1,7 @@
-"""The navigation env core: a differential-drive robot, a world of round obstacles, a costmap
-sensor and a mission of goal poses. Concrete envs (:mod:`.cluttered`) choose the world generator
-and the mission; unknown-world envs will swap the sensor."""
+"""The navigation env core: a differential-drive robot, a world of obstacles, a sensor that makes
+the costmap it observes (:mod:`.sensors`: the known map or a lidar) and a mission of goal poses.
+Concrete envs (:mod:`.cluttered`, :mod:`.forest`, :mod:`.indoor`) choose the world generator,
+the mission and the default sensor."""
 
 from __future__ import annotations
 
@@ -12,67 +13,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from logmppi_gym.checks import check_finite, check_non_negative, check_positive, is_number
-from logmppi_gym.envs.navigation.costmap import Costmap, inflate, rasterize_circles
+from logmppi_gym.checks import check_finite, check_positive, is_number
+from logmppi_gym.envs.navigation.costmap import Costmap
+from logmppi_gym.envs.navigation.lidar import LidarConfig
 from logmppi_gym.envs.navigation.problem import NavigationCost, NavigationProblem
-from logmppi_gym.envs.navigation.worlds import World
+from logmppi_gym.envs.navigation.sensors import CostmapConfig, make_sensor
+from logmppi_gym.envs.navigation.worlds import World, footprint_hits_circles
 from logmppi_gym.envs.rendering import check_render_mode, present
 from logmppi_gym.models import unicycle
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
-
-
-@dataclass(frozen=True)
-class CostmapConfig:
-    """The costmap the robot observes (costmap_2d conventions).
-
-    Attributes:
-        resolution: cell side [m] (0.05, the paper's local costmap).
-        window: side of the robot-centred square window [m]; ``None`` sizes it so that every
-            obstacle a horizon of ``lookahead`` at ``v_des`` can reach is inside:
-            ``2 (lookahead v_des + 1)``.
-        lookahead: that horizon [s] (the controller's t_p = 5 s, Sec. IV-B1).
-        inscribed_radius: the footprint's inscribed radius [m]; ``None``: the robot's
-            ``footprint_radius`` (0.22 m, the authors' footprint).
-        inflation_radius: [m], 0.23 as in the authors' costmap parameters.
-        cost_scaling_factor: costmap_2d's decay rate ``k`` [1/m] (its default, 10).
-    """
-
-    resolution: float = 0.05
-    window: float | None = None
-    lookahead: float = 5.0  # t_p, Sec. IV-B1
-    inscribed_radius: float | None = None
-    inflation_radius: float = 0.23  # [code] costmap parameters
-    cost_scaling_factor: float = 10.0
-
-    def __post_init__(self) -> None:
-        check_positive("resolution", self.resolution, "m")
-        if self.window is not None:
-            check_positive("window", self.window, "m")
-        check_positive("lookahead", self.lookahead, "s")
-        check_non_negative("inflation_radius", self.inflation_radius, "m")
-        if self.inscribed_radius is not None:
-            check_non_negative("inscribed_radius", self.inscribed_radius, "m")
-            self.inscribed(self.inscribed_radius)
-        check_positive("cost_scaling_factor", self.cost_scaling_factor, "1/m")
-
-    def inscribed(self, footprint_radius: float) -> float:
-        """The inscribed radius [m]: ``inscribed_radius``, or a robot's ``footprint_radius``
-        [m] when that is ``None``; it must not exceed the inflation radius."""
-        if self.inscribed_radius is None:
-            r, source = footprint_radius, "the robot's footprint_radius"
-        else:
-            r, source = self.inscribed_radius, "inscribed_radius"
-        if not r <= self.inflation_radius:
-            raise ValueError(
-                f"inflation_radius must be >= the inscribed radius ({r} m, {source}), got "
-                f"{self.inflation_radius}"
-            )
-        return r
-
-    def window_cells(self, v_des: float) -> int:
-        """Side of the window [cells] at desired speed ``v_des`` [m/s]."""
-        side = self.window if self.window is not None else 2.0 * (self.lookahead * v_des + 1.0)
-        return math.ceil(side / self.resolution)
 
 
 @dataclass(frozen=True)
@@ -127,16 +76,6 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def footprint_hits_circles(
-    position: tuple[float, float], radius: float, centers: np.ndarray, radii: np.ndarray
-) -> bool:
-    """Exact test: does the robot's disc of ``radius`` at ``position`` overlap any obstacle?"""
-    if len(radii) == 0:
-        return False
-    d2 = (centers[:, 0] - position[0]) ** 2 + (centers[:, 1] - position[1]) ** 2
-    return bool(np.any(d2 < (radii + radius) ** 2))
-
-
 class NavigationEnv(gym.Env):
     """Base of the navigation envs; subclasses give ``_make_world`` (and their docstring spec).
 
@@ -144,20 +83,27 @@ class NavigationEnv(gym.Env):
         v_des: desired (maximum) speed [m/s].
         mission: the goals.
         robot: kinematic limits and footprint.
-        costmap: the observed costmap's geometry and inflation.
+        costmap: what the robot observes: ``"known"`` (a window of the known map) or
+            ``"lidar"`` (a rolling costmap built from a simulated lidar).
+        costmap_config: the observed costmap's geometry, inflation and obstacle layer.
+        lidar: the scanner, with ``costmap="lidar"`` (default :class:`LidarConfig`).
         reward: reward weights.
         time_limit: episode length [s] before truncation.
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    # The controller presets' key (agents/presets.py) for this env's task.
+    task_name: ClassVar[str] = "navigation"
 
     def __init__(
         self,
         v_des: float = 1.5,
         mission: Mission | None = None,
         robot: DiffDriveParams = JACKAL,
-        costmap: CostmapConfig | None = None,
+        costmap: str = "known",
+        costmap_config: CostmapConfig | None = None,
+        lidar: LidarConfig | None = None,
         reward: RewardConfig | None = None,
         time_limit: float = 150.0,
         render_mode: str | None = None,
@@ -169,9 +115,11 @@ class NavigationEnv(gym.Env):
         self.v_des = float(v_des)
         self.mission = mission or Mission()
         self.robot = robot
-        self.costmap_config = costmap or CostmapConfig()
+        self.costmap_config = costmap_config or CostmapConfig()
         # Checked here (against the inflation radius), not at the first reset.
-        self._inscribed_radius = self.costmap_config.inscribed(robot.footprint_radius)
+        inflation = self.costmap_config.inflation(robot.footprint_radius)
+        cells = self.costmap_config.window_cells(self.v_des, costmap)
+        self.sensor = make_sensor(costmap, self.costmap_config, inflation, cells, lidar)
         self.reward_config = reward or RewardConfig()
         self.max_steps = round(time_limit / robot.dt)
         self.render_mode = render_mode
@@ -182,8 +130,6 @@ class NavigationEnv(gym.Env):
             np.array([self.v_des, robot.w_max], dtype=np.float32),
             dtype=np.float32,
         )
-        cells = self.costmap_config.window_cells(self.v_des)
-        self._window = cells
         inf = np.inf
         self.observation_space = spaces.Dict(
             {
@@ -193,6 +139,7 @@ class NavigationEnv(gym.Env):
                 "costmap": spaces.Box(0, 255, (1, cells, cells), np.uint8),
                 "costmap_origin": spaces.Box(-inf, inf, (2,), np.float32),
                 "costmap_resolution": spaces.Box(0.0, inf, (1,), np.float32),
+                **self.sensor.spaces(),
             }
         )
         self.world: World | None = None
@@ -203,6 +150,14 @@ class NavigationEnv(gym.Env):
     def _make_world(self) -> World:
         raise NotImplementedError
 
+    def moving_obstacles(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Discs that move (centres ``(K, 2)``, radii ``(K,)`` [m]) or ``None``: they collide
+        and the lidar sees them, but they are on no known map."""
+        return None
+
+    def _advance_world(self) -> None:
+        """Move what moves in the world by one step (before sensing)."""
+
     # -- gym API -----------------------------------------------------------------------------
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -212,14 +167,16 @@ class NavigationEnv(gym.Env):
             raise ValueError(f"unknown reset option(s) {sorted(options)}; this env takes none")
         self.world = self._make_world()
         self.plan = None
-        self._build_global_costmap()
         self.pose = tuple(float(v) for v in self.mission.start)
+        points = np.array([self.mission.start[:2], *[g[:2] for g in self.mission.goals]])
+        self.sensor.reset(self.world, self.pose, points, self.np_random)
         self.velocity = (0.0, 0.0)
         self._saturated = False
         self.goal_index = 0
         self.steps = 0
         self.path_length = 0.0
         self.path = [self.pose[:2]]
+        self.sensor.sense(self.world, self.pose, self.np_random, 0, self.moving_obstacles())
         self._distance = self._goal_distance()
         return self._observation(), self._info(False, {})
 
@@ -241,8 +198,12 @@ class NavigationEnv(gym.Env):
         self.steps += 1
         self.path_length += math.hypot(self.pose[0] - x0, self.pose[1] - y0)
         self.path.append(self.pose[:2])
-        collision = footprint_hits_circles(
-            self.pose[:2], self.robot.footprint_radius, self.world.centers, self.world.radii
+        self._advance_world()
+        moving = self.moving_obstacles()
+        self.sensor.sense(self.world, self.pose, self.np_random, self.steps, moving)
+        collision = self.world.collides(self.pose[:2], self.robot.footprint_radius) or (
+            moving is not None
+            and footprint_hits_circles(self.pose[:2], self.robot.footprint_radius, *moving)
         )
         rc = self.reward_config
         distance = self._goal_distance()
@@ -273,7 +234,7 @@ class NavigationEnv(gym.Env):
 
     def planning_problem(self) -> NavigationProblem:
         """The navigation task for a controller: this robot, ``v_des`` and the paper's cost."""
-        return NavigationProblem(self.v_des, self.robot, NavigationCost())
+        return NavigationProblem(self.v_des, self.robot, NavigationCost(), name=self.task_name)
 
     # -- internals ---------------------------------------------------------------------------
     def _goal(self) -> tuple[float, float, float]:
@@ -292,37 +253,9 @@ class NavigationEnv(gym.Env):
             or abs(wrap_angle(self.pose[2] - self._goal()[2])) <= m.heading_tolerance
         )
 
-    def _build_global_costmap(self) -> None:
-        cfg = self.costmap_config
-        x0, y0, x1, y1 = self.world.bounds
-        pts = np.array([self.mission.start[:2], *[g[:2] for g in self.mission.goals]])
-        margin = self._window * cfg.resolution / 2 + 1.0
-        lo = np.minimum([x0, y0], pts.min(axis=0)) - margin
-        hi = np.maximum([x1, y1], pts.max(axis=0)) + margin
-        # Snap the origin to the grid so every window is a plain slice of the global map.
-        origin = np.floor(lo / cfg.resolution) * cfg.resolution
-        shape = tuple(int(v) for v in np.ceil((hi - origin) / cfg.resolution)[::-1])
-        lethal = rasterize_circles(
-            self.world.centers, self.world.radii, shape, origin, cfg.resolution
-        )
-        data = inflate(lethal, cfg.resolution, self._inscribed_radius, cfg.inflation_radius,
-                       cfg.cost_scaling_factor)  # fmt: skip
-        self.global_costmap = Costmap(data, origin, cfg.resolution)
-
     def local_costmap(self) -> Costmap:
-        """The robot-centred window of the known map, snapped to the global grid."""
-        gm = self.global_costmap
-        n = self._window
-        row, col = gm.cell_of(np.array(self.pose[:2]))
-        r0, c0 = int(row) - n // 2, int(col) - n // 2
-        h, w = gm.shape
-        out = np.zeros((n, n), dtype=np.uint8)
-        rs, cs = max(r0, 0), max(c0, 0)
-        re, ce = min(r0 + n, h), min(c0 + n, w)
-        if rs < re and cs < ce:
-            out[rs - r0 : re - r0, cs - c0 : ce - c0] = gm.data[rs:re, cs:ce]
-        origin = gm.origin + np.array([c0, r0]) * gm.resolution
-        return Costmap(out, origin, gm.resolution)
+        """The costmap the robot observes now: the robot-centred window, snapped to the grid."""
+        return self.sensor.costmap(self.pose)
 
     def _observation(self) -> dict[str, np.ndarray]:
         cm = self.local_costmap()
@@ -331,9 +264,10 @@ class NavigationEnv(gym.Env):
             "pose": np.array([x, y, wrap_angle(th)], dtype=np.float32),
             "velocity": np.array(self.velocity, dtype=np.float32),
             "goal": np.array(self._goal(), dtype=np.float32),
-            "costmap": cm.data[None],
+            "costmap": cm.data[None].copy(),
             "costmap_origin": cm.origin.astype(np.float32),
             "costmap_resolution": np.array([cm.resolution], dtype=np.float32),
+            **self.sensor.observation(),
         }
 
     def _info(
@@ -366,3 +300,6 @@ class NavigationEnv(gym.Env):
         if self._viewer is not None:
             self._viewer.canvas.close()
             self._viewer = None
+
+
+__all__ = ["CostmapConfig", "Mission", "NavigationEnv", "RewardConfig", "footprint_hits_circles"]

@@ -6,9 +6,10 @@ Cost of a rollout (Sec. IV-B1, Eq. 12, and the authors' code):
 wrapped to ``[-pi, pi)``. Heading target (authors' rule): the robot's current heading while it is
 farther than ``heading_switch_distance`` (0.4 m) from the goal, then the goal's yaw.
 ``C_crash`` is 1 when any of the 4 footprint points (ahead, behind, left and right of the centre
-at the footprint radius, 0.22 m) lies on a cell with cost > 0 other than 255 (unknown); points
-off the map count as free. (The authors' code rotates these points by ``-theta``; we rotate by
-``theta``.) Rollouts are not cut short at a collision.
+at the footprint radius, 0.22 m) lies on a cell with cost > 0 other than 255 (unknown, unless
+``NavigationCost.unknown_is_obstacle``); points off the map count as free. (The authors' code
+rotates these points by ``-theta``; we rotate by ``theta``.) Rollouts are not cut short at a
+collision.
 """
 
 from __future__ import annotations
@@ -38,6 +39,9 @@ class NavigationCost:
 
     collision_cost: float = 1e7  # per colliding step, Eq. 12
     heading_switch_distance: float = 0.4  # [m], authors' code
+    # Unknown (255) cells are free for the collision cost, as in the authors' code; True makes
+    # them obstacles (a cautious robot in an unexplored map).
+    unknown_is_obstacle: bool = False
 
     @staticmethod
     def state_weights(v_des: float) -> tuple[float, float, float]:
@@ -56,12 +60,13 @@ class NavigationProblem:
         v_des: desired (maximum) speed [m/s].
         robot: limits and footprint.
         cost: cost weights.
+        name: the task's name, the key of the controller presets (``"navigation"``, or
+            ``"navigation-indoor"`` for Table III's longer horizon).
         use_kernel: on the CPU, compute costs with the fused numba kernel
             (:mod:`~logmppi_gym.envs.navigation.kernels`); ``False`` uses the torch path, which
             also serves CUDA and is the reference the kernel is tested against.
     """
 
-    name = "navigation"
     state_dim = 3
     control_dim = 2
 
@@ -71,9 +76,11 @@ class NavigationProblem:
         robot: DiffDriveParams = JACKAL,
         cost: NavigationCost | None = None,
         use_kernel: bool = True,
+        name: str = "navigation",
     ) -> None:
         if not 0 < v_des <= robot.v_max:
             raise ValueError(f"v_des must be in (0, {robot.v_max}] m/s, got {v_des}")
+        self.name = name
         self.v_des = float(v_des)
         self.robot = robot
         self.cost = cost or NavigationCost()
@@ -103,7 +110,9 @@ class NavigationProblem:
         h, w = data.shape
         # The kernel gathers from a mask in its own float type (SIMD gathers need 32 bits).
         self._mask_np = np.empty((h + 2) * (w + 2), dtype=numpy_dtype(self.dtype))
-        occupancy_mask(data, NO_INFORMATION, self._mask_np)
+        # 256 matches no uint8 value: unknown cells then count as obstacles like any cost > 0.
+        occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION,
+                       self._mask_np)  # fmt: skip
         self._mask = None
         self._map_shape = (h, w)
         self._origin = (float(costmap.origin[0]), float(costmap.origin[1]))

@@ -27,3 +27,19 @@ TABLE1_PAPER: dict[str, dict[str, Any]] = {
                   "log-mppi": "100 % (72.09, 29/50, 1.84 ± 0.037)",
                   "success_percent": {"mppi": 100, "log-mppi": 100}},
 }  # fmt: skip
+
+# Table II (Sec. V-A): unknown forests, 10 trials per scheme, as Markdown rows of
+# N_crash, l_av [m], t_mppi [ms] (the paper gives no v_av there).
+TABLE2_PAPER = """| | Forest #1 MPPI | Forest #1 log-MPPI | Forest #2 MPPI | Forest #2 log-MPPI |
+|---|---|---|---|---|
+| N_crash | 2 | 0 | 7 | 1 |
+| l_av [m] | 158.71 ± 1.54 | 157.91 ± 0.54 | 76.12 ± 3.31 | 72.64 ± 0.80 |
+| t_mppi [ms] | 13.72 ± 1.34 | 13.98 ± 0.68 | 13.70 ± 4.26 | 13.47 ± 1.46 |
+"""
+
+# Table III (Sec. V-B): the real indoor room, as Markdown rows.
+TABLE3_PAPER = """| | N_crash | l_av [m] | v_av [m/s] | t_mppi [ms] |
+|---|---|---|---|---|
+| MPPI | 0 | 40.25 ± 0.13 | 0.55 ± 0.13 | 11.43 ± 0.24 |
+| log-MPPI | 0 | 38.95 ± 0.17 | 0.57 ± 0.14 | 11.18 ± 0.08 |
+"""

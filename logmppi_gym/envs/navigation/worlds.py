@@ -13,28 +13,63 @@ from logmppi_gym.checks import check_positive
 
 @dataclass
 class World:
-    """Circular obstacles in a rectangle.
+    """Static obstacles in a rectangle: discs (trees, posts) and oriented boxes (walls, boxes).
 
     Attributes:
-        centers: ``(K, 2)`` obstacle centres [m].
-        radii: ``(K,)`` obstacle radii [m].
+        centers: ``(K, 2)`` disc centres [m].
+        radii: ``(K,)`` disc radii [m].
         bounds: ``(x_min, y_min, x_max, y_max)`` of the area the obstacles were drawn in [m].
+        boxes: ``(B, 5)`` boxes: centre x, y [m], half length, half width [m], yaw [rad].
+        meta: what the generator wants to record (spacing, density, ...).
     """
 
     centers: np.ndarray
     radii: np.ndarray
     bounds: tuple[float, float, float, float]
     meta: dict = field(default_factory=dict)
+    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
 
     def __post_init__(self) -> None:
         self.centers = np.asarray(self.centers, dtype=np.float64).reshape(-1, 2)
         self.radii = np.asarray(self.radii, dtype=np.float64).reshape(-1)
+        self.boxes = np.asarray(self.boxes, dtype=np.float64).reshape(-1, 5)
         if self.radii.shape[0] != self.centers.shape[0]:
             raise ValueError(f"{self.centers.shape[0]} centres but {self.radii.shape[0]} radii")
+        if np.any(self.boxes[:, 2:4] <= 0):
+            raise ValueError("box half length and half width must be > 0 m")
 
     @property
     def num_obstacles(self) -> int:
-        return int(self.radii.shape[0])
+        return int(self.radii.shape[0] + self.boxes.shape[0])
+
+    def collides(self, position: tuple[float, float], radius: float) -> bool:
+        """Exact test: does a disc of ``radius`` [m] at ``position`` overlap any obstacle?"""
+        return footprint_hits_circles(position, radius, self.centers, self.radii) or (
+            footprint_hits_boxes(position, radius, self.boxes)
+        )
+
+
+def footprint_hits_circles(
+    position: tuple[float, float], radius: float, centers: np.ndarray, radii: np.ndarray
+) -> bool:
+    """Exact test: does a disc of ``radius`` at ``position`` overlap any disc ``(K, 2)``,
+    ``(K,)``?"""
+    if len(radii) == 0:
+        return False
+    d2 = (centers[:, 0] - position[0]) ** 2 + (centers[:, 1] - position[1]) ** 2
+    return bool(np.any(d2 < (radii + radius) ** 2))
+
+
+def footprint_hits_boxes(position: tuple[float, float], radius: float, boxes: np.ndarray) -> bool:
+    """Exact test: does a disc of ``radius`` at ``position`` overlap any box ``(B, 5)``?"""
+    if len(boxes) == 0:
+        return False
+    dx, dy = position[0] - boxes[:, 0], position[1] - boxes[:, 1]
+    c, s = np.cos(boxes[:, 4]), np.sin(boxes[:, 4])
+    # The point's distance to each box, in the box's frame.
+    along = np.maximum(np.abs(dx * c + dy * s) - boxes[:, 2], 0.0)
+    across = np.maximum(np.abs(-dx * s + dy * c) - boxes[:, 3], 0.0)
+    return bool(np.any(along**2 + across**2 < radius * radius))
 
 
 def poisson_disk(
@@ -144,9 +179,120 @@ class PoissonForestGenerator:
 
     def __call__(self, rng: np.random.Generator) -> World:
         centers = poisson_disk(rng, self.bounds, self.obstacle_spacing)
-        keep = np.ones(len(centers), dtype=bool)
-        for (cx, cy), r in self.keep_clear:
-            keep &= np.hypot(centers[:, 0] - cx, centers[:, 1] - cy) > r + self.obstacle_radius
-        centers = centers[keep]
+        centers = centers[_clear_of(centers, np.full(len(centers), self.obstacle_radius),
+                                    self.keep_clear)]  # fmt: skip
         radii = np.full(len(centers), self.obstacle_radius)
         return World(centers, radii, self.bounds, {"obstacle_spacing": self.obstacle_spacing})
+
+
+def _clear_of(
+    points: np.ndarray, reach: np.ndarray, keep_clear: tuple[tuple[tuple[float, float], float], ...]
+) -> np.ndarray:
+    """Bool ``(K,)``: obstacles at ``points`` whose edge (``reach`` [m] from the centre) is more
+    than each ``((x, y), r)`` disc's ``r`` from its centre."""
+    keep = np.ones(len(points), dtype=bool)
+    for (cx, cy), r in keep_clear:
+        keep &= np.hypot(points[:, 0] - cx, points[:, 1] - cy) > r + reach
+    return keep
+
+
+@dataclass(frozen=True)
+class ForestGenerator:
+    """Table II forests: trees uniform at random in ``bounds`` (no minimum spacing, as the
+    authors' Gazebo forests), ``density`` trees per m^2, trunk radii uniform in
+    ``trunk_radius``.
+
+    Attributes:
+        bounds: the forest's area [m]; the paper's are 50 m x 50 m (centred on the origin here).
+        density: trees per m^2: 0.1 (Forest #1, 250 trees) or 0.2 (Forest #2, 500 trees).
+        trunk_radius: ``(min, max)`` [m]: the authors' trees, scaled by U(0.3, 1), have trunks of
+            about 0.06-0.4 m; uniform in that range is our reading.
+        keep_clear: ``((x, y), r)`` discs kept free of trees, measured to the trunk's edge (the
+            goal poses, 1 m).
+    """
+
+    bounds: tuple[float, float, float, float] = (-25.0, -25.0, 25.0, 25.0)
+    density: float = 0.1
+    trunk_radius: tuple[float, float] = (0.06, 0.4)
+    keep_clear: tuple[tuple[tuple[float, float], float], ...] = ()
+
+    def __post_init__(self) -> None:
+        check_positive("density", self.density, "trees/m^2")
+        lo, hi = self.trunk_radius
+        if not 0 < lo <= hi:
+            raise ValueError(f"trunk_radius must be (min, max) with 0 < min <= max m, got "
+                             f"{self.trunk_radius}")  # fmt: skip
+        x0, y0, x1, y1 = self.bounds
+        if not (x1 > x0 and y1 > y0):
+            raise ValueError(f"bounds must be (x_min, y_min, x_max, y_max), got {self.bounds}")
+
+    @property
+    def num_trees(self) -> int:
+        """Trees drawn before the clear areas are cut out: ``density`` x area, rounded."""
+        x0, y0, x1, y1 = self.bounds
+        return round(self.density * (x1 - x0) * (y1 - y0))
+
+    def __call__(self, rng: np.random.Generator) -> World:
+        x0, y0, x1, y1 = self.bounds
+        n = self.num_trees
+        centers = np.column_stack([rng.uniform(x0, x1, n), rng.uniform(y0, y1, n)])
+        radii = rng.uniform(*self.trunk_radius, n)
+        keep = _clear_of(centers, radii, self.keep_clear)
+        return World(centers[keep], radii[keep], self.bounds, {"density": self.density})
+
+
+@dataclass(frozen=True)
+class IndoorRoomGenerator:
+    """Table III's room: boxes placed by Poisson-disk sampling about ``box_spacing`` apart in
+    ``area``, inside four walls ``wall_margin`` outside it.
+
+    Attributes:
+        area: where the boxes stand [m]: the paper's 7 m x 5.5 m room.
+        box_spacing: minimum distance between box centres [m] (1.3, "about 1.3 m apart").
+        box_side: ``(min, max)`` side of the square boxes [m], uniform (our choice; the paper
+            gives none); yaw uniform.
+        wall_margin: the walls stand this far outside ``area`` [m], so that goals on its edge
+            (G2 at (7, 5.1)) leave the robot room.
+        wall_thickness: [m].
+        keep_clear: ``((x, y), r)`` discs kept free of boxes (the goals), to the box's corner.
+    """
+
+    area: tuple[float, float, float, float] = (0.0, 0.0, 7.0, 5.5)
+    box_spacing: float = 1.3
+    box_side: tuple[float, float] = (0.3, 0.5)
+    wall_margin: float = 0.8
+    wall_thickness: float = 0.1
+    keep_clear: tuple[tuple[tuple[float, float], float], ...] = ()
+
+    def __post_init__(self) -> None:
+        check_positive("box_spacing", self.box_spacing, "m")
+        lo, hi = self.box_side
+        if not 0 < lo <= hi < self.box_spacing:
+            raise ValueError(f"box_side must be (min, max) with 0 < min <= max < box_spacing "
+                             f"= {self.box_spacing} m, got {self.box_side}")  # fmt: skip
+        check_positive("wall_margin", self.wall_margin, "m")
+        check_positive("wall_thickness", self.wall_thickness, "m")
+
+    def walls(self) -> np.ndarray:
+        """The four walls as boxes ``(4, 5)``, their inner faces ``wall_margin`` outside
+        ``area``."""
+        x0, y0, x1, y1 = self.area
+        m, t = self.wall_margin, self.wall_thickness / 2
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        hx, hy = (x1 - x0) / 2 + m + 2 * t, (y1 - y0) / 2 + m + 2 * t
+        return np.array([[cx, y0 - m - t, hx, t, 0.0], [cx, y1 + m + t, hx, t, 0.0],
+                         [x0 - m - t, cy, hy, t, math.pi / 2],
+                         [x1 + m + t, cy, hy, t, math.pi / 2]])  # fmt: skip
+
+    def __call__(self, rng: np.random.Generator) -> World:
+        centers = poisson_disk(rng, self.area, self.box_spacing)
+        n = len(centers)
+        half = rng.uniform(*self.box_side, n) / 2
+        yaw = rng.uniform(0.0, math.pi / 2, n)
+        keep = _clear_of(centers, half * math.sqrt(2.0), self.keep_clear)
+        boxes = np.column_stack([centers, half, half, yaw])[keep]
+        x0, y0, x1, y1 = self.area
+        m = self.wall_margin + self.wall_thickness
+        bounds = (x0 - m, y0 - m, x1 + m, y1 + m)
+        return World(np.zeros((0, 2)), np.zeros(0), bounds, {"box_spacing": self.box_spacing},
+                     boxes=np.vstack([self.walls(), boxes]))  # fmt: skip

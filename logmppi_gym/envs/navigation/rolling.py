@@ -1,0 +1,180 @@
+"""A robot-centred rolling costmap built from scans, with costmap_2d's obstacle and inflation
+layers.
+
+The obstacle layer keeps what the scans showed: 254 where a return landed within
+``obstacle_range``, 0 where a beam passed through within ``raytrace_range``, and 255 (unknown)
+where nothing was seen yet (with ``track_unknown_space``; else 0). Each update first clears along
+every beam, then marks every return, as costmap_2d's ObstacleLayer does, so a cell stays lethal
+until a later beam passes through it: an obstacle that moves away leaves no trail once seen
+through. The window follows the robot, its origin snapped to the grid; cells that scroll out are
+forgotten and those that scroll in are unknown. The inflation layer
+(:func:`~logmppi_gym.envs.navigation.costmap.inflate_layer`) then makes the master costmap.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from logmppi_gym.checks import check_positive, is_int
+from logmppi_gym.envs.navigation.costmap import (
+    FREE,
+    LETHAL,
+    NO_INFORMATION,
+    Costmap,
+    Inflation,
+    inflate_layer,
+)
+
+
+class RollingCostmap:
+    """A ``cells x cells`` window at ``inflation.resolution`` that rolls with the robot.
+
+    Args:
+        cells: side of the window [cells] (240: 12 m at 0.05 m, the paper's local costmap).
+        inflation: the inflation layer's parameters (and the resolution).
+        obstacle_range: returns farther than this are not marked [m] (8).
+        raytrace_range: beams clear free space up to this distance [m] (6).
+        track_unknown_space: unseen cells are 255 (unknown) rather than 0 (free).
+        clear_no_return: a beam with no return clears up to ``raytrace_range`` too (as with
+            ``inf_is_valid``); without it, only returns clear.
+    """
+
+    def __init__(
+        self,
+        cells: int,
+        inflation: Inflation,
+        obstacle_range: float = 8.0,
+        raytrace_range: float = 6.0,
+        track_unknown_space: bool = True,
+        clear_no_return: bool = True,
+    ) -> None:
+        if not (is_int(cells) and cells >= 1):
+            raise ValueError(f"costmap cells must be an integer >= 1, got {cells!r}")
+        check_positive("obstacle_range", obstacle_range, "m")
+        check_positive("raytrace_range", raytrace_range, "m")
+        self.cells = int(cells)
+        self.inflation = inflation
+        self.resolution = inflation.resolution
+        self.obstacle_range = float(obstacle_range)
+        self.raytrace_range = float(raytrace_range)
+        self.unseen = NO_INFORMATION if track_unknown_space else FREE
+        self.clear_no_return = bool(clear_no_return)
+        self.obstacles = np.full((self.cells, self.cells), self.unseen, dtype=np.uint8)
+        self.master = self.obstacles.copy()
+        self._scratch = np.empty_like(self.obstacles)
+        self.origin_cell = np.zeros(2, dtype=np.int64)  # (column, row) of the global grid
+
+    @property
+    def origin(self) -> np.ndarray:
+        """``(2,)`` world position [m] of the window's lower-left corner."""
+        return self.origin_cell * self.resolution
+
+    def reset(self, position: tuple[float, float]) -> None:
+        """Forget everything and centre the window on ``position`` [m]."""
+        self.obstacles.fill(self.unseen)
+        self.origin_cell = self._origin_for(position)
+        self.inflate()
+
+    def _origin_for(self, position: tuple[float, float]) -> np.ndarray:
+        cell = np.floor(np.asarray(position, dtype=np.float64) / self.resolution).astype(np.int64)
+        return cell - self.cells // 2
+
+    def move_to(self, position: tuple[float, float]) -> bool:
+        """Centre the window on ``position`` [m], keeping the cells both windows share; whether
+        it moved (the master costmap is then stale until :meth:`update` or :meth:`inflate`)."""
+        new = self._origin_for(position)
+        dc, dr = (int(v) for v in new - self.origin_cell)
+        if dc == 0 and dr == 0:
+            return False
+        n = self.cells
+        out = self._scratch
+        out.fill(self.unseen)
+        # New cell (r, c) is old cell (r + dr, c + dc).
+        rs, re = max(0, -dr), min(n, n - dr)
+        cs, ce = max(0, -dc), min(n, n - dc)
+        if rs < re and cs < ce:
+            out[rs:re, cs:ce] = self.obstacles[rs + dr : re + dr, cs + dc : ce + dc]
+        self._scratch, self.obstacles = self.obstacles, out
+        self.origin_cell = new
+        return True
+
+    def update(
+        self, sensor: tuple[float, float], angles: np.ndarray, ranges: np.ndarray, hits: np.ndarray
+    ) -> None:
+        """Clear and mark one scan taken at ``sensor`` [m]: beam world angles ``(B,)`` [rad],
+        ranges ``(B,)`` [m] and returns ``(B,)`` bool; then inflate."""
+        _clear_and_mark(
+            self.obstacles, float(sensor[0]), float(sensor[1]), int(self.origin_cell[0]),
+            int(self.origin_cell[1]), self.resolution, np.asarray(angles, np.float64),
+            np.asarray(ranges, np.float64), np.asarray(hits, np.bool_), self.obstacle_range,
+            self.raytrace_range, self.clear_no_return,
+        )  # fmt: skip
+        self.inflate()
+
+    def inflate(self) -> None:
+        """Make the master costmap from the obstacle layer."""
+        inflate_layer(self.obstacles, self.inflation, self.master)
+
+    def costmap(self) -> Costmap:
+        """The master costmap (inflated), a view of this window's data."""
+        return Costmap(self.master, self.origin, self.resolution)
+
+
+@numba.njit(cache=True)
+def _clear_and_mark(grid, sx, sy, col0, row0, res, angles, ranges, hits, obstacle_range,
+                    raytrace_range, clear_no_return):  # fmt: skip
+    """costmap_2d's ObstacleLayer for one scan: Bresenham from the sensor's cell towards each
+    beam's end cell, clearing every cell before it up to ``raytrace_range`` (in cells, rounded
+    up), then marking the end cell of every return within ``obstacle_range``."""
+    n_rows, n_cols = grid.shape
+    gx = sx / res - col0
+    gy = sy / res - row0
+    c0 = math.floor(gx)
+    r0 = math.floor(gy)
+    max_cells = math.ceil(raytrace_range / res)
+    for b in range(angles.shape[0]):
+        if not (hits[b] or clear_no_return):
+            continue
+        ex = gx + ranges[b] * math.cos(angles[b]) / res
+        ey = gy + ranges[b] * math.sin(angles[b]) / res
+        c1 = math.floor(ex)
+        r1 = math.floor(ey)
+        dc = c1 - c0
+        dr = r1 - r0
+        adc, adr = abs(dc), abs(dr)
+        sc = 1 if dc >= 0 else -1
+        sr = 1 if dr >= 0 else -1
+        length = math.sqrt(dc * dc + dr * dr)
+        steps = max(adc, adr)
+        if length > max_cells:  # costmap_2d's raytraceLine scales the line to its max length
+            steps = int(steps * max_cells / length)
+        c, r = c0, r0
+        if adc >= adr:
+            err = adc // 2
+            for _ in range(steps):
+                if 0 <= r < n_rows and 0 <= c < n_cols:
+                    grid[r, c] = 0
+                c += sc
+                err += adr
+                if err >= adc:
+                    err -= adc
+                    r += sr
+        else:
+            err = adr // 2
+            for _ in range(steps):
+                if 0 <= r < n_rows and 0 <= c < n_cols:
+                    grid[r, c] = 0
+                r += sr
+                err += adc
+                if err >= adr:
+                    err -= adr
+                    c += sc
+    for b in range(angles.shape[0]):
+        if hits[b] and ranges[b] <= obstacle_range:
+            c = math.floor(gx + ranges[b] * math.cos(angles[b]) / res)
+            r = math.floor(gy + ranges[b] * math.sin(angles[b]) / res)
+            if 0 <= r < n_rows and 0 <= c < n_cols:
+                grid[r, c] = LETHAL

@@ -1,0 +1,54 @@
+"""The paper's Tables II and III: MPPI vs log-MPPI in unknown forests and an indoor room, with
+the lidar-built costmap.
+
+The paper ran 10 trials per scheme in one fixed forest of each kind (and its one real room).
+Trial ``i`` uses seed ``i`` for the env (sensor noise) and the controller; the forest (room) is
+fixed by ``forest_seed`` (``room_seed``). ``forests=K`` repeats the trials over forests 0..K-1,
+which the paper did not do: 10 trials in one world say little about a scheme.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from logmppi_gym.envs.navigation.forest import ROUTES
+from logmppi_gym.evaluation.runner import EpisodeSpec
+
+AGENTS = ("mppi", "log-mppi")
+FOREST_ID = "logmppi_gym/ForestNav-v0"
+INDOOR_ID = "logmppi_gym/IndoorNav-v0"
+
+
+def table2_specs(trials: int = 10, forests: int = 1, routes: Sequence[str] = tuple(ROUTES)
+                 ) -> list[EpisodeSpec]:  # fmt: skip
+    """Trials of each route in forests ``0..forests-1``, trial by trial across the routes."""
+    _check_counts(trials=trials, forests=forests)
+    for route in routes:
+        if route not in ROUTES:
+            raise ValueError(f"route must be one of {sorted(ROUTES)}, got {route!r}")
+    out = []
+    for i in range(trials):
+        for k in range(forests):
+            for route in routes:
+                label = route if forests == 1 else f"{route} forest {k}"
+                kwargs = {"route": route, "forest_seed": k}
+                out += [EpisodeSpec(FOREST_ID, i, a, dict(kwargs), {}, label) for a in AGENTS]
+    return out
+
+
+def table3_specs(trials: int = 10, rooms: int = 1) -> list[EpisodeSpec]:
+    """Trials of the indoor route in rooms ``0..rooms-1``."""
+    _check_counts(trials=trials, rooms=rooms)
+    label = "indoor" if rooms == 1 else "indoor room {}"
+    return [
+        EpisodeSpec(INDOOR_ID, i, a, {"room_seed": k}, {}, label.format(k))
+        for i in range(trials)
+        for k in range(rooms)
+        for a in AGENTS
+    ]
+
+
+def _check_counts(**counts: int) -> None:
+    for name, value in counts.items():
+        if value < 1:
+            raise ValueError(f"{name} must be >= 1, got {value}")
