@@ -86,7 +86,7 @@ class NavigationEnv(gym.Env):
         costmap: what the robot observes: ``"known"`` (a window of the known map) or
             ``"lidar"`` (a rolling costmap built from a simulated lidar).
         costmap_config: the observed costmap's geometry, inflation and obstacle layer.
-        lidar: the scanner, with ``costmap="lidar"`` (default :class:`LidarConfig`).
+        lidar: the scanner, with ``costmap="lidar"`` (default: the class's ``default_lidar``).
         reward: reward weights.
         time_limit: episode length [s] before truncation.
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
@@ -95,6 +95,8 @@ class NavigationEnv(gym.Env):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
     # The controller presets' key (agents/presets.py) for this env's task.
     task_name: ClassVar[str] = "navigation"
+    # The scanner with costmap="lidar" when no lidar= is given.
+    default_lidar: ClassVar[LidarConfig] = LidarConfig()
 
     def __init__(
         self,
@@ -119,6 +121,8 @@ class NavigationEnv(gym.Env):
         # Checked here (against the inflation radius), not at the first reset.
         inflation = self.costmap_config.inflation(robot.footprint_radius)
         cells = self.costmap_config.window_cells(self.v_des, costmap)
+        if lidar is None and costmap == "lidar":
+            lidar = self.default_lidar
         self.sensor = make_sensor(costmap, self.costmap_config, inflation, cells, lidar)
         self.reward_config = reward or RewardConfig()
         self.max_steps = round(time_limit / robot.dt)

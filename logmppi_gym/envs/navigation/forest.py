@@ -9,7 +9,7 @@ import numpy as np
 
 from logmppi_gym.checks import check_positive, is_int
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
-from logmppi_gym.envs.navigation.lidar import LidarConfig
+from logmppi_gym.envs.navigation.lidar import VLP16_RANGE_NOISE, LidarConfig
 from logmppi_gym.envs.navigation.worlds import ForestGenerator, World
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 
@@ -90,9 +90,9 @@ class ForestNavEnv(NavigationEnv):
     Costmap values are costmap_2d's: 0 free, 1-252 inflated, 253 inscribed, 254 lethal, 255
     unknown (not yet seen). Returns within 8 m are marked, beams clear up to 6 m, inflation
     radius 0.23 m with costmap_2d's cell rule (5 cells), inscribed radius 0.22 m, decay 10/m.
-    The lidar: 1800 beams all around (0.2 deg), 0.1-8 m, no noise by default
-    (``lidar=LidarConfig(range_noise_std=...)``). ``costmap="known"`` gives the known map's
-    window instead (no ``scan`` key).
+    The lidar: 1800 beams all around (0.2 deg), 0.1-8 m, a scan every step, Gaussian range noise
+    of 0.008 m (the authors' simulated VLP-16) drawn from the env's ``np_random``.
+    ``costmap="known"`` gives the known map's window instead (no ``scan`` key).
 
     ## Dynamics
     Unicycle, explicit Euler at dt = 0.02 s.
@@ -103,13 +103,14 @@ class ForestNavEnv(NavigationEnv):
 
     ## Starting State
     Pose (0, 0, 0), at rest, the costmap unknown but for the first scan. Trees uniform at
-    random (no minimum spacing), trunk radii uniform in [0.06, 0.4] m, none within 1 m of a
-    goal pose or the start.
+    random (no minimum spacing), each one of the authors' six tree models (trunks of 0.20-0.36 m)
+    scaled by U(0.3, 1) as in their world files, none within 1 m of a goal pose or the start.
 
     ## Episode End
     Terminated on a collision (the robot's 0.22 m disc overlaps a trunk) or when the last goal
-    is reached (``info["is_success"]``); a goal counts within 0.3 m (heading not required), and
-    ``info["goal_index"]`` / ``info["goals_reached"]`` follow the route. Truncated after
+    is reached (``info["is_success"]``); a goal counts within 0.3 m and 0.15 rad of its heading
+    (the authors' check), and ``info["goal_index"]`` / ``info["goals_reached"]`` follow the
+    route. Truncated after
     ``time_limit`` (180 s for forest1, 115 s for forest2).
 
     ## Arguments
@@ -117,6 +118,9 @@ class ForestNavEnv(NavigationEnv):
     v_des=None, costmap="lidar", lidar=None, time_limit=None, render_mode=None, ...)``;
     ``None`` takes the route's value; ``forest_seed=None`` draws a new forest at every reset.
     """
+
+    # The authors' simulated scanner noise; reset(seed=s) seeds it.
+    default_lidar = LidarConfig(range_noise_std=VLP16_RANGE_NOISE)
 
     def __init__(
         self,
@@ -145,8 +149,8 @@ class ForestNavEnv(NavigationEnv):
         self.generator = ForestGenerator(density=density, keep_clear=clear)
         super().__init__(
             v_des=spec.v_des if v_des is None else v_des,
-            mission=Mission(goals=spec.goals, start=start), robot=robot, costmap=costmap,
-            costmap_config=costmap_config, lidar=lidar, reward=reward,
+            mission=Mission(goals=spec.goals, start=start, use_heading=True), robot=robot,
+            costmap=costmap, costmap_config=costmap_config, lidar=lidar, reward=reward,
             time_limit=spec.time_limit if time_limit is None else time_limit,
             render_mode=render_mode,
         )  # fmt: skip

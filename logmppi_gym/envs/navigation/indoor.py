@@ -8,7 +8,7 @@ import numpy as np
 
 from logmppi_gym.checks import is_int
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
-from logmppi_gym.envs.navigation.lidar import LidarConfig
+from logmppi_gym.envs.navigation.lidar import VLP16_RANGE_NOISE, LidarConfig
 from logmppi_gym.envs.navigation.worlds import IndoorRoomGenerator, World
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 
@@ -51,7 +51,8 @@ class IndoorNavEnv(NavigationEnv):
     | costmap_resolution | (1,) float32        | cell side [m], 0.05                          |
     | scan               | (1800,) float32     | lidar ranges [m], 8 where nothing was hit    |
 
-    Costmap values and layers as ForestNav-v0 (costmap_2d's; 255 unknown until seen).
+    Costmap values, layers and lidar as ForestNav-v0 (costmap_2d's; 255 unknown until seen;
+    0.008 m range noise).
     ``costmap="known"`` gives the known map's 120 x 120 window instead (no ``scan``).
 
     ## Dynamics
@@ -67,7 +68,8 @@ class IndoorNavEnv(NavigationEnv):
 
     ## Episode End
     Terminated on a collision (the robot's 0.22 m disc overlaps a box or a wall) or when the
-    last goal is reached (``info["is_success"]``); each goal counts within 0.3 m. Truncated after
+    last goal is reached (``info["is_success"]``); each goal counts within 0.3 m and 0.15 rad of
+    its heading (the authors' check). Truncated after
     ``time_limit`` (150 s: the 39 m route at 0.55 m/s, the paper's mean speed, takes 71 s).
 
     ## Arguments
@@ -77,6 +79,9 @@ class IndoorNavEnv(NavigationEnv):
     """
 
     task_name = "navigation-indoor"
+
+    # The authors' simulated scanner noise; reset(seed=s) seeds it.
+    default_lidar = LidarConfig(range_noise_std=VLP16_RANGE_NOISE)
 
     def __init__(
         self,
@@ -97,8 +102,8 @@ class IndoorNavEnv(NavigationEnv):
         self.generator = IndoorRoomGenerator(keep_clear=clear)
         config = costmap_config or CostmapConfig(window=INDOOR_WINDOW, lookahead=INDOOR_HORIZON_S)
         super().__init__(
-            v_des=v_des, mission=Mission(goals=INDOOR_GOALS, start=_G1), robot=robot,
-            costmap=costmap, costmap_config=config, lidar=lidar, reward=reward,
+            v_des=v_des, mission=Mission(goals=INDOOR_GOALS, start=_G1, use_heading=True),
+            robot=robot, costmap=costmap, costmap_config=config, lidar=lidar, reward=reward,
             time_limit=time_limit, render_mode=render_mode,
         )  # fmt: skip
         self._room: World | None = None

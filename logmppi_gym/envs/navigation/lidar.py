@@ -19,10 +19,20 @@ import numpy as np
 from logmppi_gym.checks import check_non_negative, check_positive, is_int
 from logmppi_gym.envs.navigation.worlds import World
 
+# The authors' simulated VLP-16 (velodyne_description VLP-16.urdf.xacro as their Jackal mounts it):
+# Gaussian range noise of 0.008 m; 1875 samples per turn, 0.4-20 m, 20 Hz.
+VLP16_RANGE_NOISE = 0.008
+
 
 @dataclass(frozen=True)
 class LidarConfig:
     """The scanner (Sec. V: a VLP-16, 360 deg at 0.1-0.4 deg, flattened to one ring).
+
+    The authors simulated theirs with 1875 beams, 0.4-20 m, 0.008 m noise, at 20 Hz. Returns
+    beyond the costmap's 8 m are never marked, and in a forest such a scanner almost always
+    returns from some tree past the 6 m raytrace range, so its beams clear up to 6 m; here a
+    beam reads to ``max_range`` (8 m) and one with no return clears as far
+    (``CostmapConfig.clear_no_return``), which costs less to cast and marks the same.
 
     Attributes:
         beams: beams per scan (1800: a full circle at 0.2 deg).

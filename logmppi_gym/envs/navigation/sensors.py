@@ -231,5 +231,5 @@ def make_sensor(
                              "pass costmap='lidar'")  # fmt: skip
         return KnownMapSensor(config, inflation, cells)
     if name == "lidar":
-        return LidarSensor(config, inflation, cells, lidar or LidarConfig())
+        return LidarSensor(config, inflation, cells, lidar if lidar is not None else LidarConfig())
     raise ValueError(f"costmap must be one of {SENSORS}, got {name!r}")

@@ -196,32 +196,44 @@ def _clear_of(
     return keep
 
 
+# Trunk radii [m] of the authors' six Gazebo tree meshes (models_low_res/Tree1-6.dae) at 0.6 m
+# above the ground, unscaled, measured from the meshes; the costmap sees trunks between 0.3 and
+# 0.7 m (min/max_obstacle_height of their obstacle layer).
+TREE_TRUNK_RADII = (0.32, 0.32, 0.27, 0.36, 0.20, 0.36)
+
+
 @dataclass(frozen=True)
 class ForestGenerator:
     """Table II forests: trees uniform at random in ``bounds`` (no minimum spacing, as the
-    authors' Gazebo forests), ``density`` trees per m^2, trunk radii uniform in
-    ``trunk_radius``.
+    authors' Gazebo forests), ``density`` trees per m^2, each one of the authors' tree models
+    scaled as theirs.
 
     Attributes:
         bounds: the forest's area [m]; the paper's are 50 m x 50 m (centred on the origin here).
         density: trees per m^2: 0.1 (Forest #1, 250 trees) or 0.2 (Forest #2, 500 trees).
-        trunk_radius: ``(min, max)`` [m]: the authors' trees, scaled by U(0.3, 1), have trunks of
-            about 0.06-0.4 m; uniform in that range is our reading.
+        trunk_radii: unscaled trunk radius of each tree model [m], one drawn uniformly per tree
+            (:data:`TREE_TRUNK_RADII`).
+        scale: ``(min, max)`` of the uniform scale of each tree (0.3-1 in the authors' world
+            files): trunks of 0.06-0.36 m.
         keep_clear: ``((x, y), r)`` discs kept free of trees, measured to the trunk's edge (the
             goal poses, 1 m).
     """
 
     bounds: tuple[float, float, float, float] = (-25.0, -25.0, 25.0, 25.0)
     density: float = 0.1
-    trunk_radius: tuple[float, float] = (0.06, 0.4)
+    trunk_radii: tuple[float, ...] = TREE_TRUNK_RADII
+    scale: tuple[float, float] = (0.3, 1.0)
     keep_clear: tuple[tuple[tuple[float, float], float], ...] = ()
 
     def __post_init__(self) -> None:
         check_positive("density", self.density, "trees/m^2")
-        lo, hi = self.trunk_radius
+        if len(self.trunk_radii) == 0:
+            raise ValueError("trunk_radii must hold at least one radius")
+        for r in self.trunk_radii:
+            check_positive("trunk_radii entry", r, "m")
+        lo, hi = self.scale
         if not 0 < lo <= hi:
-            raise ValueError(f"trunk_radius must be (min, max) with 0 < min <= max m, got "
-                             f"{self.trunk_radius}")  # fmt: skip
+            raise ValueError(f"scale must be (min, max) with 0 < min <= max, got {self.scale}")
         x0, y0, x1, y1 = self.bounds
         if not (x1 > x0 and y1 > y0):
             raise ValueError(f"bounds must be (x_min, y_min, x_max, y_max), got {self.bounds}")
@@ -236,7 +248,8 @@ class ForestGenerator:
         x0, y0, x1, y1 = self.bounds
         n = self.num_trees
         centers = np.column_stack([rng.uniform(x0, x1, n), rng.uniform(y0, y1, n)])
-        radii = rng.uniform(*self.trunk_radius, n)
+        model = rng.integers(len(self.trunk_radii), size=n)
+        radii = np.asarray(self.trunk_radii)[model] * rng.uniform(*self.scale, n)
         keep = _clear_of(centers, radii, self.keep_clear)
         return World(centers[keep], radii[keep], self.bounds, {"density": self.density})
 
