@@ -105,57 +105,102 @@ class Inflation:
         return cost.astype(np.uint8)
 
     @functools.cached_property
-    def stencil(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Row offsets, column offsets (int32) and costs (uint8) of every cell an obstacle cell
-        inflates, itself included: the ``(2 c + 1)^2`` square of :attr:`cell_radius` ``c``, cells
-        of cost 0 left out."""
+    def distance_bins(self) -> tuple[np.ndarray, np.ndarray]:
+        """costmap_2d's distance cache as bins: a ``(c + 2, c + 2)`` int64 table giving, for a cell
+        ``(|d row|, |d col|)`` from its source obstacle cell, the index of its distance among
+        the distinct distances up to :attr:`cell_radius` ``c`` (-1 beyond), and each bin's cost
+        (uint8)."""
         c = self.cell_radius
-        dr, dc = np.mgrid[-c : c + 1, -c : c + 1]
-        cost = self.cost(np.hypot(dr, dc))
-        keep = cost > 0
-        return dr[keep].astype(np.int32), dc[keep].astype(np.int32), cost[keep]
+        d = np.hypot(*np.mgrid[0 : c + 2, 0 : c + 2])
+        values = np.unique(d[d <= c])
+        index = np.where(d <= c, np.searchsorted(values, d), -1).astype(np.int64)
+        return index, self.cost(values)
 
 
 def inflate_layer(obstacles: np.ndarray, inflation: Inflation, out: np.ndarray) -> None:
     """The master costmap ``out`` from an obstacle layer ``obstacles`` (both ``(H, W)`` uint8
-    of 0, 254 or 255): every lethal cell stamps :attr:`Inflation.stencil`, keeping the larger
-    cost, and an unknown cell takes a cost only from 253 up (costmap_2d's rule without
-    ``inflate_unknown``)."""
-    dr, dc, cost = inflation.stencil
-    _stamp(obstacles, dr, dc, cost, out)
+    of 0, 254 or 255), as costmap_2d's InflationLayer computes it: a wavefront from every lethal
+    cell (in row-major order), cells taken in order of their distance to the obstacle cell they
+    were reached from (first come first served within one distance), each costed by that
+    distance, spreading to its 4 neighbours up to :attr:`Inflation.cell_radius`; the larger of
+    the old and new cost is kept, and an unknown cell takes a cost only from 253 up (without
+    ``inflate_unknown``). A cell whose nearest obstacle cell's wave was cut off by another's
+    can end up less inflated than its Euclidean distance says, as in costmap_2d."""
+    if max(obstacles.shape) > 0xFFFF:
+        raise ValueError(f"costmap shape must be at most 65535 cells a side, got {obstacles.shape}")
+    index, costs = inflation.distance_bins
+    lethal = int(np.count_nonzero(obstacles == LETHAL))
+    capacity = 8 * lethal + 1024
+    # A bin's queue can outgrow a guess: then again with twice the room (rare; a queue that
+    # grew inside the kernel's loop made every iteration several times slower).
+    while not _wavefront(obstacles, index, costs, out, capacity):
+        capacity *= 2
 
 
 @numba.njit(cache=True)
-def _stamp(obstacles, dr, dc, cost, out):
+def _wavefront(obstacles, index, costs, out, capacity):
+    """``False`` when a bin needs more than ``capacity`` entries (``out`` is then unfinished)."""
     height, width = obstacles.shape
     out[:] = obstacles
-    for row in range(height):
-        for col in range(width):
-            if obstacles[row, col] != LETHAL:
+    bins = costs.shape[0]
+    # One FIFO array per distance bin, rows of ``queue``; an entry packs (row, col, source row,
+    # source col) in 16 bits each. Entries only ever go to the bin being read or a later one, so
+    # each bin is read front to back once.
+    count = np.zeros(bins, np.int64)
+    queue = np.empty((bins, capacity), np.int64)
+    for r in range(height):
+        for c in range(width):
+            if obstacles[r, c] == LETHAL:
+                if count[0] == capacity:
+                    return False
+                queue[0, count[0]] = (r << 48) | (c << 32) | (r << 16) | c
+                count[0] += 1
+    if count[0] == 0:
+        return True
+    seen = np.zeros((height, width), np.bool_)
+    mask = np.int64(0xFFFF)
+    for b in range(bins):
+        q = 0
+        while q < count[b]:
+            entry = queue[b, q]
+            q += 1
+            row = (entry >> 48) & mask
+            col = (entry >> 32) & mask
+            if seen[row, col]:
                 continue
-            # Only cells with a non-lethal 4-neighbour: the nearest obstacle cell of any free
-            # cell has one (a step from it towards the free cell is nearer, so not lethal).
-            if (
-                0 < row < height - 1
-                and 0 < col < width - 1
-                and obstacles[row - 1, col] == LETHAL
-                and obstacles[row + 1, col] == LETHAL
-                and obstacles[row, col - 1] == LETHAL
-                and obstacles[row, col + 1] == LETHAL
-            ):
-                continue
-            for i in range(dr.shape[0]):
-                r = row + dr[i]
-                c = col + dc[i]
-                if r < 0 or r >= height or c < 0 or c >= width:
+            seen[row, col] = True
+            srow = (entry >> 16) & mask
+            scol = entry & mask
+            new = costs[index[abs(row - srow), abs(col - scol)]]
+            old = out[row, col]
+            if old == NO_INFORMATION:
+                if new >= INSCRIBED:
+                    out[row, col] = new
+            elif new > old:
+                out[row, col] = new
+            # costmap_2d's order: left, below, right, above.
+            for k in range(4):
+                nr, nc = row, col
+                if k == 0:
+                    nc = col - 1
+                elif k == 1:
+                    nr = row - 1
+                elif k == 2:
+                    nc = col + 1
+                else:
+                    nr = row + 1
+                if nr < 0 or nr >= height or nc < 0 or nc >= width or seen[nr, nc]:
                     continue
-                old = out[r, c]
-                new = cost[i]
-                if old == NO_INFORMATION:
-                    if new >= INSCRIBED:
-                        out[r, c] = new
-                elif new > old:
-                    out[r, c] = new
+                nb = index[abs(nr - srow), abs(nc - scol)]
+                # Beyond the radius, or a bin already passed (never read again in costmap_2d's
+                # ordered map either).
+                if nb < b:
+                    continue
+                if count[nb] == capacity:
+                    return False
+                queue[nb, count[nb]] = (nr << 48) | (nc << 32) | (srow << 16) | scol
+                count[nb] += 1
+    return True
 
 
 def inflate(lethal: np.ndarray, inflation: Inflation) -> np.ndarray:

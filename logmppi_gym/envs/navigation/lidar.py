@@ -150,7 +150,8 @@ class Lidar:
         empty = np.zeros((0, 2))
         ranges = np.empty(len(self.angles), dtype=np.float64)
         _cast(
-            float(pose[0]), float(pose[1]), float(pose[2]), self.angles, self.config.min_range,
+            float(pose[0]), float(pose[1]), float(pose[2]), self.angles,
+            self.config.fov >= 2.0 * math.pi, self.config.min_range,
             self.max_range, world.centers, world.radii, world.boxes, idx.origin, idx.bucket,
             idx.shape[0], idx.shape[1], idx.start, idx.items, self._seen, self._scans,
             empty if moving_centers is None else np.asarray(moving_centers, np.float64),
@@ -210,16 +211,45 @@ def _ray_box(px, py, c, s, box):
 
 
 @numba.njit(cache=True)
-def _cast(px, py, heading, angles, min_range, max_range, centers, radii, boxes, origin, bucket,
-          nx, ny, start, items, seen, stamp, moving_centers, moving_radii, out):  # fmt: skip
+def _beam_span(phi, alpha, heading, first, step, beams, full):
+    """First and last beam (unwrapped indices) whose angle may lie in ``phi +- alpha``, one beam
+    of margin each side."""
+    if step == 0.0:
+        return 0, beams - 1
+    rel = phi - heading
+    rel -= 2.0 * math.pi * math.floor((rel + math.pi) / (2.0 * math.pi))
+    lo = math.ceil((rel - alpha - first) / step) - 1
+    hi = math.floor((rel + alpha - first) / step) + 1
+    if full:
+        if hi - lo >= beams:
+            return 0, beams - 1
+        return lo, hi
+    return max(lo, 0), min(hi, beams - 1)
+
+
+@numba.njit(cache=True)
+def _cast(px, py, heading, angles, full, min_range, max_range, centers, radii, boxes,
+          origin, bucket, nx, ny, start, items, seen, stamp, moving_centers, moving_radii,
+          out):  # fmt: skip
     """Fill ``out`` with each beam's range: gather the static obstacles of the buckets within
-    ``max_range`` once (each once, by ``seen``), then test every beam against them."""
+    ``max_range`` once (each once, by ``seen``), then test each obstacle against only the beams
+    its bearing interval covers (``full``: the beams are a full circle, and wrap)."""
+    beams = angles.shape[0]
+    first = angles[0]
+    step = (angles[-1] - angles[0]) / (beams - 1) if beams > 1 else 0.0
+    cos_b = np.empty(beams)
+    sin_b = np.empty(beams)
+    for b in range(beams):
+        cos_b[b] = math.cos(heading + angles[b])
+        sin_b[b] = math.sin(heading + angles[b])
+        out[b] = np.inf
     i0 = max(math.floor((px - max_range - origin[0]) / bucket), 0)
     i1 = min(math.floor((px + max_range - origin[0]) / bucket), nx - 1)
     j0 = max(math.floor((py - max_range - origin[1]) / bucket), 0)
     j1 = min(math.floor((py + max_range - origin[1]) / bucket), ny - 1)
     num_discs = radii.shape[0]
-    near = np.empty(seen.shape[0], np.int64)
+    num_static = seen.shape[0]
+    near = np.empty(num_static + moving_radii.shape[0], np.int64)
     count = 0
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
@@ -230,20 +260,39 @@ def _cast(px, py, heading, angles, min_range, max_range, centers, radii, boxes, 
                     seen[k] = stamp
                     near[count] = k
                     count += 1
-    for beam in range(angles.shape[0]):
-        a = heading + angles[beam]
-        c = math.cos(a)
-        s = math.sin(a)
-        best = np.inf
-        for q in range(count):
-            k = near[q]
-            if k < num_discs:
-                t = _ray_disc(px, py, c, s, centers[k, 0], centers[k, 1], radii[k])
+    for k in range(moving_radii.shape[0]):
+        near[count] = num_static + k
+        count += 1
+    for q in range(count):
+        k = near[q]
+        is_box = num_discs <= k < num_static
+        if is_box:
+            box = boxes[k - num_discs]
+            cx, cy = box[0], box[1]
+            reach = math.sqrt(box[2] * box[2] + box[3] * box[3])
+        elif k < num_discs:
+            cx, cy, reach = centers[k, 0], centers[k, 1], radii[k]
+        else:
+            m = k - num_static
+            cx, cy, reach = moving_centers[m, 0], moving_centers[m, 1], moving_radii[m]
+        dx = cx - px
+        dy = cy - py
+        d = math.sqrt(dx * dx + dy * dy)
+        if d - reach >= max_range:
+            continue
+        if d <= reach:  # the sensor may be inside the bounding circle: every beam
+            lo, hi = 0, beams - 1
+        else:
+            lo, hi = _beam_span(math.atan2(dy, dx), math.asin(reach / d), heading, first, step,
+                                beams, full)  # fmt: skip
+        for u in range(lo, hi + 1):
+            b = u % beams
+            if is_box:
+                t = _ray_box(px, py, cos_b[b], sin_b[b], box)
             else:
-                t = _ray_box(px, py, c, s, boxes[k - num_discs])
-            best = min(best, t)
-        for k in range(moving_radii.shape[0]):
-            t = _ray_disc(px, py, c, s, moving_centers[k, 0], moving_centers[k, 1],
-                          moving_radii[k])  # fmt: skip
-            best = min(best, t)
-        out[beam] = best if min_range <= best < max_range else max_range
+                t = _ray_disc(px, py, cos_b[b], sin_b[b], cx, cy, reach)
+            if t < out[b]:
+                out[b] = t
+    for b in range(beams):
+        if not (min_range <= out[b] < max_range):
+            out[b] = max_range

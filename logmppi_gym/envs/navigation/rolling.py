@@ -126,55 +126,91 @@ class RollingCostmap:
 @numba.njit(cache=True)
 def _clear_and_mark(grid, sx, sy, col0, row0, res, angles, ranges, hits, obstacle_range,
                     raytrace_range, clear_no_return):  # fmt: skip
-    """costmap_2d's ObstacleLayer for one scan: Bresenham from the sensor's cell towards each
-    beam's end cell, clearing every cell before it up to ``raytrace_range`` (in cells, rounded
-    up), then marking the end cell of every return within ``obstacle_range``."""
+    """costmap_2d's ObstacleLayer for one scan from ``(sx, sy)`` [m]: for each beam, the end
+    point is pulled back onto the window along the beam, and a Bresenham line from the sensor's
+    cell to its cell is cleared, end cell included, up to ``raytrace_range`` (in cells, rounded
+    up); then every return nearer than ``obstacle_range`` marks its cell lethal."""
     n_rows, n_cols = grid.shape
-    gx = sx / res - col0
-    gy = sy / res - row0
-    c0 = math.floor(gx)
-    r0 = math.floor(gy)
+    origin_x = col0 * res
+    origin_y = row0 * res
+    end_x = origin_x + n_cols * res
+    end_y = origin_y + n_rows * res
+    if not (origin_x <= sx < end_x and origin_y <= sy < end_y):
+        return
+    x0 = int((sx - origin_x) / res)
+    y0 = int((sy - origin_y) / res)
     max_cells = math.ceil(raytrace_range / res)
     for b in range(angles.shape[0]):
         if not (hits[b] or clear_no_return):
             continue
-        ex = gx + ranges[b] * math.cos(angles[b]) / res
-        ey = gy + ranges[b] * math.sin(angles[b]) / res
-        c1 = math.floor(ex)
-        r1 = math.floor(ey)
-        dc = c1 - c0
-        dr = r1 - r0
-        adc, adr = abs(dc), abs(dr)
-        sc = 1 if dc >= 0 else -1
-        sr = 1 if dr >= 0 else -1
-        length = math.sqrt(dc * dc + dr * dr)
-        steps = max(adc, adr)
-        if length > max_cells:  # costmap_2d's raytraceLine scales the line to its max length
-            steps = int(steps * max_cells / length)
-        c, r = c0, r0
-        if adc >= adr:
-            err = adc // 2
-            for _ in range(steps):
-                if 0 <= r < n_rows and 0 <= c < n_cols:
-                    grid[r, c] = 0
-                c += sc
-                err += adr
-                if err >= adc:
-                    err -= adc
-                    r += sr
-        else:
-            err = adr // 2
-            for _ in range(steps):
-                if 0 <= r < n_rows and 0 <= c < n_cols:
-                    grid[r, c] = 0
-                r += sr
-                err += adc
-                if err >= adr:
-                    err -= adr
-                    c += sc
+        a = ranges[b] * math.cos(angles[b])
+        c = ranges[b] * math.sin(angles[b])
+        wx = sx + a
+        wy = sy + c
+        if wx < origin_x:
+            t = (origin_x - sx) / a
+            wx = origin_x
+            wy = sy + c * t
+        if wy < origin_y:
+            t = (origin_y - sy) / c
+            wx = sx + a * t
+            wy = origin_y
+        if wx > end_x:
+            t = (end_x - sx) / a
+            wx = end_x - 0.001
+            wy = sy + c * t
+        if wy > end_y:
+            t = (end_y - sy) / c
+            wx = sx + a * t
+            wy = end_y - 0.001
+        if wx < origin_x or wy < origin_y:
+            continue
+        x1 = int((wx - origin_x) / res)
+        y1 = int((wy - origin_y) / res)
+        if x1 >= n_cols or y1 >= n_rows:
+            continue
+        _raytrace_line(grid, x0, y0, x1, y1, max_cells)
     for b in range(angles.shape[0]):
-        if hits[b] and ranges[b] <= obstacle_range:
-            c = math.floor(gx + ranges[b] * math.cos(angles[b]) / res)
-            r = math.floor(gy + ranges[b] * math.sin(angles[b]) / res)
-            if 0 <= r < n_rows and 0 <= c < n_cols:
-                grid[r, c] = LETHAL
+        if hits[b] and ranges[b] < obstacle_range:
+            px = sx + ranges[b] * math.cos(angles[b])
+            py = sy + ranges[b] * math.sin(angles[b])
+            if origin_x <= px and origin_y <= py:
+                c = int((px - origin_x) / res)
+                r = int((py - origin_y) / res)
+                if r < n_rows and c < n_cols:
+                    grid[r, c] = LETHAL
+
+
+@numba.njit(cache=True)
+def _raytrace_line(grid, x0, y0, x1, y1, max_length):
+    """costmap_2d's ``raytraceLine`` clearing cells: Bresenham from ``(x0, y0)`` towards
+    ``(x1, y1)`` (columns, rows; both in the grid), scaled to ``max_length`` cells, the last
+    cell included."""
+    dx = x1 - x0
+    dy = y1 - y0
+    adx = abs(dx)
+    ady = abs(dy)
+    sx = 1 if dx > 0 else -1
+    sy = 1 if dy > 0 else -1
+    dist = math.sqrt(dx * dx + dy * dy)
+    scale = 1.0 if dist == 0.0 else min(1.0, max_length / dist)
+    x, y = x0, y0
+    if adx >= ady:
+        err = adx // 2
+        for _ in range(min(int(scale * adx), adx)):
+            grid[y, x] = FREE
+            x += sx
+            err += ady
+            carry = err >= adx
+            y += sy * carry
+            err -= adx * carry
+    else:
+        err = ady // 2
+        for _ in range(min(int(scale * ady), ady)):
+            grid[y, x] = FREE
+            y += sy
+            err += adx
+            carry = err >= ady
+            x += sx * carry
+            err -= ady * carry
+    grid[y, x] = FREE

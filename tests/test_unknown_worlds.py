@@ -1,0 +1,412 @@
+"""The lidar, the rolling costmap_2d costmap and the unknown-world envs, against independent
+references (tests/oracles.py: ports of costmap_2d's rules and closed-form ray casting)."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from oracles import costmap2d_clip_endpoint, costmap2d_inflate, costmap2d_raytrace, ray_range
+
+from logmppi_gym import make_agent
+from logmppi_gym.agents.presets import preset
+from logmppi_gym.envs.navigation import (
+    ROUTES,
+    CostmapConfig,
+    ForestGenerator,
+    IndoorRoomGenerator,
+    Inflation,
+    Lidar,
+    LidarConfig,
+    RollingCostmap,
+    World,
+    inflate_layer,
+)
+from logmppi_gym.envs.navigation.costmap import FREE, LETHAL, NO_INFORMATION
+from logmppi_gym.envs.navigation.indoor import INDOOR_HORIZON_S
+from logmppi_gym.envs.navigation.rolling import _clear_and_mark
+from logmppi_gym.envs.navigation.worlds import footprint_hits_boxes
+
+FOREST, INDOOR = "logmppi_gym/ForestNav-v0", "logmppi_gym/IndoorNav-v0"
+AUTHORS = Inflation(0.05, 0.22, 0.23, 10.0)  # the authors' costmap: 0.05 m cells, 0.23 m
+
+
+def _lidar(world: World, beams: int = 360, max_range: float = 8.0, **kwargs) -> Lidar:
+    lidar = Lidar(LidarConfig(beams=beams, **kwargs), max_range)
+    lidar.bind(world)
+    return lidar
+
+
+def _disc_world(centers, radii, boxes=()):
+    return World(np.array(centers, float), np.array(radii, float), (-10, -10, 10, 10),
+                 boxes=np.array(boxes, float).reshape(-1, 5))  # fmt: skip
+
+
+# -- ray casting -----------------------------------------------------------------------------
+def test_a_disc_straight_ahead_reads_its_near_edge():
+    lidar = _lidar(_disc_world([(3.0, 0.0)], [0.5]), beams=4)  # beams at -pi, -pi/2, 0, pi/2
+    ranges, hits = lidar.scan((0.0, 0.0, 0.0))
+    assert ranges[2] == pytest.approx(2.5, abs=1e-9)
+    assert hits.tolist() == [False, False, True, False]
+    assert ranges[[0, 1, 3]].tolist() == [8.0, 8.0, 8.0]
+
+
+def test_the_heading_turns_the_beams():
+    lidar = _lidar(_disc_world([(0.0, 3.0)], [0.5]), beams=4)
+    ranges, _ = lidar.scan((0.0, 0.0, math.pi / 2))  # beam 2 (body angle 0) now points at +y
+    assert ranges[2] == pytest.approx(2.5, abs=1e-9)
+
+
+@pytest.mark.parametrize("yaw", [0.3, -0.7, 1.2])
+def test_a_wall_at_an_angle_reads_the_distance_to_its_face(yaw):
+    # A thin wall whose face passes through (2, 0), at angle yaw to the y axis.
+    normal = np.array([math.cos(yaw), math.sin(yaw)])
+    centre = np.array([2.0, 0.0]) + 0.05 * normal
+    wall = [[*centre, 0.05, 4.0, yaw]]
+    lidar = _lidar(_disc_world(np.zeros((0, 2)), [], wall), beams=720)
+    ranges, _ = lidar.scan((0.0, 0.0, 0.0))
+    angles = lidar.angles
+    for b in np.flatnonzero(np.abs(angles - yaw) < 0.5):
+        # Distance along a ray at angle a to the plane {x : n.x = n.(2, 0)}.
+        expected = 2.0 * math.cos(yaw) / math.cos(angles[b] - yaw)
+        assert ranges[b] == pytest.approx(expected, abs=1e-9)
+
+
+def test_nothing_in_range_reads_max_range_and_no_return():
+    lidar = _lidar(_disc_world([(9.0, 0.0)], [0.5]), beams=16, max_range=8.0)
+    ranges, hits = lidar.scan((0.0, 0.0, 0.0))
+    assert np.all(ranges == np.float32(8.0)) and not hits.any()
+
+
+def test_hits_nearer_than_min_range_are_dropped():
+    lidar = _lidar(_disc_world([(0.5, 0.0)], [0.45]), beams=4, min_range=0.1)
+    ranges, hits = lidar.scan((0.0, 0.0, 0.0))
+    assert not hits[2] and ranges[2] == np.float32(8.0)
+
+
+def test_moving_discs_are_seen_without_an_index():
+    lidar = _lidar(_disc_world(np.zeros((0, 2)), []), beams=4)
+    ranges, hits = lidar.scan((0.0, 0.0, 0.0), None, np.array([[0.0, -2.0]]), np.array([0.3]))
+    assert hits.tolist() == [False, True, False, False]
+    assert ranges[1] == pytest.approx(1.7, abs=1e-6)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), fov=st.sampled_from([2 * math.pi, 3.0, 1.0]))
+def test_scans_match_closed_form_ray_casting(seed, fov):
+    """Random discs and boxes anywhere (also around the sensor's bucket edges): the indexed,
+    bearing-culled kernel against every obstacle tested on every beam."""
+    rng = np.random.default_rng(seed)
+    centers = rng.uniform(-9, 9, (60, 2))
+    radii = rng.uniform(0.05, 0.6, 60)
+    boxes = np.column_stack([rng.uniform(-9, 9, (8, 2)), rng.uniform(0.05, 1.5, (8, 2)),
+                             rng.uniform(-3, 3, 8)])  # fmt: skip
+    world = _disc_world(centers, radii, boxes)
+    lidar = _lidar(world, beams=97, max_range=6.0, fov=fov)
+    pose = (*rng.uniform(-3, 3, 2), rng.uniform(-10, 10))
+    ranges, _ = lidar.scan(pose)
+    expected = [ray_range(pose[0], pose[1], pose[2] + a, centers, radii, boxes, 6.0)
+                for a in lidar.angles]  # fmt: skip
+    expected = np.where(np.array(expected) < 0.1, 6.0, expected)  # min_range drops
+    np.testing.assert_allclose(ranges, expected, atol=1e-5)
+
+
+def test_range_noise_comes_from_the_generator_and_keeps_no_returns():
+    world = _disc_world([(3.0, 0.0)], [0.5])
+    lidar = _lidar(world, beams=4, range_noise_std=0.05)
+    a, _ = lidar.scan((0.0, 0.0, 0.0), np.random.default_rng(1))
+    b, _ = lidar.scan((0.0, 0.0, 0.0), np.random.default_rng(1))
+    c, _ = lidar.scan((0.0, 0.0, 0.0), np.random.default_rng(2))
+    assert a.tolist() == b.tolist() and a[2] != c[2] and a[0] == np.float32(8.0)
+
+
+# -- the obstacle and inflation layers ------------------------------------------------------
+def test_inflation_at_the_authors_radius_reaches_five_cells():
+    grid = np.zeros((21, 21), np.uint8)
+    grid[10, 10] = LETHAL
+    out = np.empty_like(grid)
+    inflate_layer(grid, AUTHORS, out)
+    # ceil(0.23 / 0.05) = 5 cells: (5, 0) and (3, 4) are 0.25 m away, inflated like costmap_2d.
+    expected_5 = int(252 * math.exp(-10 * (0.25 - 0.22)))
+    assert out[10, 15] == out[13, 14] == out[6, 13] == expected_5 == 186
+    assert out[10, 16] == 0 and out[14, 14] == 0  # 6 cells and 5.66 cells
+    assert out[10, 14] == 253  # 0.20 m <= the inscribed radius
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 100_000),
+    density=st.sampled_from([0.003, 0.02, 0.08]),
+    background=st.sampled_from([FREE, NO_INFORMATION]),
+    params=st.sampled_from(
+        [(0.05, 0.22, 0.23, 10.0), (0.05, 0.1, 0.5, 3.0), (0.1, 0.0, 0.35, 5.0)]
+    ),
+)
+def test_inflation_matches_a_port_of_costmap_2d(seed, density, background, params):
+    """Cell for cell, with unknown cells, including where costmap_2d's wavefront leaves a cell
+    at its nearest obstacle's distance uninflated (another obstacle's wave got there first)."""
+    rng = np.random.default_rng(seed)
+    grid = np.full((32, 37), background, np.uint8)
+    grid[rng.random(grid.shape) < 0.15] = NO_INFORMATION if background == FREE else FREE
+    grid[rng.random(grid.shape) < density] = LETHAL
+    out = np.empty_like(grid)
+    inflate_layer(grid, Inflation(*params), out)
+    np.testing.assert_array_equal(out, costmap2d_inflate(grid, *params))
+
+
+def _rolling(cells=80, **kwargs) -> RollingCostmap:
+    rc = RollingCostmap(cells, AUTHORS, **kwargs)
+    rc.reset((0.0, 0.0))
+    return rc
+
+
+def test_one_return_marks_its_cell_and_clears_the_cells_before_it():
+    rc = _rolling()
+    # Sensor at (0.01, 0.01): cell (40, 40) of the window whose origin is (-2, -2) m.
+    rc.update((0.01, 0.01), np.array([0.0]), np.array([1.0]), np.array([True]))
+    row = rc.obstacles[40]
+    assert row[60] == LETHAL  # x = 1.01 m -> column 60
+    assert np.all(row[40:60] == FREE) and row[61] == NO_INFORMATION and row[39] == NO_INFORMATION
+    assert rc.master[40, 60] == LETHAL and rc.master[40, 57] == 253  # 3 cells = 0.15 m
+    assert rc.master[40, 55] == 186  # 5 cells; the wave crosses free cells only
+    assert rc.master[40, 65] == NO_INFORMATION  # unknown, under the 253 threshold
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 100_000), cells=st.sampled_from([40, 80, 121]))
+def test_clearing_follows_costmap_2d_raytrace_line(seed, cells):
+    """Each beam clears exactly the cells of costmap_2d's Bresenham line from the sensor's cell
+    to its end point (pulled back onto the window), limited to the raytrace range."""
+    rng = np.random.default_rng(seed)
+    rc = _rolling(cells, raytrace_range=1.5)
+    sensor = tuple(rng.uniform(-0.04, 0.04, 2))
+    angle = rng.uniform(-math.pi, math.pi, 1)
+    r = rng.uniform(0.1, 5.0, 1)
+    rc.update(sensor, angle, r, np.array([False]))  # a no return: clearing only
+    res, (ox, oy) = rc.resolution, rc.origin
+    x0, y0 = int((sensor[0] - ox) / res), int((sensor[1] - oy) / res)
+    wx, wy = sensor[0] + r[0] * math.cos(angle[0]), sensor[1] + r[0] * math.sin(angle[0])
+    size = cells * res
+    wx, wy = costmap2d_clip_endpoint(*sensor, wx, wy, ox, oy, ox + size, oy + size)
+    x1, y1 = int((wx - ox) / res), int((wy - oy) / res)
+    expected = np.full((cells, cells), NO_INFORMATION, np.uint8)
+    for c, row in costmap2d_raytrace(x0, y0, x1, y1, math.ceil(1.5 / res)):
+        expected[row, c] = FREE
+    np.testing.assert_array_equal(rc.obstacles, expected)
+
+
+def test_moving_the_window_keeps_obstacles_at_their_world_cells():
+    rc = _rolling()
+    rc.update((0.01, 0.01), np.array([0.0]), np.array([1.0]), np.array([True]))
+    world = rc.origin + (np.array([60, 40]) + 0.5) * rc.resolution  # the marked cell's centre
+    for step in [(0.33, -0.12), (0.9, 0.4), (-0.2, 0.05)]:
+        rc.move_to(step)
+        col, row = np.floor((world - rc.origin) / rc.resolution).astype(int)
+        assert rc.obstacles[row, col] == LETHAL
+        assert np.count_nonzero(rc.obstacles == LETHAL) == 1
+    rc.move_to((10.0, 10.0))  # out of the window: forgotten, the new cells unknown
+    assert np.all(rc.obstacles == NO_INFORMATION)
+
+
+def test_an_obstacle_removed_from_the_world_is_cleared_when_a_beam_passes():
+    world = _disc_world([(2.0, 0.0)], [0.3])
+    lidar = _lidar(world, beams=720)
+    rc = _rolling(240)
+    ranges, hits = lidar.scan((0.0, 0.0, 0.0))
+    rc.update((0.0, 0.0), lidar.angles, ranges, hits)
+    assert np.count_nonzero(rc.obstacles == LETHAL) > 5
+    lidar.bind(_disc_world([(5.0, 0.0)], [0.3]))  # it moved behind where it was
+    ranges, hits = lidar.scan((0.0, 0.0, 0.0))
+    rc.update((0.0, 0.0), lidar.angles, ranges, hits)
+    marked = np.argwhere(rc.obstacles == LETHAL)
+    xs = rc.origin[0] + (marked[:, 1] + 0.5) * rc.resolution
+    assert marked.size and np.all(xs > 4.5)  # only the new one; no trail where it stood
+
+
+def test_without_clear_no_return_only_returns_clear():
+    rc = _rolling(clear_no_return=False)
+    rc.update((0.01, 0.01), np.array([0.0, math.pi / 2]), np.array([8.0, 1.0]),
+              np.array([False, True]))  # fmt: skip
+    assert np.all(rc.obstacles[40, 41:] == NO_INFORMATION)  # along +x: no return, no clearing
+    assert np.all(rc.obstacles[41:60, 40] == FREE)
+
+
+def test_clear_and_mark_skips_a_sensor_off_the_window():
+    grid = np.full((10, 10), NO_INFORMATION, np.uint8)
+    _clear_and_mark(grid, 5.0, 5.0, 0, 0, 0.05, np.zeros(1), np.ones(1), np.ones(1, bool), 8.0,
+                    6.0, True)  # fmt: skip
+    assert np.all(grid == NO_INFORMATION)
+
+
+# -- worlds ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("density", [0.1, 0.2])
+def test_forests_have_the_papers_tree_count_and_the_authors_trunks(density):
+    gen = ForestGenerator(density=density, keep_clear=(((0.0, 0.0), 1.0),))
+    world = gen(np.random.default_rng(0))
+    assert gen.num_trees == round(density * 2500)
+    assert gen.num_trees - 5 <= world.num_obstacles <= gen.num_trees
+    assert world.radii.min() >= 0.3 * 0.20 - 1e-12 and world.radii.max() <= 0.36 + 1e-12
+    assert np.all(np.hypot(*world.centers.T) - world.radii > 1.0)
+    assert np.all(np.abs(world.centers) <= 25.0)
+
+
+def test_the_indoor_room_keeps_boxes_apart_and_walls_around():
+    gen = IndoorRoomGenerator(keep_clear=(((0.0, 0.0), 0.6),))
+    world = gen(np.random.default_rng(3))
+    walls, boxes = world.boxes[:4], world.boxes[4:]
+    assert len(boxes) > 10
+    d = np.hypot(*(boxes[:, None, :2] - boxes[None, :, :2]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    assert d.min() >= 1.3
+    assert np.all(np.hypot(*boxes[:, :2].T) - boxes[:, 2] * math.sqrt(2) > 0.6)
+    # Every goal of the route is inside the walls, with room for the robot.
+    for x, y in [(0, 0), (7, 5.1), (5.5, 1.5), (0, 3)]:
+        assert not footprint_hits_boxes((x, y), 0.22 + 0.3, walls)
+
+
+@pytest.mark.parametrize(
+    ("position", "hit"),
+    [((0.0, 0.0), True), ((0.6, 0.0), True), ((0.73, 0.0), False), ((0.65, 0.45), False),
+     ((0.55, 0.35), True)],
+)  # fmt: skip
+def test_box_collision_is_exact(position, hit):
+    box = np.array([[0.0, 0.0, 0.5, 0.2, 0.0]])  # 1 m x 0.4 m; the robot's disc is 0.22 m
+    assert footprint_hits_boxes(position, 0.22, box) is hit
+
+
+# -- the envs --------------------------------------------------------------------------------
+def test_forest_routes_are_the_papers():
+    assert ROUTES["forest1"].length() == pytest.approx(155.7, abs=0.1)
+    assert ROUTES["forest2"].length() == pytest.approx(70.3, abs=0.1)
+    env = gym.make(FOREST, route="forest2")
+    obs, info = env.reset(seed=0)
+    assert env.unwrapped.world.num_obstacles > 480  # 500 trees less the clear areas
+    assert obs["scan"].shape == (1800,) and obs["costmap"].shape == (1, 240, 240)
+    assert env.action_space.high[0] == 1.5 and info["goal_index"] == 0
+
+
+def test_the_forest_is_fixed_by_forest_seed_and_the_reset_seed_moves_the_noise():
+    env = gym.make(FOREST)
+    a, _ = env.reset(seed=0)
+    w0 = env.unwrapped.world
+    b, _ = env.reset(seed=1)
+    assert env.unwrapped.world is w0
+    assert not np.array_equal(a["scan"], b["scan"])  # sensor noise
+    other = gym.make(FOREST, forest_seed=1)
+    other.reset(seed=0)
+    assert not np.array_equal(other.unwrapped.world.centers, w0.centers)
+
+
+@pytest.mark.parametrize("env_id", [FOREST, INDOOR])
+def test_the_lidar_costmap_shows_only_what_was_seen(env_id):
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    cm = obs["costmap"][0]
+    assert (cm == NO_INFORMATION).any() and (cm == LETHAL).any() and (cm == FREE).any()
+    # Every lethal cell lies on (or within a cell of) an obstacle of the world.
+    u = env.unwrapped
+    rows, cols = np.nonzero(cm == LETHAL)
+    xy = obs["costmap_origin"] + (np.column_stack([cols, rows]) + 0.5) * 0.05
+    near = [u.world.collides(tuple(p), 0.05 * math.sqrt(2) + 0.03) for p in xy]
+    assert all(near)
+
+
+@pytest.mark.parametrize(("env_id", "kwargs", "side"),
+                         [(FOREST, {"route": "forest2"}, 12.0), (INDOOR, {}, 6.0)])  # fmt: skip
+def test_known_and_lidar_costmaps_agree_where_the_lidar_has_seen(env_id, kwargs, side):
+    window = CostmapConfig(window=side, lookahead=8.0)
+    known = gym.make(env_id, costmap="known", costmap_config=window, **kwargs)
+    lidar = gym.make(env_id, **kwargs, lidar=LidarConfig(beams=3600))
+    k, _ = known.reset(seed=0)
+    s, _ = lidar.reset(seed=0)
+    assert "scan" not in k and k["costmap"].shape == s["costmap"].shape
+    assert np.array_equal(k["costmap_origin"], s["costmap_origin"])
+    seen_lethal = s["costmap"][0] == LETHAL
+    assert seen_lethal.any()
+    # A return marks a cell on the trunk's edge: the known map has it as lethal or within one
+    # cell of lethal (rasterising tests the cell's centre, the lidar the surface).
+    assert np.all(k["costmap"][0][seen_lethal] >= 253)
+
+
+def test_same_seed_same_episode():
+    def run():
+        env = gym.make(FOREST, route="forest2")
+        obs, _ = env.reset(seed=4)
+        out = [obs["scan"].copy()]
+        for k in range(30):
+            obs, r, *_ = env.step(np.array([1.0, 0.5 * math.sin(k / 5)], np.float32))
+            out += [obs["scan"].copy(), obs["costmap"].copy(), np.array([r])]
+        return out
+
+    for a, b in zip(run(), run(), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: gym.make(FOREST, density=-0.1), "density must be a finite number > 0"),
+        (lambda: gym.make(FOREST, route="forest3"), "route must be one of"),
+        (lambda: gym.make(FOREST, lidar=LidarConfig(beams=0)), "beams must be an integer >= 1"),
+        (lambda: gym.make(FOREST, forest_seed=-1), "forest_seed must be an integer >= 0"),
+        (lambda: gym.make(INDOOR, room_seed=1.5), "room_seed must be an integer >= 0"),
+        (lambda: gym.make(FOREST, costmap="sonar"), "costmap must be one of"),
+        (lambda: gym.make(FOREST, costmap="known", lidar=LidarConfig()), "costmap='known' has no"),
+        (lambda: LidarConfig(fov=7.0), r"fov must be in \(0, 2 pi\]"),
+        (lambda: LidarConfig(min_range=2.0, max_range=1.0), "max_range"),
+        (lambda: LidarConfig(scan_every=0), "scan_every must be an integer >= 1"),
+        (lambda: CostmapConfig(raytrace_range=0.0), "raytrace_range must be a finite number > 0"),
+        (lambda: CostmapConfig(track_unknown_space=1), "track_unknown_space must be a bool"),
+        (lambda: ForestGenerator(scale=(1.0, 0.5)), "scale must be"),
+        (lambda: IndoorRoomGenerator(box_side=(0.3, 2.0)), "box_side must be"),
+    ],
+)
+def test_bad_settings_name_themselves(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+def test_a_scan_every_few_steps_keeps_the_last_scan():
+    env = gym.make(FOREST, lidar=LidarConfig(scan_every=3))
+    env.reset(seed=0)
+    scans = [env.step(np.array([1.0, 0.0], np.float32))[0]["scan"] for _ in range(6)]
+    assert np.array_equal(scans[0], scans[1]) and not np.array_equal(scans[1], scans[2])
+    assert np.array_equal(scans[2], scans[3]) and np.array_equal(scans[3], scans[4])
+
+
+def test_the_indoor_preset_has_the_papers_horizon():
+    env = gym.make(INDOOR)
+    problem = env.unwrapped.planning_problem()
+    assert problem.name == "navigation-indoor"
+    for scheme in ("mppi", "log-mppi"):
+        assert preset(problem.name, scheme)["horizon"] * problem.dt == pytest.approx(
+            INDOOR_HORIZON_S
+        )
+    assert env.unwrapped.costmap_config.lookahead == INDOOR_HORIZON_S
+    assert env.observation_space["costmap"].shape == (1, 120, 120)
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), [(FOREST, {"route": "forest2"}), (INDOOR, {})])
+@pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
+def test_both_agents_drive_on_the_lidar_costmap(env_id, kwargs, scheme):
+    env = gym.make(env_id, **kwargs)
+    obs, _ = env.reset(seed=0)
+    agent = make_agent(scheme, env, seed=0, num_samples=256, horizon=60, sg_window=21)
+    start = env.unwrapped._goal_distance()
+    for _ in range(60):
+        obs, _, terminated, truncated, info = env.step(agent.act(obs))
+        assert not (terminated or truncated)
+    assert info["distance_to_goal"] < start - 0.5  # it heads for the first goal
+    assert np.isfinite(agent.plan.iteration_ms)
+
+
+def test_unknown_cells_as_obstacles_is_a_setting_of_the_cost():
+    from logmppi_gym.envs.navigation import Costmap, NavigationCost, NavigationProblem
+
+    data = np.full((20, 20), NO_INFORMATION, np.uint8)
+    for unknown_is_obstacle, expected in ((False, 0.0), (True, 1.0)):
+        p = NavigationProblem(1.0, cost=NavigationCost(unknown_is_obstacle=unknown_is_obstacle))
+        p.set_costmap(Costmap(data, np.zeros(2), 0.05))
+        assert p._mask_np[(20 + 2) * 10 + 10] == expected
