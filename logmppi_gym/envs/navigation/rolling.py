@@ -123,7 +123,7 @@ class RollingCostmap:
         return Costmap(self.master, self.origin, self.resolution)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
 def _clear_and_mark(grid, sx, sy, col0, row0, res, angles, ranges, hits, obstacle_range,
                     raytrace_range, clear_no_return):  # fmt: skip
     """costmap_2d's ObstacleLayer for one scan from ``(sx, sy)`` [m]: for each beam, the end
@@ -140,7 +140,8 @@ def _clear_and_mark(grid, sx, sy, col0, row0, res, angles, ranges, hits, obstacl
     x0 = int((sx - origin_x) / res)
     y0 = int((sy - origin_y) / res)
     max_cells = math.ceil(raytrace_range / res)
-    for b in range(angles.shape[0]):
+    # Beams in parallel: lines that cross only ever write FREE, so the order does not matter.
+    for b in numba.prange(angles.shape[0]):
         if not (hits[b] or clear_no_return):
             continue
         a = ranges[b] * math.cos(angles[b])
