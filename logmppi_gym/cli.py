@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 
@@ -127,6 +128,10 @@ def _reproduce_unknown_worlds(args: argparse.Namespace) -> int:
     else:
         specs = uw.table3_specs(args.trials, args.rooms)
         title, paper = "Table III: indoor cluttered room (simulated), lidar costmap", TABLE3_PAPER
+    env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
+    agent_kwargs = _json_kwargs(args.agent_kwargs, "--agent-kwargs")
+    specs = [replace(s, env_kwargs={**s.env_kwargs, **env_kwargs},
+                     agent_kwargs={**s.agent_kwargs, **agent_kwargs}) for s in specs]  # fmt: skip
     out = Path(args.out or f"docs/results/{args.experiment}")
     records = run_specs(specs, out / "episodes.jsonl", workers=args.workers,
                         progress=not args.quiet)  # fmt: skip
@@ -162,17 +167,30 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _json_kwargs(text: str, option: str) -> dict:
+    """The keyword arguments in ``text`` (a JSON object; empty: none), or a one-line exit."""
+    import json
+
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise SystemExit(f"{option} must be a JSON object, got {text!r} ({exc})") from None
+    if not isinstance(value, dict):
+        raise SystemExit(f"{option} must be a JSON object, got {text!r}")
+    return value
+
+
 def _command() -> str:
     return "logmppi-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:])
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    import json
-
     from logmppi_gym.evaluation.report import episode_table, navigation_table
     from logmppi_gym.evaluation.runner import run_specs, specs_for
 
-    env_kwargs = json.loads(args.env_kwargs) if args.env_kwargs else {}
+    env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
     agents = args.agents.split(",")
     group = args.group or args.env
     specs = specs_for(args.env, agents, args.tasks, args.base_seed, env_kwargs, group=group)
@@ -234,6 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--trials", type=int, default=10, help="table2/3: trials per scheme")
     rep.add_argument("--forests", type=int, default=1, help="table2: forests 0..K-1 per route")
     rep.add_argument("--rooms", type=int, default=1, help="table3: rooms 0..K-1")
+    rep.add_argument("--env-kwargs", default="", help="table2/3: JSON env overrides")
+    rep.add_argument("--agent-kwargs", default="", help="table2/3: JSON controller overrides")
     rep.add_argument("--scenario1", action="store_true", help="table1: the lambda/Sigma sweep")
     rep.add_argument("--scenarios", default="", help="table1: e.g. scenario2,scenario3")
     rep.add_argument("--out", default=None, help="output folder (default docs/results/NAME)")

@@ -410,3 +410,54 @@ def test_unknown_cells_as_obstacles_is_a_setting_of_the_cost():
         p = NavigationProblem(1.0, cost=NavigationCost(unknown_is_obstacle=unknown_is_obstacle))
         p.set_costmap(Costmap(data, np.zeros(2), 0.05))
         assert p._mask_np[(20 + 2) * 10 + 10] == expected
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), [(FOREST, {"route": "forest2"}), (INDOOR, {})])
+def test_gymnasium_and_sb3_checkers_pass(env_id, kwargs):
+    from gymnasium.utils.env_checker import check_env as gym_check_env
+    from gymnasium.utils.passive_env_checker import env_render_passive_checker
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    gym_check_env(gym.make(env_id, **kwargs).unwrapped, skip_render_check=True)
+    sb3_check_env(gym.make(env_id, **kwargs).unwrapped, warn=True)
+    env = gym.make(env_id, render_mode="rgb_array", **kwargs)
+    env.reset(seed=0)
+    env_render_passive_checker(env)
+
+
+TINY_AGENT = '{"num_samples": 32, "horizon": 20, "sg_window": 11}'
+
+
+@pytest.mark.parametrize(
+    ("experiment", "options", "groups"),
+    [("table2", ["--forests", "2"], {"forest1 forest 0", "forest1 forest 1", "forest2 forest 0",
+                                     "forest2 forest 1"}),
+     ("table3", [], {"indoor"})],
+)  # fmt: skip
+def test_reproduce_runs_resumes_and_writes_its_table(tmp_path, capsys, experiment, options, groups):
+    from logmppi_gym.cli import main
+    from logmppi_gym.evaluation.records import read_records
+
+    argv = ["reproduce", experiment, "--trials", "1", *options, "--quiet", "--out", str(tmp_path),
+            "--env-kwargs", '{"time_limit": 0.2}', "--agent-kwargs", TINY_AGENT]  # fmt: skip
+    assert main(argv) == 0
+    records = read_records(tmp_path / "episodes.jsonl")
+    assert {r["group"] for r in records} == groups and len(records) == 2 * len(groups)
+    assert all(r["steps"] == 10 and r["outcome"] == "timeout" for r in records)
+    table = (tmp_path / "table.md").read_text()
+    assert "The paper's" in table and "N_crash" in table and (tmp_path / "paths.png").stat().st_size
+    assert main(argv) == 0  # resumes: nothing new
+    assert len(read_records(tmp_path / "episodes.jsonl")) == len(records)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [(["--env-kwargs", "{nope"], "--env-kwargs must be a JSON object"),
+     (["--agent-kwargs", "[1]"], "--agent-kwargs must be a JSON object"),
+     (["--trials", "0"], "--trials must be >= 1")],
+)  # fmt: skip
+def test_reproduce_refuses_bad_options_in_one_line(tmp_path, argv, message):
+    from logmppi_gym.cli import main
+
+    with pytest.raises(SystemExit, match=message):
+        main(["reproduce", "table3", "--out", str(tmp_path), *argv])

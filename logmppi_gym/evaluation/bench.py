@@ -34,6 +34,23 @@ def paper_costmap(seed: int = 0, size: int = 240, resolution: float = 0.05) -> C
     return Costmap(inflate(lethal, Inflation(resolution, 0.22, 0.5, 10.0)), origin, resolution)
 
 
+def lidar_observation(steps: int = 100) -> dict[str, np.ndarray]:
+    """An observation of ForestNav-v0 (forest2) after ``steps`` steps of a gentle curve: the
+    rolling lidar costmap, partly seen."""
+    import gymnasium as gym
+
+    import logmppi_gym  # noqa: F401
+
+    env = gym.make("logmppi_gym/ForestNav-v0", route="forest2")
+    obs, _ = env.reset(seed=0)
+    for _ in range(steps):
+        obs, _, terminated, truncated, _ = env.step(np.array([0.5, 0.3], np.float32))
+        if terminated or truncated:
+            raise RuntimeError("the benchmark's lidar drive ended early; pick other steps")
+    env.close()
+    return obs
+
+
 def _nav_obs(costmap: Costmap) -> dict[str, np.ndarray]:
     return {
         "pose": np.zeros(3),
@@ -57,14 +74,16 @@ class Case:
 
     ``path="fast"`` is the built-in task (fused kernels on the CPU); ``"generic"`` is the same
     task given only as torch step functions (:func:`~logmppi_gym.evaluation.peers.
-    generic_problem`), which is what pytorch-mppi gets too.
+    generic_problem`), which is what pytorch-mppi gets too; ``"lidar"`` is the fast path on an
+    observation of ForestNav-v0 (forest2, 0.2 trees/m^2) after 100 steps: the lidar-built
+    rolling costmap instead of a drawn one.
     """
 
     def __init__(self, task: str, samples: int, horizon: int, path: str = "fast") -> None:
         self.task, self.samples, self.horizon, self.path = task, samples, horizon, path
         if task == "navigation":
             self.problem: Any = NavigationProblem(v_des=1.5)
-            self.obs: Any = _nav_obs(paper_costmap())
+            self.obs: Any = lidar_observation() if path == "lidar" else _nav_obs(paper_costmap())
         else:
             self.problem = CartPoleProblem()
             self.obs = np.zeros(4, dtype=np.float32)
@@ -74,7 +93,7 @@ class Case:
     def controller(self, scheme: str, device: str) -> MPPIController:
         from logmppi_gym.evaluation.peers import generic_problem
 
-        problem = self.problem if self.path == "fast" else generic_problem(self.problem)
+        problem = self.problem if self.path != "generic" else generic_problem(self.problem)
         cfg = _config(self.task, scheme, self.samples, self.horizon, device)
         return MPPIController(problem, cfg, seed=0)
 
@@ -120,6 +139,7 @@ CASES: dict[str, tuple[str, int, int, str]] = {
     "nav-paper": ("navigation", 2500, 250, "fast"),
     "cartpole-paper": ("cartpole-swingup", 1000, 100, "fast"),
     "nav-paper-generic": ("navigation", 2500, 250, "generic"),
+    "nav-lidar": ("navigation", 2500, 250, "lidar"),
     "cartpole-paper-generic": ("cartpole-swingup", 1000, 100, "generic"),
 }
 SCALING_SAMPLES = (256, 1024, 2500, 8192, 16384)
@@ -140,6 +160,25 @@ def _env_step_case(env_id: str, action: np.ndarray, **kwargs: Any) -> Callable[[
             _, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 env.reset(seed=0)
+
+    return run
+
+
+def _lidar_step_case() -> Callable[[], Any]:
+    """A closure making one ForestNav-v0 step (scan, costmap update, collision check) in the
+    0.2 trees/m^2 forest, driving a slow curve (resetting if the episode ends)."""
+    import gymnasium as gym
+
+    import logmppi_gym  # noqa: F401
+
+    env = gym.make("logmppi_gym/ForestNav-v0", route="forest2")
+    env.reset(seed=0)
+    action = np.array([0.5, 0.3], np.float32)
+
+    def run() -> None:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset(seed=0)
 
     return run
 
@@ -170,11 +209,15 @@ ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
     "env-cartpole-1000-steps": lambda: _env_step_case(
         "logmppi_gym/CartPoleSwingUp-v0", np.array([1.0], np.float32)
     ),
+    "lidar-step": _lidar_step_case,
     "render-nav": lambda: _render_case(
         "logmppi_gym/ClutteredNav-v0", np.array([0.2, 0.5], np.float32)
     ),
     "render-cartpole": lambda: _render_case(
         "logmppi_gym/CartPoleSwingUp-v0", np.array([1.0], np.float32)
+    ),
+    "render-forest": lambda: _render_case(
+        "logmppi_gym/ForestNav-v0", np.array([0.5, 0.3], np.float32)
     ),
 }
 
@@ -184,6 +227,8 @@ ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
 # costs such as subnormal arithmetic in the weights).
 EPISODE_CASES: dict[str, tuple[str, int]] = {
     "nav-episode": ("logmppi_gym/ClutteredNav-v0", 300),
+    # Table II's Forest #1 at the paper's size: sensing, costmap and controller, per step.
+    "forest-episode": ("logmppi_gym/ForestNav-v0", 500),
 }
 
 
@@ -192,7 +237,8 @@ def episode_record(
 ) -> dict[str, Any]:
     """Run ``scheme`` for the case's steps of one seeded episode (restarting the episode if it
     ends) and report the median and p95 of the controller's own iteration times after
-    ``warmup`` steps."""
+    ``warmup`` steps, and the wall time of whole steps (act and env step) with the real-time
+    factor it gives (simulated time over wall time)."""
     import gymnasium as gym
 
     import logmppi_gym  # noqa: F401
@@ -204,9 +250,15 @@ def episode_record(
     obs, _ = env.reset(seed=seed)
     agent = make_agent(scheme, env, seed=seed, device=device)
     times: list[float] = []
+    walls: list[float] = []
     while len(times) < warmup + steps:  # the same episode again if it ends first
         episode = itertools.islice(play(env, agent, obs), warmup + steps - len(times))
-        times += [step.controller_ms for step in episode]
+        last = time.perf_counter()
+        for step in episode:
+            now = time.perf_counter()
+            times.append(step.controller_ms)
+            walls.append((now - last) * 1e3)
+            last = now
         obs, _ = env.reset(seed=seed)
         agent.reset(seed=seed)
     env.close()
@@ -222,6 +274,11 @@ def episode_record(
         "torch_threads": torch.get_num_threads(),
         "steps": steps,
         **_stats(times[warmup:]),
+        "step_wall_ms_median": round(statistics.median(walls[warmup:]), 3),
+        "steps_per_s": round(1e3 / statistics.median(walls[warmup:]), 1),
+        "real_time_factor": round(
+            env.unwrapped.robot.dt * 1e3 / statistics.median(walls[warmup:]), 2
+        ),
     }
 
 
