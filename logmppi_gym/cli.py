@@ -147,7 +147,7 @@ def _reproduce_unknown_worlds(args: argparse.Namespace) -> int:
 
 def _cmd_figures(args: argparse.Namespace) -> int:
     from logmppi_gym.evaluation import cartpole_experiment
-    from logmppi_gym.evaluation.figures import figure3, figure4
+    from logmppi_gym.evaluation.figures import figure3, figure4, figure7
     from logmppi_gym.evaluation.records import read_records
     from logmppi_gym.evaluation.report import cartpole_figure
 
@@ -155,7 +155,8 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     figure3(out / "fig3.png")
     figure4(out / "fig4.png")
-    made = ["fig3.png", "fig4.png"]
+    figure7(out / "fig7.png")
+    made = ["fig3.png", "fig4.png", "fig7.png"]
     # The paper's configurations at the default tolerance (a file may hold others too).
     cartpole = cartpole_experiment.select(
         read_records(Path(args.results) / "cartpole" / "episodes.jsonl")

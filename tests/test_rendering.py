@@ -10,16 +10,10 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
+from registry import SMALL
 
 import logmppi_gym  # noqa: F401
 from logmppi_gym.envs import ENV_IDS
-
-SMALL = {
-    "logmppi_gym/CartPoleSwingUp-v0": {},
-    "logmppi_gym/ClutteredNav-v0": {"world_size": 10.0, "obstacle_spacing": 3.0},
-    "logmppi_gym/ForestNav-v0": {"route": "forest2"},
-    "logmppi_gym/IndoorNav-v0": {},
-}
 
 
 def test_every_env_id_has_small_settings_here():

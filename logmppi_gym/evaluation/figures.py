@@ -1,5 +1,6 @@
-"""The paper's figures that need no experiment run: Fig. 3 (the N, LN and NLN distributions) and
-Fig. 4 (sampled trajectories of MPPI and log-MPPI from one state and command)."""
+"""The paper's figures that need no experiment run: Fig. 3 (the N, LN and NLN distributions),
+Fig. 4 (sampled trajectories of MPPI and log-MPPI from one state and command) and Fig. 7 (the
+robot's lidar costmap in an unknown forest)."""
 
 from __future__ import annotations
 
@@ -93,4 +94,32 @@ def figure4(path: str | Path, seed: int = 0) -> None:
         ax.set_xlabel("x [m]")
     axes[0].set_ylabel("y [m]")
     fig.tight_layout()
+    fig.savefig(path)
+
+
+def figure7(path: str | Path, steps: int = 40, seed: int = 0) -> None:
+    """The robot's view in an unknown forest, as the paper's Fig. 7: ForestNav-v0 (forest1)
+    after ``steps`` steps of log-MPPI, the rolling lidar costmap (lethal, inflated and unknown
+    cells), the scan's returns, the sampled rollouts and the plan, over the true trees."""
+    import gymnasium as gym
+
+    import logmppi_gym  # noqa: F401  (registers the env ids)
+    from logmppi_gym.agents import make_agent
+    from logmppi_gym.evaluation.episode import play
+
+    env = gym.make("logmppi_gym/ForestNav-v0", render_mode="rgb_array")
+    obs, _ = env.reset(seed=seed)
+    agent = make_agent("log-mppi", env, seed=seed)
+    for k, step in enumerate(play(env, agent, obs)):
+        if k + 1 == steps or step.terminated or step.truncated:
+            break
+    env.unwrapped.attach_plan(agent.plan)
+    frame = env.render()
+    env.close()
+    fig = Figure(figsize=(6, 6), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.imshow(frame)
+    ax.set_axis_off()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
