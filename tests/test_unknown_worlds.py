@@ -405,6 +405,10 @@ def test_both_agents_drive_on_the_lidar_costmap(env_id, kwargs, scheme):
 def test_unknown_cells_as_obstacles_is_a_setting_of_the_cost():
     from logmppi_gym.envs.navigation import Costmap, NavigationCost, NavigationProblem
 
+    cautious = NavigationCost(unknown_is_obstacle=True)
+    assert gym.make(FOREST, cost=cautious).unwrapped.planning_problem().cost is cautious
+    with pytest.raises(ValueError, match="cost must be a NavigationCost"):
+        gym.make(FOREST, cost={"unknown_is_obstacle": True})
     data = np.full((20, 20), NO_INFORMATION, np.uint8)
     for unknown_is_obstacle, expected in ((False, 0.0), (True, 1.0)):
         p = NavigationProblem(1.0, cost=NavigationCost(unknown_is_obstacle=unknown_is_obstacle))

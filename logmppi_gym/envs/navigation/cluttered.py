@@ -6,6 +6,7 @@ from typing import Any
 
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
 from logmppi_gym.envs.navigation.lidar import LidarConfig
+from logmppi_gym.envs.navigation.problem import NavigationCost
 from logmppi_gym.envs.navigation.worlds import PoissonForestGenerator, World
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 
@@ -42,11 +43,14 @@ class ClutteredNavEnv(NavigationEnv):
     | costmap_origin     | (2,) float32    | world position of the window's (0, 0) corner   |
     | costmap_resolution | (1,) float32    | cell side [m], 0.05                            |
 
-    Costmap values are costmap_2d's: 0 free, 1-252 inflated, 253 inscribed, 254 lethal.
+    Costmap values are costmap_2d's: 0 free, 1-252 inflated, 253 inscribed, 254 lethal (and 255
+    unknown with ``costmap="lidar"``).
     Rows of the costmap grow with y, columns with x. The window (``H = W = 2 (5 v_des + 1) /
     0.05`` cells: 340 at v_des = 1.5) covers every obstacle a 5 s horizon at v_des can reach; it
-    is snapped to the global grid. Inflation follows costmap_2d: 254 inside obstacles, 253
-    within 0.22 m (the footprint's inscribed radius), ``252 exp(-10 (d - 0.22))`` up to 0.23 m.
+    is snapped to the global grid. Inflation follows costmap_2d's InflationLayer: 254 inside
+    obstacles, 253 within 0.22 m (the footprint's inscribed radius), ``252 exp(-10 (d - 0.22))``
+    for cells up to ``ceil(0.23 / 0.05) = 5`` cells (0.25 m) from an obstacle cell, as its
+    wavefront reaches them.
 
     ## Dynamics
     Unicycle, explicit Euler at dt = 0.02 s: ``x += dt v cos th, y += dt v sin th, th += dt w``.
@@ -69,7 +73,9 @@ class ClutteredNavEnv(NavigationEnv):
 
     ## Arguments
     ``gym.make("logmppi_gym/ClutteredNav-v0", obstacle_spacing=2.0, v_des=1.5,
-    obstacle_radius=0.25, time_limit=100.0, render_mode=None, ...)``.
+    obstacle_radius=0.25, time_limit=100.0, costmap="known", render_mode=None, ...)``;
+    ``costmap="lidar"`` observes the world through a lidar-built rolling costmap instead (as
+    ForestNav-v0; adds ``scan``), and ``cost`` sets the controller's ``NavigationCost``.
     """
 
     def __init__(
@@ -85,6 +91,7 @@ class ClutteredNavEnv(NavigationEnv):
         lidar: LidarConfig | None = None,
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
+        cost: NavigationCost | None = None,
     ) -> None:
         if not world_size > 2.0:
             raise ValueError(f"world_size must be > 2 m, got {world_size}")
@@ -98,7 +105,7 @@ class ClutteredNavEnv(NavigationEnv):
         super().__init__(v_des=v_des, mission=Mission(goals=(goal,)), robot=robot,
                          costmap=costmap, costmap_config=costmap_config, lidar=lidar,
                          reward=reward, time_limit=time_limit,
-                         render_mode=render_mode)  # fmt: skip
+                         render_mode=render_mode, cost=cost)  # fmt: skip
 
     def _make_world(self) -> World:
         return self.generator(self.np_random)

@@ -88,6 +88,8 @@ class NavigationEnv(gym.Env):
         costmap_config: the observed costmap's geometry, inflation and obstacle layer.
         lidar: the scanner, with ``costmap="lidar"`` (default: the class's ``default_lidar``).
         reward: reward weights.
+        cost: the controller's cost for this task (:meth:`planning_problem`), e.g.
+            ``NavigationCost(unknown_is_obstacle=True)``; default the paper's.
         time_limit: episode length [s] before truncation.
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
     """
@@ -109,8 +111,12 @@ class NavigationEnv(gym.Env):
         reward: RewardConfig | None = None,
         time_limit: float = 150.0,
         render_mode: str | None = None,
+        cost: NavigationCost | None = None,
     ) -> None:
         check_render_mode(render_mode)
+        if cost is not None and not isinstance(cost, NavigationCost):
+            raise ValueError(f"cost must be a NavigationCost, got {cost!r}")
+        self.cost = cost or NavigationCost()
         if not 0 < v_des <= robot.v_max:
             raise ValueError(f"v_des must be in (0, {robot.v_max}] m/s, got {v_des}")
         check_positive("time_limit", time_limit, "s")
@@ -238,7 +244,7 @@ class NavigationEnv(gym.Env):
 
     def planning_problem(self) -> NavigationProblem:
         """The navigation task for a controller: this robot, ``v_des`` and the paper's cost."""
-        return NavigationProblem(self.v_des, self.robot, NavigationCost(), name=self.task_name)
+        return NavigationProblem(self.v_des, self.robot, self.cost, name=self.task_name)
 
     # -- internals ---------------------------------------------------------------------------
     def _goal(self) -> tuple[float, float, float]:

@@ -10,6 +10,7 @@ import numpy as np
 from logmppi_gym.checks import check_positive, is_int
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
 from logmppi_gym.envs.navigation.lidar import VLP16_RANGE_NOISE, LidarConfig
+from logmppi_gym.envs.navigation.problem import NavigationCost
 from logmppi_gym.envs.navigation.worlds import ForestGenerator, World
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 
@@ -115,7 +116,7 @@ class ForestNavEnv(NavigationEnv):
 
     ## Arguments
     ``gym.make("logmppi_gym/ForestNav-v0", route="forest1", forest_seed=0, density=None,
-    v_des=None, costmap="lidar", lidar=None, time_limit=None, render_mode=None, ...)``;
+    v_des=None, costmap="lidar", lidar=None, time_limit=None, render_mode=None, cost=None, ...)``;
     ``None`` takes the route's value; ``forest_seed=None`` draws a new forest at every reset.
     """
 
@@ -135,6 +136,7 @@ class ForestNavEnv(NavigationEnv):
         robot: DiffDriveParams = JACKAL,
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
+        cost: NavigationCost | None = None,
     ) -> None:
         if route not in ROUTES:
             raise ValueError(f"route must be one of {sorted(ROUTES)}, got {route!r}")
@@ -152,7 +154,7 @@ class ForestNavEnv(NavigationEnv):
             mission=Mission(goals=spec.goals, start=start, use_heading=True), robot=robot,
             costmap=costmap, costmap_config=costmap_config, lidar=lidar, reward=reward,
             time_limit=spec.time_limit if time_limit is None else time_limit,
-            render_mode=render_mode,
+            render_mode=render_mode, cost=cost,
         )  # fmt: skip
         self._forest: World | None = None
 

@@ -9,6 +9,7 @@ import numpy as np
 from logmppi_gym.checks import is_int
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
 from logmppi_gym.envs.navigation.lidar import VLP16_RANGE_NOISE, LidarConfig
+from logmppi_gym.envs.navigation.problem import NavigationCost
 from logmppi_gym.envs.navigation.worlds import IndoorRoomGenerator, World
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 
@@ -74,8 +75,9 @@ class IndoorNavEnv(NavigationEnv):
 
     ## Arguments
     ``gym.make("logmppi_gym/IndoorNav-v0", room_seed=0, v_des=0.75, costmap="lidar",
-    lidar=None, time_limit=150.0, render_mode=None, ...)``; ``room_seed=None`` draws a new room
-    at every reset.
+    lidar=None, time_limit=150.0, render_mode=None, cost=None, ...)``; ``room_seed=None`` draws
+    a new room at every reset; ``cost`` is the controller's
+    :class:`~logmppi_gym.envs.navigation.problem.NavigationCost`.
     """
 
     task_name = "navigation-indoor"
@@ -94,6 +96,7 @@ class IndoorNavEnv(NavigationEnv):
         robot: DiffDriveParams = JACKAL,
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
+        cost: NavigationCost | None = None,
     ) -> None:
         if room_seed is not None and not (is_int(room_seed) and room_seed >= 0):
             raise ValueError(f"room_seed must be an integer >= 0 or None, got {room_seed!r}")
@@ -104,7 +107,7 @@ class IndoorNavEnv(NavigationEnv):
         super().__init__(
             v_des=v_des, mission=Mission(goals=INDOOR_GOALS, start=_G1, use_heading=True),
             robot=robot, costmap=costmap, costmap_config=config, lidar=lidar, reward=reward,
-            time_limit=time_limit, render_mode=render_mode,
+            time_limit=time_limit, render_mode=render_mode, cost=cost,
         )  # fmt: skip
         self._room: World | None = None
 
