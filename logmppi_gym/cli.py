@@ -113,6 +113,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         return 0
     if args.experiment in ("table2", "table3"):
         return _reproduce_unknown_worlds(args)
+    if args.experiment == "corridor":
+        return _reproduce_corridor(args)
     raise AssertionError(args.experiment)
 
 
@@ -142,6 +144,30 @@ def _reproduce_unknown_worlds(args: argparse.Namespace) -> int:
     route_paths_figure(records, out / "paths.png")
     print(table)
     print(f"wrote {out / 'table.md'}, {out / 'paths.png'}, {out / 'episodes.jsonl'}")
+    return 0
+
+
+def _reproduce_corridor(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation import corridor
+    from logmppi_gym.evaluation.report import corridor_figure, corridor_table
+    from logmppi_gym.evaluation.runner import run_specs
+
+    env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
+    agent_kwargs = _json_kwargs(args.agent_kwargs, "--agent-kwargs")
+    specs = [replace(s, env_kwargs={**s.env_kwargs, **env_kwargs},
+                     agent_kwargs={**s.agent_kwargs, **agent_kwargs})
+             for s in corridor.specs(args.seeds_corridor, args.sweep_seeds)]  # fmt: skip
+    out = Path(args.out or "docs/results/corridor")
+    records = run_specs(specs, out / "episodes.jsonl", workers=args.workers,
+                        progress=not args.quiet)  # fmt: skip
+    table = corridor_table(records)
+    (out / "table.md").write_text(
+        "# Pedestrian corridor (the paper's Corridor #1, Sec. IV-C, and a sweep beyond it)\n\n"
+        f"Made by `{_command()}`. The paper gives no table for this scenario.\n\n{table}"
+    )
+    corridor_figure(records, out / "rates.png")
+    print(table)
+    print(f"wrote {out / 'table.md'}, {out / 'rates.png'}, {out / 'episodes.jsonl'}")
     return 0
 
 
@@ -246,15 +272,20 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=_cmd_bench)
 
     rep = sub.add_parser("reproduce", help="run one of the paper's experiments (resumable)")
-    rep.add_argument("experiment", choices=["cartpole", "table1", "table2", "table3"])
+    rep.add_argument("experiment", choices=["cartpole", "table1", "table2", "table3", "corridor"])
     rep.add_argument("--seeds", type=int, default=20, help="cartpole: seeds 0..N-1 per config")
     rep.add_argument("--tasks", type=int, default=50, help="table1: worlds per scenario")
     rep.add_argument("--workers", type=int, default=1, help="tables: worker processes")
     rep.add_argument("--trials", type=int, default=10, help="table2/3: trials per scheme")
     rep.add_argument("--forests", type=int, default=1, help="table2: forests 0..K-1 per route")
     rep.add_argument("--rooms", type=int, default=1, help="table3: rooms 0..K-1")
-    rep.add_argument("--env-kwargs", default="", help="table2/3: JSON env overrides")
-    rep.add_argument("--agent-kwargs", default="", help="table2/3: JSON controller overrides")
+    rep.add_argument("--seeds-corridor", type=int, default=50,
+                     help="corridor: seeds of the paper's crowd")  # fmt: skip
+    rep.add_argument("--sweep-seeds", type=int, default=20,
+                     help="corridor: seeds of each crowd size x speed cell")  # fmt: skip
+    rep.add_argument("--env-kwargs", default="", help="table2/3, corridor: JSON env overrides")
+    rep.add_argument("--agent-kwargs", default="",
+                     help="table2/3, corridor: JSON controller overrides")  # fmt: skip
     rep.add_argument("--scenario1", action="store_true", help="table1: the lambda/Sigma sweep")
     rep.add_argument("--scenarios", default="", help="table1: e.g. scenario2,scenario3")
     rep.add_argument("--out", default=None, help="output folder (default docs/results/NAME)")
@@ -284,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the `logmppi-gym` command with `argv` (default: the process arguments); the exit
     status."""
     args = build_parser().parse_args(argv)
-    for name in ("seeds", "tasks", "workers", "trials", "forests", "rooms"):
+    for name in ("seeds", "tasks", "workers", "trials", "forests", "rooms", "seeds_corridor"):
         if getattr(args, name, 1) < 1:
             raise SystemExit(f"--{name} must be >= 1, got {getattr(args, name)}")
     return args.func(args)

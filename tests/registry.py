@@ -5,4 +5,5 @@ SMALL = {
     "logmppi_gym/ClutteredNav-v0": {"world_size": 10.0, "obstacle_spacing": 3.0},
     "logmppi_gym/ForestNav-v0": {"route": "forest2"},
     "logmppi_gym/IndoorNav-v0": {},
+    "logmppi_gym/PedestrianCorridor-v0": {},
 }

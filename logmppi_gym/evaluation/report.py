@@ -345,3 +345,68 @@ def navigation_success_figure(
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
+
+
+def corridor_table(records: Sequence[dict[str, Any]]) -> str:
+    """The pedestrian corridor per group (crowd) and agent, as Markdown: episodes, successes,
+    collisions and timeouts with 95 % Wilson intervals of the success rate, the time to the goal
+    and the path length over the successful episodes (median, mean), the closest gap to any
+    pedestrian (mean over episodes of each one's minimum) and the time spent within 0.5 m of
+    one (mean)."""
+    lines = [
+        "| crowd | agent | episodes | success (95 % interval) | collisions | timeouts | "
+        "time to goal [s], median | path [m] | closest gap [m] | time within 0.5 m [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for grp, rs in group(records, "group").items():
+        for agent, ar in group(rs, "agent").items():
+            ok = [r for r in ar if r["is_success"]]
+            n = len(ar)
+            lo, hi = wilson_interval(len(ok), n)
+            t = f"{np.median([r['sim_time_s'] for r in ok]):.1f}" if ok else "-"
+            lines.append(
+                f"| {grp} | {agent} | {n} | {100 * len(ok) / n:.0f} % ({100 * lo:.0f}-"
+                f"{100 * hi:.0f} %) | {sum(r['outcome'] == 'collision' for r in ar)} | "
+                f"{sum(r['outcome'] == 'timeout' for r in ar)} | {t} | "
+                f"{_fmt([r['path_length_m'] for r in ok])} | "
+                f"{_fmt([r['pedestrian_min_gap_m'] for r in ar])} | "
+                f"{_fmt([r['pedestrian_close_s'] for r in ar], 1)} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def corridor_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
+    """Success and collision rates against the pedestrians' speed, one line per crowd size and
+    agent, with 95 % Wilson intervals."""
+    cells: dict[tuple, list[dict[str, Any]]] = {}
+    for r in records:
+        kw = r["env_kwargs"]
+        cells.setdefault((r["agent"], kw["num_pedestrians"], kw["max_speed"]), []).append(r)
+    fig = Figure(figsize=(10, 4), dpi=100)
+    FigureCanvasAgg(fig)
+    styles = {4: ":", 8: "-", 16: "--"}
+    for k, (title, outcome) in enumerate((("success", "success"), ("collision", "collision"))):
+        ax = fig.add_subplot(1, 2, k + 1)
+        for agent in sorted({a for a, _, _ in cells}):
+            for n in sorted({m for a, m, _ in cells if a == agent}):
+                speeds = sorted(v for a, m, v in cells if a == agent and m == n)
+                rates, err = [], [[], []]
+                for v in speeds:
+                    rs = cells[(agent, n, v)]
+                    hits = sum(r["outcome"] == outcome for r in rs)
+                    lo, hi = wilson_interval(hits, len(rs))
+                    rates.append(100 * hits / len(rs))
+                    err[0].append(rates[-1] - 100 * lo)
+                    err[1].append(100 * hi - rates[-1])
+                ax.errorbar(speeds, rates, yerr=err, ls=styles.get(n, "-"), marker="o",
+                            color=AGENT_COLORS.get(agent), capsize=3, lw=1.2,
+                            label=f"{agent}, {n} pedestrians")  # fmt: skip
+        ax.set_xlabel("pedestrians' maximum speed [m/s]")
+        ax.set_ylabel(f"{title} rate [%]")
+        ax.set_ylim(-3, 103)
+        ax.set_title(f"{title} rate, 95 % Wilson intervals", fontsize=10)
+        if k == 0:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)

@@ -23,6 +23,9 @@ from tqdm import tqdm
 from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.records import RecordWriter, canonical_json, pending, read_records
 
+# A pedestrian closer than this to the robot's disc counts as close [m].
+CLOSE_GAP = 0.5
+
 
 @dataclass(frozen=True)
 class EpisodeSpec:
@@ -99,17 +102,20 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     env = gym.make(spec.env_id, **spec.env_kwargs)
     obs, info = env.reset(seed=spec.seed)
     agent = make_agent(spec.agent, env, seed=spec.seed, **spec.agent_kwargs)
-    speeds, iter_ms, xy, episode_return = [], [], [], 0.0
+    speeds, iter_ms, xy, gaps, episode_return = [], [], [], [], 0.0
     start = time.perf_counter()
     for step in play(env, agent, obs):
         iter_ms.append(step.controller_ms)
         episode_return += step.reward
         if "speed" in step.info:
             speeds.append(float(step.info["speed"]))
+        if "nearest_pedestrian_m" in step.info:
+            gaps.append(float(step.info["nearest_pedestrian_m"]))
         if isinstance(step.obs, dict) and "pose" in step.obs:
             xy.append([round(float(step.obs["pose"][0]), 3), round(float(step.obs["pose"][1]), 3)])
     info = step.info
     mission = getattr(env.unwrapped, "mission", None)
+    dt = getattr(getattr(env.unwrapped, "robot", None), "dt", None)
     env.close()
     path_length = info.get("path_length")
     return {
@@ -124,10 +130,15 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
         "goals_reached": int(info["goals_reached"]) if "goals_reached" in info else None,
         "route_goals": [list(g) for g in mission.goals] if mission is not None else None,
         "steps": len(iter_ms),
+        "sim_time_s": len(iter_ms) * dt if dt is not None else None,
         "return": episode_return,
         "path_length_m": float(path_length) if path_length is not None else None,
         "mean_speed_mps": float(np.mean(speeds)) if speeds else None,
         "speed_std_mps": float(np.std(speeds)) if speeds else None,
+        # Moving people (PedestrianCorridor-v0): the closest the robot came, and how long
+        # [s] it spent within 0.5 m of one (gaps between discs).
+        "pedestrian_min_gap_m": float(np.min(gaps)) if gaps else None,
+        "pedestrian_close_s": float(np.sum(np.array(gaps) < CLOSE_GAP) * dt) if gaps else None,
         "controller_ms_median": float(np.median(iter_ms)),
         "controller_ms_mean": float(np.mean(iter_ms)),
         "controller_ms_std": float(np.std(iter_ms)),

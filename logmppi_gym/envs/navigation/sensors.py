@@ -119,7 +119,7 @@ def rasterize(world: World, shape: tuple[int, int], origin: np.ndarray, res: flo
 
 class KnownMapSensor:
     """The known map: the whole world rasterised and inflated at each reset, observed as the
-    robot-centred window (snapped to the map's grid)."""
+    robot-centred window (snapped to the map's grid), with moving obstacles' current discs."""
 
     name = "known"
 
@@ -141,29 +141,45 @@ class KnownMapSensor:
         # Snap the origin to the grid so every window is a plain slice of the global map.
         origin = np.floor(lo / res) * res
         shape = tuple(int(v) for v in np.ceil((hi - origin) / res)[::-1])
-        lethal = rasterize(world, shape, origin, res)
-        self.global_costmap = Costmap(inflate(lethal, self.inflation), origin, res)
+        self._lethal = rasterize(world, shape, origin, res)
+        self.global_costmap = Costmap(inflate(self._lethal, self.inflation), origin, res)
+        self._moving: tuple[np.ndarray, np.ndarray] | None = None
 
     def sense(self, world: World, pose: tuple[float, float, float], rng: np.random.Generator,
               step: int, moving: tuple[np.ndarray, np.ndarray] | None = None) -> None:  # fmt: skip
-        """Nothing to do: the map is known (moving obstacles are not on it)."""
+        """Keep the moving obstacles' discs, which the map shows where they are now."""
+        self._moving = moving
 
     def costmap(self, pose: tuple[float, float, float]) -> Costmap:
         gm = self.global_costmap
         n = self.cells
         row, col = gm.cell_of(np.array(pose[:2]))
         r0, c0 = int(row) - n // 2, int(col) - n // 2
-        h, w = gm.shape
-        out = np.zeros((n, n), dtype=np.uint8)
-        rs, cs = max(r0, 0), max(c0, 0)
-        re, ce = min(r0 + n, h), min(c0 + n, w)
-        if rs < re and cs < ce:
-            out[rs - r0 : re - r0, cs - c0 : ce - c0] = gm.data[rs:re, cs:ce]
         origin = gm.origin + np.array([c0, r0]) * gm.resolution
-        return Costmap(out, origin, gm.resolution)
+        if self._moving is None:
+            return Costmap(_window(gm.data, r0, c0, n, n), origin, gm.resolution)
+        # Moving discs: inflate the window again with them, from a margin of the inflation's
+        # reach so that obstacles just outside still inflate into it.
+        m = self.inflation.cell_radius
+        lethal = _window(self._lethal, r0 - m, c0 - m, n + 2 * m, n + 2 * m)
+        lethal |= rasterize_circles(*self._moving, lethal.shape, origin - m * gm.resolution,
+                                    gm.resolution)  # fmt: skip
+        data = inflate(lethal, self.inflation)[m : m + n, m : m + n]
+        return Costmap(np.ascontiguousarray(data), origin, gm.resolution)
 
     def observation(self) -> dict[str, np.ndarray]:
         return {}
+
+
+def _window(grid: np.ndarray, r0: int, c0: int, rows: int, cols: int) -> np.ndarray:
+    """A copy of ``grid[r0 : r0 + rows, c0 : c0 + cols]``, zeros where it lies off the grid."""
+    h, w = grid.shape
+    out = np.zeros((rows, cols), dtype=grid.dtype)
+    rs, cs = max(r0, 0), max(c0, 0)
+    re, ce = min(r0 + rows, h), min(c0 + cols, w)
+    if rs < re and cs < ce:
+        out[rs - r0 : re - r0, cs - c0 : ce - c0] = grid[rs:re, cs:ce]
+    return out
 
 
 class LidarSensor:

@@ -51,6 +51,17 @@ class NavigationViewer:
                                    family="monospace", fontsize=8)  # fmt: skip
         self._obstacles: EllipseCollection | None = None
         self._boxes: PolyCollection | None = None
+        # Moving discs (pedestrians): drawn every frame, with their heading and recent track.
+        self._walkers = EllipseCollection([], [], [], units="xy", offsets=np.zeros((0, 2)),
+                                          offset_transform=self.ax.transData,
+                                          facecolor="tab:olive", edgecolor="k", lw=0.5,
+                                          zorder=5)  # fmt: skip
+        self.ax.add_collection(self._walkers)
+        self._walker_heading = LineCollection([], colors="k", linewidths=1.0, zorder=6)
+        self.ax.add_collection(self._walker_heading)
+        self._walker_tracks = LineCollection([], colors="tab:olive", linewidths=0.8, alpha=0.7,
+                                             zorder=4)  # fmt: skip
+        self.ax.add_collection(self._walker_tracks)
         self._rollouts = LineCollection([], cmap="viridis", linewidths=0.6, alpha=0.6, zorder=3)
         self.ax.add_collection(self._rollouts)
         (self._nominal,) = self.ax.plot([], [], color="tab:cyan", lw=2.0, zorder=4)
@@ -106,6 +117,7 @@ class NavigationViewer:
         else:
             self._rollouts.set_segments([])
             self._nominal.set_data([], [])
+        self._draw_walkers(env)
         goals = np.array([g[:2] for g in env.mission.goals])
         self._goals.set_data(goals[:, 0], goals[:, 1])
         route = np.vstack([env.mission.start[:2], goals])
@@ -118,6 +130,30 @@ class NavigationViewer:
             f"t={env.steps * env.robot.dt:6.2f} s  x={x:6.2f} y={y:6.2f} m  v={v:4.2f} m/s  "
             f"w={wz:+5.2f} rad/s"
         )
+
+    def _draw_walkers(self, env: Any) -> None:
+        moving = env.moving_obstacles()
+        if moving is None:
+            self._walkers.set_offsets(np.zeros((0, 2)))
+            self._walkers.set_widths([])
+            self._walkers.set_heights([])
+            self._walkers.set_angles([])
+            self._walker_heading.set_segments([])
+            self._walker_tracks.set_segments([])
+            return
+        centers, radii = moving
+        d = 2 * np.asarray(radii)
+        self._walkers.set_offsets(centers)
+        self._walkers.set_widths(d)
+        self._walkers.set_heights(d)
+        self._walkers.set_angles(np.zeros_like(d))
+        if getattr(env, "crowd", None) is not None:
+            v = env.crowd.velocities
+            speed = np.maximum(np.hypot(*v.T), 1e-9)[:, None]
+            tips = centers + v / speed * np.asarray(radii)[:, None]
+            self._walker_heading.set_segments(np.stack([centers, tips], axis=1))
+            tracks = env.pedestrian_tracks()
+            self._walker_tracks.set_segments(np.transpose(tracks, (1, 0, 2)))
 
 
 def _box_corners(boxes: np.ndarray) -> np.ndarray:
