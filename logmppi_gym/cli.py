@@ -166,8 +166,17 @@ def _reproduce_corridor(args: argparse.Namespace) -> int:
         f"Made by `{_command()}`. The paper gives no table for this scenario.\n\n{table}"
     )
     corridor_figure(records, out / "rates.png")
+    made = [out / "table.md", out / "rates.png", out / "episodes.jsonl"]
+    if args.gif_every:
+        from logmppi_gym.evaluation.demo import run_scheme, save_gif
+
+        for scheme in corridor.AGENTS:  # seed 0 of the paper's crowd, in real time
+            run = run_scheme(scheme, 0, env_kwargs, args.gif_every, corridor.ENV_ID,
+                             **agent_kwargs)  # fmt: skip
+            made.append(out / f"{scheme}.gif")
+            save_gif(run["frames"], made[-1], fps=max(round(1 / (run["dt"] * args.gif_every)), 1))
     print(table)
-    print(f"wrote {out / 'table.md'}, {out / 'rates.png'}, {out / 'episodes.jsonl'}")
+    print("wrote " + ", ".join(str(p) for p in made))
     return 0
 
 
@@ -283,6 +292,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="corridor: seeds of the paper's crowd")  # fmt: skip
     rep.add_argument("--sweep-seeds", type=int, default=20,
                      help="corridor: seeds of each crowd size x speed cell")  # fmt: skip
+    rep.add_argument("--gif-every", type=_non_negative_int, default=10,
+                     help="corridor: a GIF of seed 0 per scheme, a frame every this many steps; "
+                     "0: none")  # fmt: skip
     rep.add_argument("--env-kwargs", default="", help="table2/3, corridor: JSON env overrides")
     rep.add_argument("--agent-kwargs", default="",
                      help="table2/3, corridor: JSON controller overrides")  # fmt: skip

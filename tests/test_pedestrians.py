@@ -215,3 +215,19 @@ def test_the_corridor_experiment_covers_the_paper_and_the_sweep():
         groups[x.group] += 1
     assert groups.pop("8 peds, 0.3 m/s") == 6 and set(groups.values()) == {4}
     assert len(groups) == 8
+
+
+def test_reproduce_corridor_runs_at_a_tiny_size_and_resumes(tmp_path):
+    from logmppi_gym.cli import main
+    from logmppi_gym.evaluation.records import read_records
+
+    argv = ["reproduce", "corridor", "--seeds-corridor", "1", "--sweep-seeds", "0", "--quiet",
+            "--out", str(tmp_path), "--env-kwargs", '{"time_limit": 0.1}', "--agent-kwargs",
+            '{"num_samples": 32, "horizon": 20, "sg_window": 11}', "--gif-every", "2"]  # fmt: skip
+    assert main(argv) == 0
+    records = read_records(tmp_path / "episodes.jsonl")
+    assert len(records) == 2 and all(r["pedestrian_min_gap_m"] > 0 for r in records)
+    assert all(r["sim_time_s"] == pytest.approx(0.1) for r in records)
+    assert "time within 0.5 m" in (tmp_path / "table.md").read_text()
+    assert (tmp_path / "mppi.gif").stat().st_size and (tmp_path / "rates.png").stat().st_size
+    assert main(argv) == 0 and len(read_records(tmp_path / "episodes.jsonl")) == 2

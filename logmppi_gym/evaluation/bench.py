@@ -164,16 +164,15 @@ def _env_step_case(env_id: str, action: np.ndarray, **kwargs: Any) -> Callable[[
     return run
 
 
-def _lidar_step_case() -> Callable[[], Any]:
-    """A closure making one ForestNav-v0 step (scan, costmap update, collision check) in the
-    0.2 trees/m^2 forest, driving a slow curve (resetting if the episode ends)."""
+def _lidar_step_case(env_id: str, action: np.ndarray, **kwargs: Any) -> Callable[[], Any]:
+    """A closure making one step of a lidar env (its world, scan, costmap update and collision
+    check), with a fixed action (resetting if the episode ends)."""
     import gymnasium as gym
 
     import logmppi_gym  # noqa: F401
 
-    env = gym.make("logmppi_gym/ForestNav-v0", route="forest2")
+    env = gym.make(env_id, **kwargs)
     env.reset(seed=0)
-    action = np.array([0.5, 0.3], np.float32)
 
     def run() -> None:
         _, _, terminated, truncated, _ = env.step(action)
@@ -209,7 +208,14 @@ ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
     "env-cartpole-1000-steps": lambda: _env_step_case(
         "logmppi_gym/CartPoleSwingUp-v0", np.array([1.0], np.float32)
     ),
-    "lidar-step": _lidar_step_case,
+    # ForestNav-v0 in the 0.2 trees/m^2 forest, driving a slow curve.
+    "lidar-step": lambda: _lidar_step_case(
+        "logmppi_gym/ForestNav-v0", np.array([0.5, 0.3], np.float32), route="forest2"
+    ),
+    # The corridor at its defaults: the crowd, the scan, the costmap; the robot waits.
+    "corridor-step": lambda: _lidar_step_case(
+        "logmppi_gym/PedestrianCorridor-v0", np.array([0.0, 0.0], np.float32)
+    ),
     "render-nav": lambda: _render_case(
         "logmppi_gym/ClutteredNav-v0", np.array([0.2, 0.5], np.float32)
     ),

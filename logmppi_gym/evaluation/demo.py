@@ -24,10 +24,16 @@ ENV_ID = "logmppi_gym/ClutteredNav-v0"
 
 
 def run_scheme(
-    scheme: str, seed: int, env_kwargs: dict[str, Any], frame_every: int, **overrides: Any
+    scheme: str,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    frame_every: int,
+    env_id: str = ENV_ID,
+    **overrides: Any,
 ) -> dict[str, Any]:
-    """One episode; keeps the path, the speeds and every ``frame_every``-th rendered frame."""
-    env = gym.make(ENV_ID, render_mode="rgb_array" if frame_every else None, **env_kwargs)
+    """One episode of ``env_id``; keeps the path, the speeds and every ``frame_every``-th
+    rendered frame."""
+    env = gym.make(env_id, render_mode="rgb_array" if frame_every else None, **env_kwargs)
     obs, info = env.reset(seed=seed)
     agent = make_agent(scheme, env, seed=seed, **overrides)
     path, speeds, frames, ms = [tuple(obs["pose"][:2])], [], [], []
