@@ -150,13 +150,13 @@ def pooled_speed(records: Sequence[dict[str, Any]]) -> str:
 def route_table(records: Sequence[dict[str, Any]]) -> str:
     """Tables II and III's metrics per group (route, or route and forest) and agent, as
     Markdown: trials, how they ended (N_crash the collisions), the goals of the route reached
-    (mean), l_av the path length over the trials that completed the route, v_av the speed over
-    every step of every trial (mean +- std), and t_mppi the controller's iteration time over
-    every step (mean +- std)."""
+    (mean), l_av the path length over the trials that completed the route, the distance driven
+    over all trials, v_av the speed over every step of every trial (mean +- std), and t_mppi
+    the controller's iteration time over every step (mean +- std)."""
     lines = [
         "| route | agent | trials | completed | N_crash | timeouts | goals reached | "
-        "l_av [m] | v_av [m/s] | t_mppi [ms] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "l_av [m] | driven [m] | v_av [m/s] | t_mppi [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for grp, rs in group(records, "group").items():
         for agent, ar in group(rs, "agent").items():
@@ -173,7 +173,8 @@ def route_table(records: Sequence[dict[str, Any]]) -> str:
             lines.append(
                 f"| {grp} | {agent} | {len(ar)} | {len(done)} | {crashes} | {timeouts} | "
                 f"{goals:.1f} / {n_goals} | {_fmt([r['path_length_m'] for r in done])} | "
-                f"{pooled_speed(ar)} | {mean:.2f} ± {np.sqrt(var):.2f} |"
+                f"{_fmt([r['path_length_m'] for r in ar], 1)} | {pooled_speed(ar)} | "
+                f"{mean:.2f} ± {np.sqrt(var):.2f} |"
             )
     return "\n".join(lines) + "\n"
 

@@ -140,6 +140,9 @@ class NavigationEnv(gym.Env):
             np.array([self.v_des, robot.w_max], dtype=np.float32),
             dtype=np.float32,
         )
+        # The box in float64 once: step saturates every action at it.
+        self._action_low = self.action_space.low.astype(np.float64)
+        self._action_high = self.action_space.high.astype(np.float64)
         inf = np.inf
         self.observation_space = spaces.Dict(
             {
@@ -196,11 +199,7 @@ class NavigationEnv(gym.Env):
             raise ValueError(f"action must be two finite numbers [v m/s, w rad/s], got {action!r}")
         # Saturated at the action box (the motor controller's limits), as an actuator does;
         # info["action_saturated"] says when.
-        low, high = (
-            self.action_space.low.astype(np.float64),
-            self.action_space.high.astype(np.float64),
-        )
-        v, w = np.clip(a, low, high)
+        v, w = np.clip(a, self._action_low, self._action_high)
         self._saturated = bool(v != a[0] or w != a[1])
         x0, y0, _ = self.pose
         self.pose = unicycle.step(*self.pose, float(v), float(w), self.robot.dt)

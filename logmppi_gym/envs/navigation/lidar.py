@@ -140,7 +140,7 @@ class Lidar:
         """One scan from ``pose`` (x, y [m], heading [rad]).
 
         Returns:
-            ranges ``(beams,)`` float32 [m] (``max_range`` for no return) and hits
+            ranges ``(beams,)`` float64 [m] (``max_range`` for no return) and hits
             ``(beams,)`` bool (a return).
         """
         if self._index is None:
@@ -162,8 +162,9 @@ class Lidar:
         std = self.config.range_noise_std
         if std > 0 and rng is not None:
             noisy = ranges + rng.normal(0.0, std, ranges.shape)
-            ranges = np.where(hits, np.clip(noisy, self.config.min_range, self.max_range), ranges)
-        return ranges.astype(np.float32), hits
+            np.clip(noisy, self.config.min_range, self.max_range, out=noisy)
+            ranges = np.where(hits, noisy, ranges)
+        return ranges, hits
 
 
 @numba.njit(cache=True)

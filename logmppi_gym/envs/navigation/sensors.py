@@ -198,8 +198,9 @@ class LidarSensor:
         self.rolling = RollingCostmap(cells, inflation, config.obstacle_range,
                                       config.raytrace_range, config.track_unknown_space,
                                       config.clear_no_return)  # fmt: skip
-        self.ranges = np.full(len(self.lidar.angles), self.lidar.max_range, dtype=np.float32)
+        self.ranges = np.full(len(self.lidar.angles), self.lidar.max_range)
         self.hits = np.zeros(len(self.lidar.angles), dtype=bool)
+        self._angles = np.empty(len(self.lidar.angles))  # beam angles in the world [rad]
 
     def spaces(self) -> dict[str, spaces.Space]:
         n = len(self.lidar.angles)
@@ -219,7 +220,8 @@ class LidarSensor:
             centers, radii = moving if moving is not None else (None, None)
             self.ranges, self.hits = self.lidar.scan(pose, rng, centers, radii)
             self.scan_pose = pose
-            self.rolling.update(pose[:2], pose[2] + self.lidar.angles, self.ranges, self.hits)
+            np.add(self.lidar.angles, pose[2], out=self._angles)
+            self.rolling.update(pose[:2], self._angles, self.ranges, self.hits)
         elif moved:
             self.rolling.inflate()
 
@@ -230,11 +232,11 @@ class LidarSensor:
         """``(K, 2)`` world positions [m] of the last scan's returns (for the viewer)."""
         pose = self.scan_pose
         a = pose[2] + self.lidar.angles[self.hits]
-        r = self.ranges[self.hits].astype(np.float64)
+        r = self.ranges[self.hits]
         return np.column_stack([pose[0] + r * np.cos(a), pose[1] + r * np.sin(a)])
 
     def observation(self) -> dict[str, np.ndarray]:
-        return {"scan": self.ranges.copy()}
+        return {"scan": self.ranges.astype(np.float32)}
 
 
 def make_sensor(
