@@ -64,8 +64,10 @@ class IndoorNavEnv(NavigationEnv):
 
     ## Starting State
     Pose (0, 0, 0), at rest. Boxes: centres by Poisson-disk sampling at least 1.3 m apart in
-    [0, 7] x [0, 5.5], square, sides uniform in [0.3, 0.5] m, yaw uniform, none within 0.6 m (to
-    a corner) of a goal. Walls 0.8 m outside that area, so that G2 on its edge is reachable.
+    [0, 7] x [0, 5.5] (the paper's were on average 1.3 m apart; room 0 has 18 boxes whose
+    nearest neighbours are 1.36 m away on average), square, sides uniform in [0.3, 0.5] m (our
+    choice), yaw uniform, none within 0.6 m (to a corner) of a goal. Walls 0.8 m outside that
+    area, so that G2 on its edge is reachable.
 
     ## Episode End
     Terminated on a collision (the robot's 0.22 m disc overlaps a box or a wall) or when the

@@ -261,7 +261,9 @@ class IndoorRoomGenerator:
 
     Attributes:
         area: where the boxes stand [m]: the paper's 7 m x 5.5 m room.
-        box_spacing: minimum distance between box centres [m] (1.3, "about 1.3 m apart").
+        box_spacing: minimum distance between box centres [m]. The paper's boxes were "on
+            average 1.3 m apart"; packing at a minimum of 1.3 m gives nearest neighbours 1.47 m
+            apart on average over rooms 0-19 (1.36 m in room 0, 18 boxes).
         box_side: ``(min, max)`` side of the square boxes [m], uniform (our choice; the paper
             gives none); yaw uniform.
         wall_margin: the walls stand this far outside ``area`` [m], so that goals on its edge
