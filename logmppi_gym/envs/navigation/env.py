@@ -263,7 +263,8 @@ class NavigationEnv(gym.Env):
         )
 
     def local_costmap(self) -> Costmap:
-        """The costmap the robot observes now: the robot-centred window, snapped to the grid."""
+        """The costmap the robot observes now (a copy): the robot-centred window, snapped to the
+        grid."""
         return self.sensor.costmap(self.pose)
 
     def _observation(self) -> dict[str, np.ndarray]:
@@ -273,7 +274,7 @@ class NavigationEnv(gym.Env):
             "pose": np.array([x, y, wrap_angle(th)], dtype=np.float32),
             "velocity": np.array(self.velocity, dtype=np.float32),
             "goal": np.array(self._goal(), dtype=np.float32),
-            "costmap": cm.data[None].copy(),
+            "costmap": cm.data[None],
             "costmap_origin": cm.origin.astype(np.float32),
             "costmap_resolution": np.array([cm.resolution], dtype=np.float32),
             **self.sensor.observation(),

@@ -119,8 +119,8 @@ class RollingCostmap:
         inflate_layer(self.obstacles, self.inflation, self.master)
 
     def costmap(self) -> Costmap:
-        """The master costmap (inflated), a view of this window's data."""
-        return Costmap(self.master, self.origin, self.resolution)
+        """A copy of the master costmap (inflated), the caller's to keep."""
+        return Costmap(self.master.copy(), self.origin, self.resolution)
 
 
 @numba.njit(cache=True, parallel=True)
