@@ -68,7 +68,7 @@ PRESETS: dict[tuple[str, str], dict[str, Any]] = {
     },
 }
 
-# Table III, Sec. V-B: the navigation settings with t_p = 8 s (N = 400 at 50 Hz).
+# Table III, Sec. V: the navigation settings with t_p = 8 s (N = 400 at 50 Hz).
 for _scheme in SCHEMES:
     PRESETS[("navigation-indoor", _scheme)] = {**PRESETS[("navigation", _scheme)], "horizon": 400}
 

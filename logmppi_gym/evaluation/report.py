@@ -149,20 +149,21 @@ def pooled_speed(records: Sequence[dict[str, Any]]) -> str:
 
 def route_table(records: Sequence[dict[str, Any]]) -> str:
     """Tables II and III's metrics per group (route, or route and forest) and agent, as
-    Markdown: trials, how they ended (N_crash the collisions), the goals of the route reached
-    (mean), l_av the path length over the trials that completed the route, the distance driven
-    over all trials, v_av the speed over every step of every trial (mean +- std), and t_mppi
-    the controller's iteration time over every step (mean +- std)."""
+    Markdown: trials; completed (every goal reached); N_crash the trials that failed, in the
+    paper's sense ("getting stuck in a local minimum" counts, Sec. IV-C), split into collisions
+    and stops (time limits); the goals of the route reached (mean); l_av the path length over
+    the completed trials and the distance driven over all (mean +- std); v_av the speed over
+    every step of every trial and t_mppi the controller's iteration time over every step (mean
+    +- std)."""
     lines = [
-        "| route | agent | trials | completed | N_crash | timeouts | goals reached | "
+        "| route | agent | trials | completed | N_crash (collided / stopped) | goals reached | "
         "l_av [m] | driven [m] | v_av [m/s] | t_mppi [ms] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for grp, rs in group(records, "group").items():
         for agent, ar in group(rs, "agent").items():
             done = [r for r in ar if r["is_success"]]
             crashes = sum(r["outcome"] == "collision" for r in ar)
-            timeouts = sum(r["outcome"] == "timeout" for r in ar)
             goals = np.mean([r["goals_reached"] for r in ar])
             n_goals = len(ar[0].get("route_goals", [])) or "?"
             steps = np.array([r["steps"] for r in ar], dtype=float)
@@ -170,9 +171,11 @@ def route_table(records: Sequence[dict[str, Any]]) -> str:
             stds = np.array([r["controller_ms_std"] for r in ar])
             mean = float(np.sum(steps * means) / steps.sum())
             var = float(np.sum(steps * (stds**2 + (means - mean) ** 2)) / steps.sum())
+            failed = len(ar) - len(done)
             lines.append(
-                f"| {grp} | {agent} | {len(ar)} | {len(done)} | {crashes} | {timeouts} | "
-                f"{goals:.1f} / {n_goals} | {_fmt([r['path_length_m'] for r in done])} | "
+                f"| {grp} | {agent} | {len(ar)} | {len(done)} | {failed} ({crashes} / "
+                f"{failed - crashes}) | {goals:.1f} / {n_goals} | "
+                f"{_fmt([r['path_length_m'] for r in done])} | "
                 f"{_fmt([r['path_length_m'] for r in ar], 1)} | {pooled_speed(ar)} | "
                 f"{mean:.2f} ± {np.sqrt(var):.2f} |"
             )

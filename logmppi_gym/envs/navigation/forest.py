@@ -41,7 +41,7 @@ def _deg(x: float, y: float, yaw_deg: float) -> tuple[float, float, float]:
     return (x, y, math.radians(yaw_deg))
 
 
-# Table II, Sec. V-A: G1 (0, 0, 0) -> G2 (20, 20, 45) -> G3 (-18, 2, 0) -> G4 (20, -21, 90)
+# Table II, Sec. IV-C: G1 (0, 0, 0) -> G2 (20, 20, 45) -> G3 (-18, 2, 0) -> G4 (20, -21, 90)
 # -> G5 (20, 20, 0) in (m, m, deg); Forest #1 at 0.1 trees/m^2 and 2 m/s, Forest #2 stops at G3
 # (0.2 trees/m^2, 1.5 m/s). Straight routes: 155.7 m and 70.3 m.
 G2, G3, G4, G5 = _deg(20, 20, 45), _deg(-18, 2, 0), _deg(20, -21, 90), _deg(20, 20, 0)
@@ -57,7 +57,7 @@ class ForestNavEnv(NavigationEnv):
     A differential-drive robot (the paper's Jackal) drives a route of goal poses through a
     50 m x 50 m forest centred on the origin that it does not know: it sees the trees only
     through a 2D lidar, which builds a robot-centred rolling costmap as ROS costmap_2d does
-    (Mohamed, Yin, Liu, RA-L 2022, Sec. V-A, Table II). The paper ran 10 trials in one forest of
+    (Mohamed, Yin, Liu, RA-L 2022, Sec. IV-C, Table II). The paper ran 10 trials in one forest of
     each kind: ``forest_seed`` fixes the forest, ``reset(seed=s)`` seeds the sensor noise (and,
     through the evaluation harness, the controller).
 

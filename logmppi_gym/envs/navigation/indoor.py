@@ -13,22 +13,22 @@ from logmppi_gym.envs.navigation.problem import NavigationCost
 from logmppi_gym.envs.navigation.worlds import IndoorRoomGenerator, World
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 
-# Table III, Sec. V-B: G1 (0, 0, 0) -> G2 (7, 5.1, 45) -> G3 (5.5, 1.5, 0) -> G4 (0, 3, 45)
+# Table III, Sec. V: G1 (0, 0, 0) -> G2 (7, 5.1, 45) -> G3 (5.5, 1.5, 0) -> G4 (0, 3, 45)
 # -> G2 -> G1, in (m, m, deg), at 0.75 m/s with t_p = 8 s and a 120 x 120 costmap.
 _G1 = (0.0, 0.0, 0.0)
 _G2 = (7.0, 5.1, math.radians(45))
 _G3 = (5.5, 1.5, 0.0)
 _G4 = (0.0, 3.0, math.radians(45))
 INDOOR_GOALS = (_G2, _G3, _G4, _G2, _G1)
-INDOOR_V_DES = 0.75  # Sec. V-B
-INDOOR_HORIZON_S = 8.0  # t_p, Sec. V-B
-INDOOR_WINDOW = 6.0  # [m]: 120 x 120 cells at 0.05 m, Sec. V-B
+INDOOR_V_DES = 0.75  # Sec. V
+INDOOR_HORIZON_S = 8.0  # t_p, Sec. V
+INDOOR_WINDOW = 6.0  # [m]: 120 x 120 cells at 0.05 m, Sec. V
 
 
 class IndoorNavEnv(NavigationEnv):
     """
     ## Description
-    The paper's indoor experiment (Mohamed, Yin, Liu, RA-L 2022, Sec. V-B, Table III) as a
+    The paper's indoor experiment (Mohamed, Yin, Liu, RA-L 2022, Sec. V, Table III) as a
     simulated room: a differential-drive robot drives G1 (0, 0, 0) -> G2 (7, 5.1, 45 deg) ->
     G3 (5.5, 1.5, 0) -> G4 (0, 3, 45 deg) -> G2 -> G1 among boxes about 1.3 m apart in a
     7 m x 5.5 m room, seeing them only through a 2D lidar and a 6 m x 6 m rolling costmap.

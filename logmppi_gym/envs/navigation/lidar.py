@@ -26,7 +26,7 @@ VLP16_RANGE_NOISE = 0.008
 
 @dataclass(frozen=True)
 class LidarConfig:
-    """The scanner (Sec. V: a VLP-16, 360 deg at 0.1-0.4 deg, flattened to one ring).
+    """The scanner (Sec. IV-C and V: a VLP-16, 360 deg at 0.1-0.4 deg, flattened to one ring).
 
     The authors simulated theirs with 1875 beams, 0.4-20 m, 0.008 m noise, at 20 Hz. Returns
     beyond the costmap's 8 m are never marked, and in a forest such a scanner almost always

@@ -28,8 +28,9 @@ TABLE1_PAPER: dict[str, dict[str, Any]] = {
                   "success_percent": {"mppi": 100, "log-mppi": 100}},
 }  # fmt: skip
 
-# Table II (Sec. V-A): unknown forests, 10 trials per scheme, as Markdown rows of
-# N_crash, l_av [m], t_mppi [ms] (the paper gives no v_av there).
+# Table II (Sec. IV-C): unknown forests, 10 trials per scheme, as Markdown rows of N_crash (the
+# trials that failed: the paper counts getting stuck in a local minimum), l_av [m], t_mppi [ms]
+# (no v_av there).
 TABLE2_PAPER = """| | Forest #1 MPPI | Forest #1 log-MPPI | Forest #2 MPPI | Forest #2 log-MPPI |
 |---|---|---|---|---|
 | N_crash | 2 | 0 | 7 | 1 |
@@ -37,7 +38,7 @@ TABLE2_PAPER = """| | Forest #1 MPPI | Forest #1 log-MPPI | Forest #2 MPPI | For
 | t_mppi [ms] | 13.72 ± 1.34 | 13.98 ± 0.68 | 13.70 ± 4.26 | 13.47 ± 1.46 |
 """
 
-# Table III (Sec. V-B): the real indoor room, as Markdown rows.
+# Table III (Sec. V): the real indoor room, as Markdown rows.
 TABLE3_PAPER = """| | N_crash | l_av [m] | v_av [m/s] | t_mppi [ms] |
 |---|---|---|---|---|
 | MPPI | 0 | 40.25 ± 0.13 | 0.55 ± 0.13 | 11.43 ± 0.24 |

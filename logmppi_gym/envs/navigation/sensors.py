@@ -29,7 +29,7 @@ from logmppi_gym.envs.navigation.rolling import RollingCostmap
 from logmppi_gym.envs.navigation.worlds import World
 
 SENSORS = ("known", "lidar")
-# The paper's local costmap: 240 x 240 cells at 0.05 m (Sec. V, [code] local costmap).
+# The paper's local costmap: 240 x 240 cells at 0.05 m (Sec. IV-C, [code] local costmap).
 LIDAR_WINDOW = 12.0
 
 
@@ -41,7 +41,7 @@ class CostmapConfig:
         resolution: cell side [m] (0.05, the paper's local costmap).
         window: side of the robot-centred square window [m]. ``None``: with the known map, every
             obstacle a horizon of ``lookahead`` at ``v_des`` can reach is inside,
-            ``2 (lookahead v_des + 1)``; with the lidar, 12 m (240 cells, Sec. V).
+            ``2 (lookahead v_des + 1)``; with the lidar, 12 m (240 cells, Sec. IV-C).
         lookahead: that horizon [s] (the controller's t_p = 5 s, Sec. IV-B1).
         inscribed_radius: the footprint's inscribed radius [m]; ``None``: the robot's
             ``footprint_radius`` (0.22 m, the authors' footprint).
