@@ -183,8 +183,8 @@ def route_table(records: Sequence[dict[str, Any]]) -> str:
 
 
 def route_paths_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
-    """Every trial's path per group (one panel each), both agents over the world's obstacles
-    and the route's goals, as the paper's Fig. 8. Worlds are rebuilt from the records' env id
+    """Every trial's path per group (one panel each, by name, five to a row), both agents over
+    the world's obstacles and the route's goals. Worlds are rebuilt from the records' env id
     and kwargs (their forest or room seed fixes the world)."""
     import gymnasium as gym
     from matplotlib.collections import EllipseCollection, PolyCollection
@@ -192,14 +192,16 @@ def route_paths_figure(records: Sequence[dict[str, Any]], path: str | Path) -> N
     import logmppi_gym  # noqa: F401  (registers the env ids)
     from logmppi_gym.envs.navigation.viewer import _box_corners
 
-    groups = group(records, "group")
-    fig = Figure(figsize=(5.5 * len(groups), 5.8), dpi=100)
+    groups = dict(sorted(group(records, "group").items()))
+    cols = min(len(groups), 5)
+    rows = -(-len(groups) // cols)
+    fig = Figure(figsize=(5.5 * cols, 5.8 * rows), dpi=100)
     FigureCanvasAgg(fig)
     for k, (name, rs) in enumerate(groups.items()):
         env = gym.make(rs[0]["env_id"], **rs[0]["env_kwargs"])
         env.reset(seed=rs[0]["seed"])
         world, mission = env.unwrapped.world, env.unwrapped.mission
-        ax = fig.add_subplot(1, len(groups), k + 1)
+        ax = fig.add_subplot(rows, cols, k + 1)
         d = 2 * world.radii
         ax.add_collection(EllipseCollection(d, d, np.zeros_like(d), units="xy",
                                             offsets=world.centers, offset_transform=ax.transData,
@@ -221,7 +223,8 @@ def route_paths_figure(records: Sequence[dict[str, Any]], path: str | Path) -> N
         ax.set_xlim(x0 - 1, x1 + 1)
         ax.set_ylim(y0 - 1, y1 + 1)
         ax.set_aspect("equal")
-        ax.set_title(f"{name}: {len(rs)} trials", fontsize=10)
+        per_agent = max(len(a) for a in group(rs, "agent").values())
+        ax.set_title(f"{name}: {per_agent} trials per scheme", fontsize=10)
         ax.legend(fontsize=7, loc="lower right")
         env.close()
     fig.tight_layout()
