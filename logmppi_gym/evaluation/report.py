@@ -134,6 +134,12 @@ def episode_table(records: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _by_agent(records: Sequence[dict[str, Any]]) -> list[tuple[str, list[dict[str, Any]]]]:
+    """Records by agent, MPPI first, then the others by name (records of parallel workers
+    arrive in any order)."""
+    return sorted(group(records, "agent").items(), key=lambda kv: (kv[0] != "mppi", kv[0]))
+
+
 def pooled_speed(records: Sequence[dict[str, Any]]) -> str:
     """Mean +- std of the speed over every step of ``records`` (pooled from each episode's
     mean, std and step count), or ``"-"`` for none."""
@@ -161,7 +167,7 @@ def route_table(records: Sequence[dict[str, Any]]) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for grp, rs in group(records, "group").items():
-        for agent, ar in group(rs, "agent").items():
+        for agent, ar in _by_agent(rs):
             done = [r for r in ar if r["is_success"]]
             crashes = sum(r["outcome"] == "collision" for r in ar)
             goals = np.mean([r["goals_reached"] for r in ar])
@@ -366,7 +372,7 @@ def corridor_table(records: Sequence[dict[str, Any]]) -> str:
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for grp, rs in group(records, "group").items():
-        for agent, ar in group(rs, "agent").items():
+        for agent, ar in _by_agent(rs):
             ok = [r for r in ar if r["is_success"]]
             n = len(ar)
             lo, hi = wilson_interval(len(ok), n)
@@ -394,7 +400,10 @@ def corridor_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None
     styles = {4: ":", 8: "-", 16: "--"}
     for k, (title, outcome) in enumerate((("success", "success"), ("collision", "collision"))):
         ax = fig.add_subplot(1, 2, k + 1)
-        for agent in sorted({a for a, _, _ in cells}):
+        agents = sorted({a for a, _, _ in cells}, key=lambda a: (a != "mppi", a))
+        for i, agent in enumerate(agents):
+            # Agents side by side at each speed, so that equal rates do not hide each other.
+            shift = 0.02 * (i - (len(agents) - 1) / 2)
             for n in sorted({m for a, m, _ in cells if a == agent}):
                 speeds = sorted(v for a, m, v in cells if a == agent and m == n)
                 rates, err = [], [[], []]
@@ -405,7 +414,8 @@ def corridor_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None
                     rates.append(100 * hits / len(rs))
                     err[0].append(rates[-1] - 100 * lo)
                     err[1].append(100 * hi - rates[-1])
-                ax.errorbar(speeds, rates, yerr=err, ls=styles.get(n, "-"), marker="o",
+                ax.errorbar(np.array(speeds) + shift, rates, yerr=err, ls=styles.get(n, "-"),
+                            marker="o",
                             color=AGENT_COLORS.get(agent), capsize=3, lw=1.2,
                             label=f"{agent}, {n} pedestrians")  # fmt: skip
         ax.set_xlabel("pedestrians' maximum speed [m/s]")
