@@ -416,7 +416,10 @@ def test_unknown_cells_as_obstacles_is_a_setting_of_the_cost():
         assert p._mask_np[(20 + 2) * 10 + 10] == expected
 
 
-@pytest.mark.parametrize(("env_id", "kwargs"), [(FOREST, {"route": "forest2"}), (INDOOR, {})])
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [(FOREST, {"route": "forest2"}), (INDOOR, {}), ("logmppi_gym/PedestrianCorridor-v0", {})],
+)
 def test_gymnasium_and_sb3_checkers_pass(env_id, kwargs):
     from gymnasium.utils.env_checker import check_env as gym_check_env
     from gymnasium.utils.passive_env_checker import env_render_passive_checker
