@@ -1,0 +1,63 @@
+"""The ``logmppi-gym`` command through ``main``: evaluate (and its resume), bench, figures, and
+one-line errors for bad options."""
+
+import json
+
+import pytest
+
+from logmppi_gym.cli import main
+from logmppi_gym.evaluation.records import read_records
+
+SMALL_NAV = '{"world_size": 10.0, "obstacle_spacing": 3.0, "time_limit": 0.2}'
+
+
+def test_evaluate_writes_records_and_a_second_run_adds_nothing(tmp_path, capsys):
+    argv = ["evaluate", "--env", "logmppi_gym/ClutteredNav-v0", "--tasks", "2", "--quiet",
+            "--env-kwargs", SMALL_NAV, "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    records = read_records(tmp_path / "episodes.jsonl")
+    assert sorted((r["agent"], r["seed"]) for r in records) == [
+        ("log-mppi", 0), ("log-mppi", 1), ("mppi", 0), ("mppi", 1)
+    ]  # fmt: skip
+    assert all(r["steps"] == 10 for r in records)
+    assert "l_av" in (tmp_path / "table.md").read_text()
+    assert main(argv) == 0
+    assert read_records(tmp_path / "episodes.jsonl") == records
+
+
+def test_bench_prints_one_json_line_per_case(capsys):
+    argv = ["bench", "--cases", "lidar-step,env-cartpole-1000-steps", "--repeats", "2",
+            "--warmup", "1", "--no-peers"]  # fmt: skip
+    assert main(argv) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line]
+    assert [r["case"] for r in lines] == ["lidar-step", "env-cartpole-1000-steps"]
+    assert all(r["ms_median"] > 0 and r["repeats"] == 2 for r in lines)
+    assert lines[1]["steps_per_s"] > 0
+
+
+def test_bench_refuses_an_unknown_case():
+    with pytest.raises(ValueError, match="case must be one of"):
+        main(["bench", "--cases", "no-such-case", "--repeats", "1", "--no-peers"])
+
+
+def test_figures_writes_the_papers_figures(tmp_path, capsys):
+    assert main(["figures", "--out", str(tmp_path), "--results", str(tmp_path / "none")]) == 0
+    for name in ("fig3.png", "fig4.png", "fig7.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+    assert not (tmp_path / "fig5.png").exists()  # no cartpole records there
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["evaluate", "--env", "logmppi_gym/ClutteredNav-v0", "--env-kwargs", "{bad",
+          "--out", "x"], "--env-kwargs must be a JSON object"),
+        (["evaluate", "--env", "logmppi_gym/ClutteredNav-v0", "--tasks", "0", "--out", "x"],
+         "--tasks must be >= 1"),
+        (["reproduce", "table1", "--tasks", "0"], "--tasks must be >= 1"),
+        (["reproduce", "cartpole", "--seeds", "0"], "--seeds must be >= 1"),
+    ],
+)  # fmt: skip
+def test_bad_options_are_one_line_errors(argv, message):
+    with pytest.raises(SystemExit, match=message):
+        main(argv)
