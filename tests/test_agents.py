@@ -58,15 +58,36 @@ def test_predict_batches_over_vec_envs():
         agent.predict(np.zeros(7))
 
 
-def test_predict_keeps_one_warm_start_per_env():
-    venv = DummyVecEnv([lambda: gym.make(CARTPOLE) for _ in range(2)])
+NAV = "logmppi_gym/ClutteredNav-v0"
+NAV_SMALL = {"world_size": 10.0, "obstacle_spacing": 3.0}
+
+
+@pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
+def test_batched_predict_matches_seeded_single_env_agents_step_for_step(scheme):
+    """Each env of a batch gets its own warm start and noise position, so it acts exactly as a
+    single agent with the batch agent's seed would, and ``episode_start`` resets only it."""
+    venv = DummyVecEnv([lambda: gym.make(NAV, **NAV_SMALL) for _ in range(2)])
+    venv.seed(3)  # env i: world seed 3 + i
     obs = venv.reset()
-    agent = make_agent("mppi", venv.envs[0], seed=0, **FAST)
-    agent.predict(obs, episode_start=np.ones(2, dtype=bool))
-    first = [m.clone() for m in agent._memories]
-    agent.predict(obs, episode_start=np.array([True, False]))
-    assert agent._memories[0].abs().sum() > 0
-    assert not np.array_equal(agent._memories[1].numpy(), first[1].numpy())
+    batched = make_agent(scheme, venv.envs[0], seed=0, **FAST)
+    singles, single_obs = [], []
+    for i in range(2):
+        env = gym.make(NAV, **NAV_SMALL)
+        single_obs.append(env.reset(seed=3 + i)[0])
+        singles.append((env, make_agent(scheme, env, seed=0, **FAST)))
+    starts = np.ones(2, dtype=bool)
+    for step in range(12):
+        if step == 8:
+            starts = np.array([True, False])  # env 0 forgets its warm start, env 1 keeps it
+        actions, _ = batched.predict(obs, episode_start=starts)
+        for i, (env, agent) in enumerate(singles):
+            action, _ = agent.predict(single_obs[i], episode_start=np.array([starts[i]]))
+            np.testing.assert_array_equal(actions[i], action)
+            single_obs[i] = env.step(action)[0]
+        obs, _, dones, _ = venv.step(actions)
+        assert not dones.any()
+        starts = np.zeros(2, dtype=bool)
+    assert not np.array_equal(actions[0], actions[1])  # two worlds, two plans
 
 
 class _ConstantPolicy:

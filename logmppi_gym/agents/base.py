@@ -63,7 +63,9 @@ class BatchedAgent:
 
     Subclasses implement ``act`` for one env and ``_get_memory`` / ``_set_memory`` /
     ``_reset_memory``; this class maps SB3's batched ``predict`` onto them, keeping one memory
-    per env index and resetting it where ``episode_start`` is true.
+    per env index (all equal at the first batch) and resetting it where ``episode_start`` is
+    true (``_reset_memory`` forgets the episode, e.g. the warm start, after the env's memory
+    was set).
     """
 
     observation_space: spaces.Space
@@ -109,10 +111,9 @@ class BatchedAgent:
             starts = np.ones(n, dtype=bool)
         actions = []
         for i in range(n):
+            self._set_memory(self._memories[i])
             if starts[i]:
                 self._reset_memory()
-            else:
-                self._set_memory(self._memories[i])
             actions.append(self.act(select(observation, i)))
             self._memories[i] = self._get_memory()
         return np.stack(actions), state

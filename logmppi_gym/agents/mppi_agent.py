@@ -54,10 +54,14 @@ class MPPIAgent(BatchedAgent):
         return u.astype(self.action_space.dtype, copy=False)
 
     def _get_memory(self) -> Any:
-        return self.controller.U.clone()
+        # The warm start and the noise source's position: each env of a batch then draws the
+        # noise a single seeded agent would, whatever the batch size.
+        return self.controller.U.clone(), self.controller.noise.get_state()
 
     def _set_memory(self, memory: Any) -> None:
-        self.controller.U.copy_(memory)
+        u, noise = memory
+        self.controller.U.copy_(u)
+        self.controller.noise.set_state(noise)
 
     def _reset_memory(self) -> None:
         self.controller.U.zero_()

@@ -49,6 +49,15 @@ class NoiseStreams:
         for generator, child in zip(self.generators, children, strict=True):
             generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))
 
+    def get_state(self) -> Any:
+        """The streams' state (for an agent that keeps one per env)."""
+        return [g.get_state() for g in self.generators]
+
+    def set_state(self, state: Any) -> None:
+        """Restore a state from :meth:`get_state`."""
+        for generator, value in zip(self.generators, state, strict=True):
+            generator.set_state(value)
+
     def normal(self, out: torch.Tensor) -> torch.Tensor:
         """Fill ``out`` (split along dim 0) with standard normal draws; returns ``out``."""
         chunks = out.chunk(len(self.generators), dim=0)
@@ -101,6 +110,17 @@ class CounterNoise:
         from logmppi_gym.sample_kernels import iteration_key
 
         self.iteration += 1
+        self.key = iteration_key(self.base, self.iteration)
+
+    def get_state(self) -> tuple[int, int]:
+        """The seed and iteration count (for an agent that keeps one per env)."""
+        return self.base, self.iteration
+
+    def set_state(self, state: tuple[int, int]) -> None:
+        """Restore a state from :meth:`get_state`."""
+        from logmppi_gym.sample_kernels import iteration_key
+
+        self.base, self.iteration = state
         self.key = iteration_key(self.base, self.iteration)
 
     def _draw(self, out: torch.Tensor, nln: bool, mu_ln: Any, std_ln: Any) -> torch.Tensor:
