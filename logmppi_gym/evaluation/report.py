@@ -140,17 +140,22 @@ def _by_agent(records: Sequence[dict[str, Any]]) -> list[tuple[str, list[dict[st
     return sorted(group(records, "agent").items(), key=lambda kv: (kv[0] != "mppi", kv[0]))
 
 
-def pooled_speed(records: Sequence[dict[str, Any]]) -> str:
-    """Mean +- std of the speed over every step of ``records`` (pooled from each episode's
-    mean, std and step count), or ``"-"`` for none."""
+def pooled(records: Sequence[dict[str, Any]], mean_key: str, std_key: str) -> str:
+    """Mean +- std of a per-step quantity over every step of ``records``, pooled from each
+    episode's mean, std and step count, or ``"-"`` for none."""
     if not records:
         return "-"
     steps = np.array([r["steps"] for r in records], dtype=float)
-    means = np.array([r["mean_speed_mps"] for r in records])
-    stds = np.array([r["speed_std_mps"] for r in records])
+    means = np.array([r[mean_key] for r in records])
+    stds = np.array([r[std_key] for r in records])
     mean = float(np.sum(steps * means) / steps.sum())
     var = float(np.sum(steps * (stds**2 + (means - mean) ** 2)) / steps.sum())
     return f"{mean:.2f} ± {np.sqrt(var):.2f}"
+
+
+def pooled_speed(records: Sequence[dict[str, Any]]) -> str:
+    """Mean +- std of the speed over every step of ``records`` [m/s]."""
+    return pooled(records, "mean_speed_mps", "speed_std_mps")
 
 
 def route_table(records: Sequence[dict[str, Any]]) -> str:
@@ -172,18 +177,13 @@ def route_table(records: Sequence[dict[str, Any]]) -> str:
             crashes = sum(r["outcome"] == "collision" for r in ar)
             goals = np.mean([r["goals_reached"] for r in ar])
             n_goals = len(ar[0].get("route_goals", [])) or "?"
-            steps = np.array([r["steps"] for r in ar], dtype=float)
-            means = np.array([r["controller_ms_mean"] for r in ar])
-            stds = np.array([r["controller_ms_std"] for r in ar])
-            mean = float(np.sum(steps * means) / steps.sum())
-            var = float(np.sum(steps * (stds**2 + (means - mean) ** 2)) / steps.sum())
             failed = len(ar) - len(done)
             lines.append(
                 f"| {grp} | {agent} | {len(ar)} | {len(done)} | {failed} ({crashes} / "
                 f"{failed - crashes}) | {goals:.1f} / {n_goals} | "
                 f"{_fmt([r['path_length_m'] for r in done])} | "
                 f"{_fmt([r['path_length_m'] for r in ar], 1)} | {pooled_speed(ar)} | "
-                f"{mean:.2f} ± {np.sqrt(var):.2f} |"
+                f"{pooled(ar, 'controller_ms_mean', 'controller_ms_std')} |"
             )
     return "\n".join(lines) + "\n"
 
