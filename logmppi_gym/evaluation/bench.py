@@ -373,11 +373,13 @@ def run(
     warmup: int = 5,
     device: str = "cpu",
     threads: int | None = None,
-    out: Any = sys.stdout,
+    out: Any = None,
     peers: bool = True,
 ) -> list[dict[str, Any]]:
-    """Time each case and scheme; print and return one record per pair. pytorch-mppi (MPPI
-    only) runs beside each MPPI case when installed and ``peers``."""
+    """Time each case and scheme; print (to ``out``, default the current ``sys.stdout``) and
+    return one record per pair. pytorch-mppi (MPPI only) runs beside each MPPI case when
+    installed and ``peers``."""
+    out = out if out is not None else sys.stdout
     if threads is not None:
         torch.set_num_threads(threads)
         try:
@@ -421,9 +423,11 @@ def run_scaling(
     repeats: int = 20,
     warmup: int = 3,
     device: str = "cpu",
-    out: Any = sys.stdout,
+    out: Any = None,
 ) -> list[dict[str, Any]]:
-    """The navigation fast path over ``SCALING_SAMPLES x SCALING_HORIZONS``, one line each."""
+    """The navigation fast path over ``SCALING_SAMPLES x SCALING_HORIZONS``, one line each (to
+    ``out``, default the current ``sys.stdout``)."""
+    out = out if out is not None else sys.stdout
     records = []
     for horizon in SCALING_HORIZONS:
         for samples in SCALING_SAMPLES:
