@@ -223,19 +223,35 @@ def rasterize_circles(
     mask = np.zeros(shape, dtype=bool)
     centers = np.asarray(centers, dtype=np.float64).reshape(-1, 2)
     radii = np.asarray(radii, dtype=np.float64).reshape(-1)
-    h, w = shape
     for (cx, cy), r in zip(centers, radii, strict=True):
-        c0 = max(int(np.floor((cx - r - origin[0]) / resolution)), 0)
-        c1 = min(int(np.ceil((cx + r - origin[0]) / resolution)) + 1, w)
-        r0 = max(int(np.floor((cy - r - origin[1]) / resolution)), 0)
-        r1 = min(int(np.ceil((cy + r - origin[1]) / resolution)) + 1, h)
-        if c0 >= c1 or r0 >= r1:
+        near = _cells_near(cx, cy, r, shape, origin, resolution)
+        if near is None:
             continue
-        xs = origin[0] + (np.arange(c0, c1) + 0.5) * resolution
-        ys = origin[1] + (np.arange(r0, r1) + 0.5) * resolution
-        inside = (xs[None, :] - cx) ** 2 + (ys[:, None] - cy) ** 2 <= r * r
-        mask[r0:r1, c0:c1] |= inside
+        rows, cols, dx, dy = near
+        mask[rows, cols] |= dx[None, :] ** 2 + dy[:, None] ** 2 <= r * r
     return mask
+
+
+def _cells_near(
+    cx: float,
+    cy: float,
+    reach: float,
+    shape: tuple[int, int],
+    origin: np.ndarray,
+    resolution: float,
+) -> tuple[slice, slice, np.ndarray, np.ndarray] | None:
+    """The grid's rows and columns within ``reach`` [m] of ``(cx, cy)`` along each axis, and the
+    offsets [m] of their cell centres from it (columns, rows); ``None`` when none lie there."""
+    h, w = shape
+    c0 = max(int(np.floor((cx - reach - origin[0]) / resolution)), 0)
+    c1 = min(int(np.ceil((cx + reach - origin[0]) / resolution)) + 1, w)
+    r0 = max(int(np.floor((cy - reach - origin[1]) / resolution)), 0)
+    r1 = min(int(np.ceil((cy + reach - origin[1]) / resolution)) + 1, h)
+    if c0 >= c1 or r0 >= r1:
+        return None
+    dx = origin[0] + (np.arange(c0, c1) + 0.5) * resolution - cx
+    dy = origin[1] + (np.arange(r0, r1) + 0.5) * resolution - cy
+    return slice(r0, r1), slice(c0, c1), dx, dy
 
 
 def rasterize_boxes(
@@ -244,19 +260,13 @@ def rasterize_boxes(
     """``(H, W)`` bool: cells whose centre lies inside any box ``(B, 5)``: centre x, y [m],
     half length, half width [m], yaw [rad]."""
     mask = np.zeros(shape, dtype=bool)
-    h, w = shape
     for cx, cy, hl, hw, yaw in np.asarray(boxes, dtype=np.float64).reshape(-1, 5):
-        reach = math.hypot(hl, hw)
-        c0 = max(int(np.floor((cx - reach - origin[0]) / resolution)), 0)
-        c1 = min(int(np.ceil((cx + reach - origin[0]) / resolution)) + 1, w)
-        r0 = max(int(np.floor((cy - reach - origin[1]) / resolution)), 0)
-        r1 = min(int(np.ceil((cy + reach - origin[1]) / resolution)) + 1, h)
-        if c0 >= c1 or r0 >= r1:
+        near = _cells_near(cx, cy, math.hypot(hl, hw), shape, origin, resolution)
+        if near is None:
             continue
-        dx = origin[0] + (np.arange(c0, c1) + 0.5) * resolution - cx
-        dy = origin[1] + (np.arange(r0, r1) + 0.5) * resolution - cy
+        rows, cols, dx, dy = near
         c, s = math.cos(yaw), math.sin(yaw)
         along = dx[None, :] * c + dy[:, None] * s
         across = -dx[None, :] * s + dy[:, None] * c
-        mask[r0:r1, c0:c1] |= (np.abs(along) <= hl) & (np.abs(across) <= hw)
+        mask[rows, cols] |= (np.abs(along) <= hl) & (np.abs(across) <= hw)
     return mask
