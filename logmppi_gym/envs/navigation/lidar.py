@@ -124,9 +124,11 @@ class Lidar:
         self._index: SpatialIndex | None = None
 
     def bind(self, world: World) -> None:
-        """Index ``world``'s static obstacles for the scans that follow."""
+        """Index ``world``'s static obstacles for the scans that follow (a fixed forest is the
+        same world at every reset: its index is kept, so a bound world must not change)."""
+        if self._index is None or world is not self._world:
+            self._index = SpatialIndex(world)
         self._world = world
-        self._index = SpatialIndex(world)
         self._seen = np.zeros(len(world.radii) + len(world.boxes), dtype=np.int64)
         self._scans = 0
 
