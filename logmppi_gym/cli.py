@@ -90,7 +90,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         scenarios = ["scenario1"] if args.scenario1 else ["scenario2", "scenario3", "scenario4"]
         if args.scenarios:
             scenarios = args.scenarios.split(",")
-        records = table1.run(out, scenarios, args.tasks, args.workers, progress=not args.quiet)
+        records = table1.run(out, scenarios, args.tasks or 50, args.workers,
+                             progress=not args.quiet,
+                             variant=args.variant)  # fmt: skip
         table = navigation_table(records)
         paper = "\n".join(
             f"| {name} | {p['tasks']} | {p['mppi']} | {p['log-mppi']} |"
@@ -111,11 +113,36 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         print(table)
         print("wrote " + ", ".join(str(p) for p in made))
         return 0
+    if args.experiment == "table1-ablation":
+        return _reproduce_ablation(args)
     if args.experiment in ("table2", "table3"):
         return _reproduce_unknown_worlds(args)
     if args.experiment == "corridor":
         return _reproduce_corridor(args)
     raise AssertionError(args.experiment)
+
+
+def _reproduce_ablation(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation import ablation
+
+    out = Path(args.out or "docs/results/table1_ablation")
+    variants = args.variants.split(",") if args.variants else list(ablation.VARIANTS)
+    for name in variants:
+        ablation.variant(name)  # a bad name fails before any episode runs
+    records = ablation.run(out, args.tasks or 25, args.workers, variants,
+                           progress=not args.quiet)  # fmt: skip
+    table = ablation.table(records)
+    sources = "\n".join(f"- `{n}`: {ablation.VARIANTS[n].source}" for n in variants)
+    (out / "table.md").write_text(
+        f"# Table I as the authors ran it: an ablation\n\nMade by `{_command()}`.\n\n"
+        f"Variants (each changes ours in one place; `authors` in all):\n\n{sources}\n\n"
+        "Every episode ends early once the robot has moved less than 0.25 m in 10 s "
+        "(`stall_timeout`), counted with the timeouts as *stopped*.\n\n" + table
+    )
+    ablation.figure(records, out / "success_rates.png")
+    print(table)
+    print(f"wrote {out / 'table.md'}, {out / 'success_rates.png'}, {out / 'episodes.jsonl'}")
+    return 0
 
 
 def _reproduce_unknown_worlds(args: argparse.Namespace) -> int:
@@ -281,9 +308,23 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=_cmd_bench)
 
     rep = sub.add_parser("reproduce", help="run one of the paper's experiments (resumable)")
-    rep.add_argument("experiment", choices=["cartpole", "table1", "table2", "table3", "corridor"])
+    rep.add_argument("experiment", choices=["cartpole", "table1", "table1-ablation", "table2",
+                                            "table3", "corridor"])  # fmt: skip
     rep.add_argument("--seeds", type=int, default=20, help="cartpole: seeds 0..N-1 per config")
-    rep.add_argument("--tasks", type=int, default=50, help="table1: worlds per scenario")
+    rep.add_argument(
+        "--tasks",
+        type=int,
+        default=None,
+        help="table1: worlds per scenario (50); table1-ablation: per cell (25)",
+    )
+    rep.add_argument(
+        "--variant",
+        default=None,
+        help="table1: a setup of the ablation, e.g. authors (default: ours)",
+    )
+    rep.add_argument(
+        "--variants", default="", help="table1-ablation: e.g. ours,cell (default: all)"
+    )
     rep.add_argument("--workers", type=int, default=1, help="tables: worker processes")
     rep.add_argument("--trials", type=int, default=10, help="table2/3: trials per scheme")
     rep.add_argument("--forests", type=int, default=1, help="table2: forests 0..K-1 per route")
@@ -328,7 +369,8 @@ def main(argv: list[str] | None = None) -> int:
     status."""
     args = build_parser().parse_args(argv)
     for name in ("seeds", "tasks", "workers", "trials", "forests", "rooms", "seeds_corridor"):
-        if getattr(args, name, 1) < 1:
+        value = getattr(args, name, 1)
+        if value is not None and value < 1:
             raise SystemExit(f"--{name} must be >= 1, got {getattr(args, name)}")
     return args.func(args)
 

@@ -80,6 +80,8 @@ class Perturbations(NamedTuple):
     std_ln: np.ndarray  # NLN: std of the log-normal exponent
     low: np.ndarray  # control bounds
     high: np.ndarray
+    fold_low: np.ndarray  # what a sampled control below ``low`` becomes (``low``: clamping)
+    fold_high: np.ndarray  # and above ``high``
     r_diag: np.ndarray  # R's diagonal: control cost u^T R e
     r_quad: np.ndarray  # R (1 - 1/nu) / 2: control cost e^T R e
     clip: bool  # e = clamp(U + du) - U instead of du

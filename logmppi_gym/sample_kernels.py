@@ -207,22 +207,26 @@ def standard_rows(key: np.uint64, q: int, num_samples: int, first: int, count: i
 
 @_jit
 def perturb_lanes(z: np.ndarray, row: int, first: int, count: int, nominal: np.ndarray,
-                  std: np.ndarray, low: np.ndarray, high: np.ndarray, r_diag: np.ndarray,
-                  r_quad: np.ndarray, clip: bool, noise_free: bool, e_row: np.ndarray,
-                  v_row: np.ndarray, acc: np.ndarray) -> None:  # fmt: skip
+                  std: np.ndarray, low: np.ndarray, high: np.ndarray, fold_low: np.ndarray,
+                  fold_high: np.ndarray, r_diag: np.ndarray, r_quad: np.ndarray, clip: bool,
+                  noise_free: bool, e_row: np.ndarray, v_row: np.ndarray,
+                  acc: np.ndarray) -> None:  # fmt: skip
     """Row ``row`` of the flattened ``(N, m)`` for samples ``first .. first + count`` from their
-    noise ``z``: ``e = std z``, ``v = clamp(U + e)``, ``e = v - U`` when clipping, into
-    ``e_row`` and ``v_row`` ``(>= count,)``, and the control cost ``(r_quad e + R U) e`` added
-    into ``acc``. With ``noise_free``, sample 0 (when in range) gets no noise."""
+    noise ``z``: ``e = std z``, ``v = U + e`` with a ``v`` above ``high`` set to ``fold_high``
+    and one below ``low`` to ``fold_low`` (the bounds themselves: clamping), ``e = v - U`` when
+    clipping, into ``e_row`` and ``v_row`` ``(>= count,)``, and the control cost
+    ``(r_quad e + R U) e`` added into ``acc``. With ``noise_free``, sample 0 (when in range)
+    gets no noise."""
     j = row % std.shape[0]
     u = nominal[row]
-    s, lo, hi = std[j], low[j], high[j]
+    s, lo, hi, flo, fhi = std[j], low[j], high[j], fold_low[j], fold_high[j]
     rq, ru = r_quad[j], r_diag[j] * u
     if noise_free and first == 0:
-        z[0] = 0.0  # then v = clamp(U), and e = clamp(U) - U when clipping, else 0
+        z[0] = 0.0  # then v = bound(U), and e = bound(U) - U when clipping, else 0
     for b in range(count):
         d = s * z[b]
-        v = min(max(u + d, lo), hi)
+        v = u + d
+        v = fhi if v > hi else (flo if v < lo else v)
         if clip:
             d = v - u
         e_row[b] = d
@@ -233,7 +237,8 @@ def perturb_lanes(z: np.ndarray, row: int, first: int, count: int, nominal: np.n
 @_jit
 def perturb_block(key: np.uint64, nominal: np.ndarray, nln: bool, std: np.ndarray,
                   mu_ln: np.ndarray, std_ln: np.ndarray, low: np.ndarray, high: np.ndarray,
-                  r_diag: np.ndarray, r_quad: np.ndarray, clip: bool, noise_free: bool,
+                  fold_low: np.ndarray, fold_high: np.ndarray, r_diag: np.ndarray,
+                  r_quad: np.ndarray, clip: bool, noise_free: bool,
                   num_samples: int, first: int, count: int, scratch: tuple, e_out: np.ndarray,
                   v_out: np.ndarray, column: int, acc: np.ndarray) -> None:  # fmt: skip
     """Draw and apply all rows of samples ``first .. first + count``, the recipe's fields first
@@ -249,19 +254,19 @@ def perturb_block(key: np.uint64, nominal: np.ndarray, nln: bool, std: np.ndarra
     for q in range((rows + step - 1) // step):
         standard_rows(key, q, num_samples, first, count, nln, mu_ln, std_ln, scratch)
         row = q if nln else 2 * q
-        perturb_lanes(scratch[0], row, first, count, nominal, std, low, high, r_diag, r_quad,
-                      clip, False, e_out[row, column:last], v_out[row, column:last],
-                      acc)  # fmt: skip
+        perturb_lanes(scratch[0], row, first, count, nominal, std, low, high, fold_low,
+                      fold_high, r_diag, r_quad, clip, False, e_out[row, column:last],
+                      v_out[row, column:last], acc)  # fmt: skip
         if not nln and row + 1 < rows:
-            perturb_lanes(scratch[1], row + 1, first, count, nominal, std, low, high, r_diag,
-                          r_quad, clip, False, e_out[row + 1, column:last],
-                          v_out[row + 1, column:last], acc)  # fmt: skip
+            perturb_lanes(scratch[1], row + 1, first, count, nominal, std, low, high,
+                          fold_low, fold_high, r_diag, r_quad, clip, False, e_out[row +
+                          1, column:last], v_out[row + 1, column:last], acc)  # fmt: skip
     if noise_free and first == 0:
         total = 0.0
         for row in range(rows):
             j = row % dim
             u = nominal[row]
-            v = min(max(u, low[j]), high[j])
+            v = fold_high[j] if u > high[j] else (fold_low[j] if u < low[j] else u)
             d = v - u if clip else u - u
             e_out[row, column] = d
             v_out[row, column] = v
@@ -320,7 +325,8 @@ def sample_controls(p: Perturbations, num_samples: int, samples: np.ndarray,
     (:class:`logmppi_gym.planning.Perturbations`), drawn again: the values the pass over all
     samples gave them, to the last bit or two (a problem that draws in its own kernel keeps no
     controls). Runs of consecutive sample numbers are drawn together, in lanes."""
-    key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip = p[:11]
+    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
+    fold_low, fold_high, r_diag, r_quad, clip = p[8:13]
     noise_free = p.noise_free
     rows = v_out.shape[1]
     count = samples.shape[0]
@@ -332,9 +338,10 @@ def sample_controls(p: Perturbations, num_samples: int, samples: np.ndarray,
         run = stop - start
         e = np.empty((rows, run), v_out.dtype)
         v = np.empty((rows, run), v_out.dtype)
-        perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip,
-                      noise_free, num_samples, samples[start], run, scratch_buffers(run), e, v,
-                      0, np.zeros(run, v_out.dtype))  # fmt: skip
+        perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, fold_low,
+                      fold_high, r_diag, r_quad, clip, noise_free, num_samples,
+                      samples[start], run, scratch_buffers(run), e, v, 0, np.zeros(run,
+                      v_out.dtype))  # fmt: skip
         for b in range(run):
             v_out[start + b] = v[:, b]
         start = stop

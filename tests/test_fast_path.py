@@ -99,10 +99,12 @@ def test_counter_noise_is_reproducible_and_advances():
 
 
 def recipe(key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip, noise_free,
-           block):  # fmt: skip
+           block, fold=1.0):  # fmt: skip
     return Perturbations(
         key=key, nominal=nominal, nln=nln, std=std, mu_ln=mu_ln, std_ln=std_ln, low=low,
-        high=high, r_diag=r_diag, r_quad=r_quad, clip=clip, noise_free=noise_free,
+        high=high, fold_low=(fold * low).astype(low.dtype),
+        fold_high=(fold * high).astype(high.dtype), r_diag=r_diag, r_quad=r_quad, clip=clip,
+        noise_free=noise_free,
         control_constant=0.0, lambda_=1.0, block=block,
     )  # fmt: skip
 
@@ -132,6 +134,14 @@ def test_perturbation_kernel_applies_bounds_and_cost():
     np.testing.assert_allclose(e, v - nominal[:, None], atol=1e-6)
     expected = (r[channel][:, None] * (0.25 * e**2 + nominal[:, None] * e)).sum(0)
     np.testing.assert_allclose(cost, expected, rtol=1e-4, atol=1e-4)
+    # The authors' rule: over a bound -> 0.6 x that bound (jackal.py), e stays the draw.
+    sample_perturbations(recipe(key, *args, False, True, 64, fold=0.6), e, v, cost)
+    raw = nominal[:, None] + du
+    lo, hi = low[channel][:, None], high[channel][:, None]
+    folded = np.where(raw > hi, 0.6 * hi, np.where(raw < lo, 0.6 * lo, raw))
+    assert (raw > hi).sum() > 100 and (raw < lo).sum() > 100
+    np.testing.assert_allclose(v, folded, rtol=1e-6)
+    np.testing.assert_allclose(e, du, rtol=1e-6)
 
 
 @settings(max_examples=200, deadline=None)
@@ -244,12 +254,15 @@ class _TwoPass:
         return getattr(self._problem, name)
 
 
-def _controller(task, path, scheme, clip, noise_free):
+def _controller(task, path, scheme, clip, noise_free, overflow=1.0):
     problem = _nav_problem() if task == "navigation" else CartPoleProblem()
     preset_name = "navigation" if task == "navigation" else "cartpole-swingup"
     # An odd horizon: the cartpole's Gaussian pairs then straddle the last step.
     cfg = {**preset(preset_name, scheme), "num_samples": 700, "horizon": 61, "sg_window": 11}
     cfg.update(clip_perturbation=clip, noise_free_sample=noise_free, num_plot_rollouts=9)
+    if overflow != 1.0:
+        # Noise wide enough that many samples cross the bounds and are folded back.
+        cfg.update(overflow_scale=overflow, noise_sigma=np.asarray(cfg["noise_sigma"]) * 400.0)
     cfg.update(dtype="float64", fused_kernels=path != "torch")
     if path == "two-pass":
         problem = _TwoPass(problem)
@@ -259,16 +272,19 @@ def _controller(task, path, scheme, clip, noise_free):
 
 
 @pytest.mark.parametrize("noise_free", [True, False])
-@pytest.mark.parametrize("clip", [False, True])
+@pytest.mark.parametrize(("clip", "overflow"), [(False, 1.0), (True, 1.0), (False, 0.6)])
 @pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
 @pytest.mark.parametrize("task", ["navigation", "cartpole"])
-def test_problem_draws_in_its_kernel_as_the_controller_would(task, scheme, clip, noise_free):
+def test_problem_draws_in_its_kernel_as_the_controller_would(
+    task, scheme, clip, overflow, noise_free
+):
     """Same noise, same controls: the one-pass kernel (draw, roll out and weigh in the
-    problem), the two-pass kernels and the torch reference agree, plan included."""
+    problem), the two-pass kernels and the torch reference agree, plan included, also with the
+    authors' rule for samples over a bound (``overflow_scale``)."""
     obs = bench._nav_obs(paper_costmap()) if task == "navigation" else None
     runs = {}
     for path in ("one-pass", "two-pass", "torch"):
-        controller = _controller(task, path, scheme, clip, noise_free)
+        controller = _controller(task, path, scheme, clip, noise_free, overflow)
         actions = []
         for k in range(4):
             if task == "navigation":
@@ -280,6 +296,12 @@ def test_problem_draws_in_its_kernel_as_the_controller_would(task, scheme, clip,
         assert (controller._noise is None) == (path == "one-pass")
         runs[path] = (np.array(actions), controller.plan)
     u_one, plan_one = runs["one-pass"]
+    if overflow != 1.0:
+        # Not vacuous: some sampled controls sit at overflow x a bound, none beyond a bound.
+        high = controller.problem.control_high
+        v = plan_one.sample_controls.reshape(-1, len(high))
+        assert np.isclose(np.abs(v), overflow * high, rtol=1e-6).any()
+        assert np.all(np.abs(v) <= high + 1e-9)
     for path in ("two-pass", "torch"):
         u, plan = runs[path]
         # Costs reach 1e7 (crashes), so float64 rounding moves them by ~1e-9, the weights by

@@ -187,6 +187,13 @@ def test_collision_terminates():
         ({"obstacle_spacing": 0.0}, "obstacle_spacing"),
         ({"v_des": 3.0}, "v_des"),
         ({"obstacle_radius": 2.0}, "obstacle_radius"),
+        ({"obstacle_model": "box"}, "obstacle_model"),
+        ({"obstacle_model": "cell", "obstacle_radius": 0.25}, "obstacle_radius"),
+        ({"start_clear_radius": -1.0}, "start_clear_radius"),
+        ({"stall_timeout": 0.0}, "stall_timeout"),
+        ({"stall_distance": -0.1}, "stall_distance"),
+        ({"costmap_config": {"windw": 12.0}}, "windw"),
+        ({"costmap_config": {"window": -1.0}}, "window"),
     ],
 )
 def test_bad_arguments(kwargs, match):
@@ -270,3 +277,61 @@ def test_poisson_disk_draws_the_same_worlds_as_the_plain_algorithm(seed, spacing
     np.testing.assert_array_equal(fast, plain)
     d = np.linalg.norm(fast[:, None] - fast[None], axis=-1) + np.eye(len(fast)) * 1e9
     assert d.min() >= spacing
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_cell_obstacles_are_one_costmap_cell_each(seed):
+    """The authors' obstacle model: each obstacle is the cell its centre falls in, one lethal
+    cell on the known map (254), inflated around it, and a crash only on that cell's disc."""
+    env = ClutteredNavEnv(obstacle_model="cell", **SMALL)
+    env.reset(seed=seed)
+    world, res = env.world, env.costmap_config.resolution
+    assert len(world.centers) > 3
+    np.testing.assert_allclose(world.radii, res / 2)
+    # Centres at cell centres of the global grid (multiples of res plus a half).
+    np.testing.assert_allclose((world.centers / res - 0.5) % 1.0 % 0.999999, 0.0, atol=1e-6)
+    gm = env.unwrapped.sensor.global_costmap
+    assert (gm.data == 254).sum() == len(world.centers)
+    rows, cols = gm.cell_of(world.centers)
+    assert np.all(gm.data[rows, cols] == 254)
+    # The same Poisson draw as the disc model, snapped to the grid.
+    disc = ClutteredNavEnv(**SMALL)
+    disc.reset(seed=seed)
+    assert len(disc.world.centers) == len(world.centers)
+    np.testing.assert_allclose(world.centers, disc.world.centers, atol=res)
+    c = world.centers[0]
+    assert world.collides(c + np.array([0.22 + 0.02, 0.0]), 0.22)
+    assert not world.collides(c + np.array([0.22 + 0.03, 0.0]), 0.22)
+
+
+@pytest.mark.parametrize("radius", [1.0, 2.5])
+def test_start_clear_radius_keeps_the_start_free(radius):
+    for seed in range(3):
+        env = ClutteredNavEnv(start_clear_radius=radius, world_size=10.0, obstacle_spacing=1.5)
+        env.reset(seed=seed)
+        gaps = np.hypot(*env.world.centers.T) - env.world.radii
+        assert gaps.min() > radius
+    assert gaps.min() < radius + 1.0  # the zone is no bigger than asked
+
+
+def test_stall_truncates_a_robot_that_does_not_move():
+    env = ClutteredNavEnv(stall_timeout=1.0, **SMALL)
+    _, info = env.reset(seed=0)
+    assert info["stalled"] is False
+    steps = 0
+    truncated = terminated = False
+    while not (terminated or truncated):  # creeping at 0.2 m/s: 0.2 m per second, under 0.25
+        _, _, terminated, truncated, info = env.step(np.array([0.2, 0.0]))
+        steps += 1
+    assert truncated and info["stalled"] and not terminated
+    assert steps == 50  # the first step at which a whole second lies behind the robot
+    env.reset(seed=0)
+    for _ in range(60):  # 0.3 m/s moves 0.3 m per second: never stalled
+        _, _, terminated, truncated, info = env.step(np.array([0.3, 0.0]))
+        assert not truncated and not info["stalled"]
+
+
+def test_costmap_config_from_a_mapping():
+    env = ClutteredNavEnv(costmap_config={"window": 12.0}, **SMALL)
+    obs, _ = env.reset(seed=0)
+    assert obs["costmap"].shape == (1, 240, 240)

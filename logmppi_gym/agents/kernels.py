@@ -31,7 +31,8 @@ def sample_perturbations(
         cost_out: ``(M,)`` ``sum_k sum_j (r_quad_j e^2 + R_j U e)`` (no ``dt``, no constant
             term).
     """
-    key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip = p[:11]
+    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
+    fold_low, fold_high, r_diag, r_quad, clip = p[8:13]
     noise_free, block = p.noise_free, p.block
     num_samples = e_out.shape[1]
     num_blocks = (num_samples + block - 1) // block
@@ -39,9 +40,9 @@ def sample_perturbations(
         first = index * block
         count = min(block, num_samples - first)
         acc = np.zeros(block, e_out.dtype)
-        perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip,
-                      noise_free, num_samples, first, count, scratch_buffers(block),
-                      e_out, v_out, first, acc)  # fmt: skip
+        perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, fold_low,
+                      fold_high, r_diag, r_quad, clip, noise_free, num_samples, first,
+                      count, scratch_buffers(block), e_out, v_out, first, acc)  # fmt: skip
         for b in range(count):
             cost_out[first + b] = acc[b]
 
@@ -58,7 +59,8 @@ def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndar
     recipe = Perturbations(
         key=np.uint64(key), nominal=np.zeros(out.shape[0], np.float32), nln=bool(nln),
         std=np.ones(dim, np.float32), mu_ln=np.asarray(mu_ln, np.float32),
-        std_ln=np.asarray(std_ln, np.float32), low=-big, high=big, r_diag=zeros, r_quad=zeros,
+        std_ln=np.asarray(std_ln, np.float32), low=-big, high=big, fold_low=-big, fold_high=big,
+        r_diag=zeros, r_quad=zeros,
         clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),
     )  # fmt: skip
     sample_perturbations(recipe, out, np.empty_like(out), np.empty(out.shape[1], np.float32))

@@ -3,7 +3,8 @@
 log-MPPI is this same controller with ``sampler="nln"``: the noise sampler is a parameter.
 
 One iteration, for a nominal sequence ``U`` ``(N, m)`` and the state ``x0``:
-draw ``du`` ``(M, N, m)`` -> ``v = clamp(U + du)`` -> problem rolls out ``v`` -> state cost ``(M,)``
+draw ``du`` ``(M, N, m)`` -> ``v = clamp(U + du)`` (or the authors' rule, ``overflow_scale``) ->
+problem rolls out ``v`` -> state cost ``(M,)``
 -> add the control cost -> weights ``exp(-(S - min S) / lambda)`` -> ``U += sum_m w_m du_m`` ->
 Savitzky-Golay smoothing -> clamp ``U`` to the bounds -> apply ``U[0]`` -> shift ``U`` one step.
 
@@ -67,7 +68,12 @@ class MPPIConfig:
         control_cost_scale: factor of that rule (the cartpole uses 1/2).
         sg_window, sg_order: Savitzky-Golay window (odd, <= horizon) and order; ``sg_window=None``
             switches smoothing off.
-        clip_perturbation: use the applied (clamped) perturbation in the cost and update.
+        clip_perturbation: use the applied (bounded) perturbation in the cost and update.
+        overflow_scale: a sampled control beyond a bound is set to ``overflow_scale`` times that
+            bound in the rollouts: 1 clamps it (ours); 0.6 is the authors' rule (their
+            ``jackal.py``, ``ctrl_scale``), which makes samples over the speed limit slow and so
+            pulls the mean speed below ``v_des``. The nominal ``U`` is clamped to the bounds
+            after each update either way (the authors' is not; the robot saturates it).
         noise_free_sample: make sample 0 noise-free (authors' code).
         num_plot_rollouts: how many sampled rollouts the plan diagnostics keep, at most
             ``num_samples``; ``None``: 64, or every sample when there are fewer.
@@ -92,6 +98,7 @@ class MPPIConfig:
     sg_window: int | None = 51  # Sec. IV-B1
     sg_order: int = 3  # Sec. IV-B1
     clip_perturbation: bool = False
+    overflow_scale: float = 1.0
     noise_free_sample: bool = True
     num_plot_rollouts: int | None = None
     fused_kernels: bool = True
@@ -120,6 +127,10 @@ class MPPIConfig:
         if not (is_number(self.control_cost_scale) and 0 <= self.control_cost_scale < math.inf):
             raise ValueError(
                 f"control_cost_scale must be a finite number >= 0, got {self.control_cost_scale!r}"
+            )
+        if not (is_number(self.overflow_scale) and 0 <= self.overflow_scale <= 1):
+            raise ValueError(
+                f"overflow_scale must be a number in [0, 1], got {self.overflow_scale!r}"
             )
         if self.sg_window is not None:
             check_savgol(self.sg_window, self.sg_order, self.horizon)
@@ -296,6 +307,8 @@ class MPPIController:
         self._R_d = torch.as_tensor(np.diag(self.R).copy(), **kw)
         self._low = torch.as_tensor(np.asarray(problem.control_low, dtype=np.float64), **kw)
         self._high = torch.as_tensor(np.asarray(problem.control_high, dtype=np.float64), **kw)
+        self._fold_low = self._low * config.overflow_scale
+        self._fold_high = self._high * config.overflow_scale
         self.smoother = (
             SavitzkyGolay(config.sg_window, config.sg_order, config.horizon)
             if config.sg_window is not None
@@ -328,6 +341,9 @@ class MPPIController:
                 *(np.asarray(a, dtype=np_dtype) for a in (std, mu_ln, std_ln)),
                 *(np.asarray(a, dtype=np_dtype) for a in (problem.control_low,
                                                           problem.control_high)),
+                *(np.asarray(config.overflow_scale * np.asarray(a, dtype=np.float64),
+                             dtype=np_dtype) for a in (problem.control_low,
+                                                       problem.control_high)),
                 np.diag(self.R).astype(np_dtype),
                 (0.5 * (1.0 - 1.0 / config.nu) * np.diag(self.R)).astype(np_dtype),
             )  # fmt: skip
@@ -403,10 +419,13 @@ class MPPIController:
         parallel task; it keeps its own copy of ``U``, so that the plan can draw sample
         controls again after the update."""
         cfg = self.config
-        nln, std, mu_ln, std_ln, low, high, r_diag, r_quad = self._kernel_constants
+        nln, std, mu_ln, std_ln, low, high, fold_low, fold_high, r_diag, r_quad = (
+            self._kernel_constants
+        )
         return Perturbations(
             key=self.noise.key, nominal=self.U.view(-1).numpy().copy(), nln=nln, std=std,
-            mu_ln=mu_ln, std_ln=std_ln, low=low, high=high, r_diag=r_diag, r_quad=r_quad,
+            mu_ln=mu_ln, std_ln=std_ln, low=low, high=high, fold_low=fold_low,
+            fold_high=fold_high, r_diag=r_diag, r_quad=r_quad,
             clip=cfg.clip_perturbation, noise_free=cfg.noise_free_sample,
             control_constant=0.5 * float((self.U * self.U * self._R_d).sum()),
             lambda_=cfg.lambda_, block=block,
@@ -473,7 +492,11 @@ class MPPIController:
         if cfg.noise_free_sample:
             du[0].zero_()
         v = torch.add(self.U, du, out=self._controls)
-        torch.clamp(v, self._low, self._high, out=v)
+        if self.config.overflow_scale == 1.0:
+            torch.clamp(v, self._low, self._high, out=v)
+        else:
+            over, under = v > self._high, v < self._low
+            v.copy_(torch.where(over, self._fold_high, torch.where(under, self._fold_low, v)))
         if cfg.clip_perturbation:
             torch.sub(v, self.U, out=du)
         return v, self._control_cost(du)

@@ -140,8 +140,9 @@ def swing_up_sampled_cost(
     navigation_sampled_cost`, which says why the fields are named first; ``x0`` to ``weights``
     as :func:`swing_up_cost`). One force per step: a Gaussian pair serves two steps, its cosine
     half the even one."""
-    key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip = p[:11]
-    noise_free, control_constant, lambda_, block = p[11:]
+    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
+    fold_low, fold_high, r_diag, r_quad, clip = p[8:13]
+    noise_free, control_constant, lambda_, block = p[13:]
     cost_out, shifts, norms, sums = out
     num_samples = cost_out.shape[0]
     horizon = nominal.shape[0]
@@ -166,8 +167,9 @@ def swing_up_sampled_cost(
                 standard_rows(key, k // 2, num_samples, first, count, nln, mu_ln, std_ln,
                               scratch)  # fmt: skip
             z = scratch[1] if not nln and k % 2 == 1 else scratch[0]
-            perturb_lanes(z, k, first, count, nominal, std, low, high, r_diag, r_quad, clip,
-                          noise_free, e_block[k], force, acc)  # fmt: skip
+            perturb_lanes(z, k, first, count, nominal, std, low, high, fold_low,
+                          fold_high, r_diag, r_quad, clip, noise_free, e_block[k],
+                          force, acc)  # fmt: skip
             for b in range(count):
                 xb, vb, tb, wb = _step(x[b], x_dot[b], theta[b], theta_dot[b], force[b],
                                        constants)  # fmt: skip

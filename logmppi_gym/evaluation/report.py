@@ -247,7 +247,7 @@ def navigation_table(records: Sequence[dict[str, Any]]) -> str:
     """
     lines = [
         "| scenario | agent | N_T | S_T | S_R | l_av [m] (N_lmin / common) | v_av [m/s] | "
-        "collisions | timeouts | controller ms, median (p95) |",
+        "collisions | stopped (timeout or stall) | controller ms, median (p95) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for grp, rs in group(records, "group").items():
@@ -265,12 +265,12 @@ def navigation_table(records: Sequence[dict[str, Any]]) -> str:
             l_av = f"{np.mean([r['path_length_m'] for r in ok]):.2f}" if ok else "-"
             v_av = pooled_speed(ok)
             collisions = sum(r["outcome"] == "collision" for r in ar)
-            timeouts = sum(r["outcome"] == "timeout" for r in ar)
+            stopped = sum(r["outcome"] in ("timeout", "stalled") for r in ar)
             ms = np.median([r["controller_ms_median"] for r in ar])
             p95 = np.median([r["controller_ms_p95"] for r in ar])
             lines.append(
                 f"| {grp} | {agent} | {n} | {succ} | {100 * succ / n:.0f} % | "
-                f"{l_av} ({shortest[agent]}/{len(common)}) | {v_av} | {collisions} | {timeouts} | "
+                f"{l_av} ({shortest[agent]}/{len(common)}) | {v_av} | {collisions} | {stopped} | "
                 f"{ms:.1f} ({p95:.1f}) |"
             )
     return "\n".join(lines) + "\n"

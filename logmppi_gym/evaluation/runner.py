@@ -66,12 +66,15 @@ def record_key(record: dict[str, Any]) -> tuple:
 
 def episode_outcome(info: dict[str, Any], terminated: bool = False) -> str:
     """How an episode ended, from its last ``info``: ``"success"`` (``info["is_success"]``),
-    ``"collision"`` (``info["collision"]``), else ``"terminated"`` or ``"timeout"``
-    (truncated). Envs without those keys (the cartpole) end terminated or by timeout."""
+    ``"collision"`` (``info["collision"]``), ``"stalled"`` (``info["stalled"]``: truncated
+    early, the robot stuck), else ``"terminated"`` or ``"timeout"`` (truncated). Envs without
+    those keys (the cartpole) end terminated or by timeout."""
     if info.get("is_success"):
         return "success"
     if info.get("collision"):
         return "collision"
+    if info.get("stalled"):
+        return "stalled"
     return "terminated" if terminated else "timeout"
 
 

@@ -55,10 +55,22 @@ def run(
     workers: int = 1,
     progress: bool = True,
     agent_kwargs: dict[str, Any] | None = None,
+    variant: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Run (or resume) the scenarios; records go to ``out_dir/episodes.jsonl``."""
+    """Run (or resume) the scenarios; records go to ``out_dir/episodes.jsonl``. ``variant``
+    names a setup of :data:`logmppi_gym.evaluation.ablation.VARIANTS` (e.g. ``"authors"``),
+    run with the ablation's early end of stuck episodes; ``None``: ours, to the time limit."""
     todo = specs(scenarios, tasks)
-    if agent_kwargs:
-        todo = [EpisodeSpec(s.env_id, s.seed, s.agent, s.env_kwargs,
+    env_kwargs: dict[str, Any] = {}
+    agent_kwargs = dict(agent_kwargs or {})
+    if variant is not None:
+        from logmppi_gym.evaluation.ablation import STALL
+        from logmppi_gym.evaluation.ablation import variant as named
+
+        v = named(variant)
+        env_kwargs = {**v.env_kwargs, **STALL}
+        agent_kwargs = {**v.agent_kwargs, **agent_kwargs}
+    if env_kwargs or agent_kwargs:
+        todo = [EpisodeSpec(s.env_id, s.seed, s.agent, {**s.env_kwargs, **env_kwargs},
                             {**s.agent_kwargs, **agent_kwargs}, s.group) for s in todo]  # fmt: skip
     return run_specs(todo, Path(out_dir) / "episodes.jsonl", workers=workers, progress=progress)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from logmppi_gym.checks import check_non_negative
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
 from logmppi_gym.envs.navigation.lidar import LidarConfig
 from logmppi_gym.envs.navigation.problem import NavigationCost
@@ -61,19 +62,24 @@ class ClutteredNavEnv(NavigationEnv):
 
     ## Starting State
     Pose (0, 0, 0), at rest. Obstacles: centres at least ``obstacle_spacing`` apart (1.5, 2 or
-    3 m; default 2), radius 0.25 m (our choice, the paper gives none), none within 1 m (plus
-    radius) of the start or the goal.
+    3 m; default 2), discs of radius 0.25 m (our choice, the paper gives none) or, with
+    ``obstacle_model="cell"``, single 0.05 m cells as the authors' controller saw them
+    (:class:`~logmppi_gym.envs.navigation.worlds.PoissonForestGenerator`); none within
+    ``start_clear_radius`` (1 m) of the start or 1 m of the goal, measured to the obstacle's
+    edge.
 
     ## Episode End
     Terminated on a collision (the robot's disc of radius 0.22 m, the authors' footprint,
     overlaps an obstacle, checked exactly every step; ``info["collision"] = True``) or when the
     goal is reached within 0.3 m (``info["is_success"] = True``; heading is not required).
     Truncated after ``time_limit`` seconds (default 100 s, twice the straight route at
-    1.5 m/s).
+    1.5 m/s), or, with ``stall_timeout``, once the robot has moved less than ``stall_distance``
+    in that many seconds (``info["stalled"] = True``; off by default).
 
     ## Arguments
     ``gym.make("logmppi_gym/ClutteredNav-v0", obstacle_spacing=2.0, v_des=1.5,
-    obstacle_radius=0.25, time_limit=100.0, costmap="known", render_mode=None, ...)``;
+    obstacle_radius=0.25, obstacle_model="disc", start_clear_radius=1.0, time_limit=100.0,
+    costmap="known", render_mode=None, ...)``;
     ``costmap="lidar"`` observes the world through a lidar-built rolling costmap instead (as
     ForestNav-v0; adds ``scan``), and ``cost`` sets the controller's ``NavigationCost``.
     """
@@ -82,7 +88,9 @@ class ClutteredNavEnv(NavigationEnv):
         self,
         obstacle_spacing: float = 2.0,
         v_des: float = 1.5,
-        obstacle_radius: float = 0.25,
+        obstacle_radius: float | None = None,
+        obstacle_model: str = "disc",
+        start_clear_radius: float = 1.0,
         world_size: float = 50.0,
         time_limit: float = 100.0,
         robot: DiffDriveParams = JACKAL,
@@ -92,20 +100,33 @@ class ClutteredNavEnv(NavigationEnv):
         reward: RewardConfig | None = None,
         render_mode: str | None = None,
         cost: NavigationCost | None = None,
+        stall_timeout: float | None = None,
+        stall_distance: float = 0.25,
     ) -> None:
         if not world_size > 2.0:
             raise ValueError(f"world_size must be > 2 m, got {world_size}")
+        check_non_negative("start_clear_radius", start_clear_radius, "m")
+        if obstacle_model == "cell" and obstacle_radius is not None:
+            raise ValueError(
+                f"obstacle_radius is for obstacle_model='disc'; got obstacle_radius="
+                f"{obstacle_radius} with obstacle_model='cell' (a cell obstacle is one cell)"
+            )
         goal = (world_size, world_size, 0.0)
+        super().__init__(v_des=v_des, mission=Mission(goals=(goal,)), robot=robot,
+                         costmap=costmap, costmap_config=costmap_config, lidar=lidar,
+                         reward=reward, time_limit=time_limit, render_mode=render_mode,
+                         cost=cost, stall_timeout=stall_timeout,
+                         stall_distance=stall_distance)  # fmt: skip
+        # The generator's default radius unless one is given.
+        radius = {} if obstacle_radius is None else {"obstacle_radius": obstacle_radius}
         self.generator = PoissonForestGenerator(
             bounds=(0.0, 0.0, world_size, world_size),
             obstacle_spacing=obstacle_spacing,
-            obstacle_radius=obstacle_radius,
-            keep_clear=(((0.0, 0.0), 1.0), ((world_size, world_size), 1.0)),
+            **radius,
+            keep_clear=(((0.0, 0.0), start_clear_radius), ((world_size, world_size), 1.0)),
+            obstacle_model=obstacle_model,
+            cell_size=self.costmap_config.resolution,
         )
-        super().__init__(v_des=v_des, mission=Mission(goals=(goal,)), robot=robot,
-                         costmap=costmap, costmap_config=costmap_config, lidar=lidar,
-                         reward=reward, time_limit=time_limit,
-                         render_mode=render_mode, cost=cost)  # fmt: skip
 
     def _make_world(self) -> World:
         return self.generator(self.np_random)

@@ -5,7 +5,9 @@ the mission and the default sensor."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -71,6 +73,21 @@ class Mission:
         check_positive("heading_tolerance", self.heading_tolerance, "rad")
 
 
+def _costmap_config(config: CostmapConfig | Mapping[str, Any] | None) -> CostmapConfig:
+    if config is None:
+        return CostmapConfig()
+    if isinstance(config, CostmapConfig):
+        return config
+    if isinstance(config, Mapping):
+        known = {f.name for f in dataclasses.fields(CostmapConfig)}
+        unknown = sorted(set(config) - known)
+        if unknown:
+            raise ValueError(f"costmap_config has unknown field(s) {unknown}; allowed: "
+                             f"{sorted(known)}")  # fmt: skip
+        return CostmapConfig(**config)
+    raise ValueError(f"costmap_config must be a CostmapConfig or a mapping, got {config!r}")
+
+
 def wrap_angle(a: float) -> float:
     """``a`` wrapped to ``[-pi, pi)``."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
@@ -85,12 +102,18 @@ class NavigationEnv(gym.Env):
         robot: kinematic limits and footprint.
         costmap: what the robot observes: ``"known"`` (a window of the known map) or
             ``"lidar"`` (a rolling costmap built from a simulated lidar).
-        costmap_config: the observed costmap's geometry, inflation and obstacle layer.
+        costmap_config: the observed costmap's geometry, inflation and obstacle layer (a
+            :class:`CostmapConfig`, or a mapping of its fields, as JSON kwargs give).
         lidar: the scanner, with ``costmap="lidar"`` (default: the class's ``default_lidar``).
         reward: reward weights.
         cost: the controller's cost for this task (:meth:`planning_problem`), e.g.
             ``NavigationCost(unknown_is_obstacle=True)``; default the paper's.
         time_limit: episode length [s] before truncation.
+        stall_timeout: truncate the episode, with ``info["stalled"] = True``, once the robot
+            has moved less than ``stall_distance`` [m] in the last ``stall_timeout`` [s]
+            (``None``: never). An evaluation setting that ends a stuck run early: in our Table I
+            runs no robot that stalled so for 10 s ever moved on.
+        stall_distance: see ``stall_timeout`` [m].
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
     """
 
@@ -112,6 +135,8 @@ class NavigationEnv(gym.Env):
         time_limit: float = 150.0,
         render_mode: str | None = None,
         cost: NavigationCost | None = None,
+        stall_timeout: float | None = None,
+        stall_distance: float = 0.25,
     ) -> None:
         check_render_mode(render_mode)
         if cost is not None and not isinstance(cost, NavigationCost):
@@ -120,10 +145,15 @@ class NavigationEnv(gym.Env):
         if not 0 < v_des <= robot.v_max:
             raise ValueError(f"v_des must be in (0, {robot.v_max}] m/s, got {v_des}")
         check_positive("time_limit", time_limit, "s")
+        if stall_timeout is not None:
+            check_positive("stall_timeout", stall_timeout, "s")
+        check_positive("stall_distance", stall_distance, "m")
+        self.stall_steps = None if stall_timeout is None else round(stall_timeout / robot.dt)
+        self.stall_distance = float(stall_distance)
         self.v_des = float(v_des)
         self.mission = mission or Mission()
         self.robot = robot
-        self.costmap_config = costmap_config or CostmapConfig()
+        self.costmap_config = _costmap_config(costmap_config)
         # Checked here (against the inflation radius), not at the first reset.
         inflation = self.costmap_config.inflation(robot.footprint_radius)
         cells = self.costmap_config.window_cells(self.v_des, costmap)
@@ -230,8 +260,9 @@ class NavigationEnv(gym.Env):
             distance = self._goal_distance()
         self._distance = distance
         terminated = bool(collision or success)
-        truncated = bool(not terminated and self.steps >= self.max_steps)
-        info = self._info(success, parts, collision=collision)
+        stalled = not terminated and self._stalled()
+        truncated = bool(not terminated and (stalled or self.steps >= self.max_steps))
+        info = self._info(success, parts, collision=collision, stalled=stalled)
         if self.render_mode == "human":
             self.render()
         return self._observation(), float(sum(parts.values())), terminated, truncated, info
@@ -252,6 +283,13 @@ class NavigationEnv(gym.Env):
     def _goal_distance(self) -> float:
         g = self._goal()
         return math.hypot(g[0] - self.pose[0], g[1] - self.pose[1])
+
+    def _stalled(self) -> bool:
+        k = self.stall_steps
+        if k is None or self.steps < k:
+            return False
+        (x1, y1), (x0, y0) = self.path[-1], self.path[-1 - k]
+        return math.hypot(x1 - x0, y1 - y0) < self.stall_distance
 
     def _goal_reached(self) -> bool:
         m = self.mission
@@ -281,11 +319,16 @@ class NavigationEnv(gym.Env):
         }
 
     def _info(
-        self, success: bool, parts: dict[str, float], collision: bool = False
+        self,
+        success: bool,
+        parts: dict[str, float],
+        collision: bool = False,
+        stalled: bool = False,
     ) -> dict[str, Any]:
         return {
             "is_success": success,
             "collision": collision,
+            "stalled": stalled,
             "goal_index": self.goal_index,
             "goals_reached": self.goal_index + (1 if success else 0),
             "distance_to_goal": self._goal_distance(),

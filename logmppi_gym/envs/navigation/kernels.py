@@ -246,8 +246,9 @@ def navigation_sampled_cost(
     # The recipe's fields into names before the parallel loop: numba drops writes made inside
     # a prange to arrays reached through a tuple, and reading a tuple's arrays there at every
     # step (each read takes a reference) made the iteration 3-6 % slower.
-    key, nominal, nln, std, mu_ln, std_ln, low, high, r_diag, r_quad, clip = p[:11]
-    noise_free, control_constant, lambda_, block = p[11:]
+    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
+    fold_low, fold_high, r_diag, r_quad, clip = p[8:13]
+    noise_free, control_constant, lambda_, block = p[13:]
     cost_out, shifts, norms, sums = out
     num_samples = cost_out.shape[0]
     rows = nominal.shape[0]
@@ -269,14 +270,15 @@ def navigation_sampled_cost(
             # Rows 2k (v) and 2k + 1 (w): one Gaussian pair, or one NLN draw each.
             standard_rows(key, 2 * k if nln else k, num_samples, first, count, nln, mu_ln,
                           std_ln, scratch)  # fmt: skip
-            perturb_lanes(scratch[0], 2 * k, first, count, nominal, std, low, high, r_diag,
-                          r_quad, clip, noise_free, e_block[2 * k], v_row, acc)  # fmt: skip
+            perturb_lanes(scratch[0], 2 * k, first, count, nominal, std, low, high,
+                          fold_low, fold_high, r_diag, r_quad, clip, noise_free,
+                          e_block[2 * k], v_row, acc)  # fmt: skip
             if nln:
                 standard_rows(key, 2 * k + 1, num_samples, first, count, nln, mu_ln, std_ln,
                               scratch)  # fmt: skip
-            perturb_lanes(scratch[0] if nln else scratch[1], 2 * k + 1, first, count, nominal,
-                          std, low, high, r_diag, r_quad, clip, noise_free, e_block[2 * k + 1],
-                          w_row, acc)  # fmt: skip
+            perturb_lanes(scratch[0] if nln else scratch[1], 2 * k + 1, first, count,
+                          nominal, std, low, high, fold_low, fold_high, r_diag, r_quad,
+                          clip, noise_free, e_block[2 * k + 1], w_row, acc)  # fmt: skip
             _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_w)
         costs = cost_out[first : first + count]
         for b in range(count):

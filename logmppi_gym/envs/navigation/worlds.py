@@ -148,6 +148,10 @@ def _first_fit(px, py, radius, angle, points, grid, count, area):
     return False
 
 
+# How a Table I obstacle is shaped (PoissonForestGenerator.obstacle_model).
+OBSTACLE_MODELS = ("disc", "cell")
+
+
 @dataclass(frozen=True)
 class PoissonForestGenerator:
     """Table I worlds: obstacles by Poisson-disk sampling with a minimum centre distance.
@@ -155,8 +159,16 @@ class PoissonForestGenerator:
     Attributes:
         bounds: area of the obstacles [m]; the paper's worlds are 50 m x 50 m.
         obstacle_spacing: minimum distance between obstacle centres [m] (1.5, 2 or 3 in Table I).
-        obstacle_radius: radius of every obstacle [m]. The paper does not give it; 0.25 m is our
-            choice (a 0.5 m trunk or post).
+        obstacle_radius: radius of every obstacle [m] with ``obstacle_model="disc"``. The paper
+            does not give it; 0.25 m is our choice (a 0.5 m trunk or post).
+        obstacle_model: ``"disc"``: discs of ``obstacle_radius``; ``"cell"``: each obstacle is
+            the one grid cell of side ``cell_size`` its centre falls in (a disc of radius
+            ``cell_size / 2`` at the cell's centre), for the map and the crash check alike. The
+            authors' controller turns each Gazebo obstacle into one cell (``map2grid`` in their
+            ``mppi_control/scripts/mppi_control/utils.py``) and the paper's Fig. 6a plots those
+            cells as dots; the size of the Gazebo objects themselves is not published.
+        cell_size: the grid's cell side [m] for ``"cell"`` (the costmap's 0.05 m); cells are
+            aligned with multiples of it, as the known map's grid is.
         keep_clear: ``((x, y), r)`` discs kept free of obstacles (start and goal, by default
             1 m around (0, 0) and (50, 50)), measured to the obstacle's edge.
     """
@@ -168,10 +180,20 @@ class PoissonForestGenerator:
         ((0.0, 0.0), 1.0),
         ((50.0, 50.0), 1.0),
     )
+    obstacle_model: str = "disc"
+    cell_size: float = 0.05
 
     def __post_init__(self) -> None:
         check_positive("obstacle_spacing", self.obstacle_spacing, "m")
-        if not 0 < self.obstacle_radius < self.obstacle_spacing / 2:
+        if self.obstacle_model not in OBSTACLE_MODELS:
+            raise ValueError(
+                f"obstacle_model must be one of {OBSTACLE_MODELS}, got {self.obstacle_model!r}"
+            )
+        check_positive("cell_size", self.cell_size, "m")
+        if (
+            self.obstacle_model == "disc"
+            and not 0 < self.obstacle_radius < self.obstacle_spacing / 2
+        ):
             raise ValueError(
                 f"obstacle_radius must be in (0, obstacle_spacing / 2) = (0, "
                 f"{self.obstacle_spacing / 2}) m, got {self.obstacle_radius}"
@@ -179,9 +201,13 @@ class PoissonForestGenerator:
 
     def __call__(self, rng: np.random.Generator) -> World:
         centers = poisson_disk(rng, self.bounds, self.obstacle_spacing)
-        centers = centers[_clear_of(centers, np.full(len(centers), self.obstacle_radius),
-                                    self.keep_clear)]  # fmt: skip
-        radii = np.full(len(centers), self.obstacle_radius)
+        radius = self.obstacle_radius
+        if self.obstacle_model == "cell":
+            cell = self.cell_size
+            centers = (np.floor(centers / cell) + 0.5) * cell
+            radius = cell / 2
+        centers = centers[_clear_of(centers, np.full(len(centers), radius), self.keep_clear)]
+        radii = np.full(len(centers), radius)
         return World(centers, radii, self.bounds, {"obstacle_spacing": self.obstacle_spacing})
 
 
