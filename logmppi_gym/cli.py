@@ -58,13 +58,25 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_variants(names: list[str], option: str) -> None:
+    from logmppi_gym.evaluation.ablation import VARIANTS
+
+    for name in names:
+        if name not in VARIANTS:
+            raise SystemExit(f"{option} must be one of {list(VARIANTS)}, got {name!r}")
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    if args.variant is not None:
+        _check_variants([args.variant], "--variant")
+    if args.experiment == "cartpole" and args.sensitivity:
+        return _reproduce_cartpole_sensitivity(args)
     if args.experiment == "cartpole":
         from logmppi_gym.evaluation import cartpole_experiment as ce
         from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
 
         out = Path(args.out or "docs/results/cartpole")
-        records = ce.run(out, seeds=range(args.seeds), progress=not args.quiet)
+        records = ce.run(out, seeds=range(args.seeds or 20), progress=not args.quiet)
         command = _command()
         table = cartpole_table(records)
         (out / "table.md").write_text(
@@ -122,20 +134,42 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     raise AssertionError(args.experiment)
 
 
+def _reproduce_cartpole_sensitivity(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation import cartpole_experiment as ce
+    from logmppi_gym.evaluation.report import sensitivity_figure, sensitivity_table
+
+    out = Path(args.out or "docs/results/cartpole_sensitivity")
+    records = ce.run(out, seeds=range(args.seeds or 10), configs=ce.sensitivity_configs(),
+                     progress=not args.quiet)  # fmt: skip
+    table = sensitivity_table(records)
+    tol = ce.SwingUpTolerance()
+    (out / "table.md").write_text(
+        "# Cartpole swing-up: sensitivity to the model the paper does not give\n\n"
+        f"Made by `{_command()}`. Both schemes at the paper's settings (M = 1000, Sigma_u = "
+        f"{ce.SIGMA_U}); converged: |x| < {tol.x} m and |theta - pi| < {tol.theta} rad from "
+        "that time to the end of the 12 s episode. Ours: m_c = m_p = 1 kg, F_max = 10 N.\n\n"
+        + table
+    )
+    sensitivity_figure(records, out / "sensitivity.png")
+    print(table)
+    print(f"wrote {out / 'table.md'}, {out / 'sensitivity.png'}, {out / 'episodes.jsonl'}")
+    return 0
+
+
 def _reproduce_ablation(args: argparse.Namespace) -> int:
     from logmppi_gym.evaluation import ablation
 
     out = Path(args.out or "docs/results/table1_ablation")
     variants = args.variants.split(",") if args.variants else list(ablation.VARIANTS)
-    for name in variants:
-        ablation.variant(name)  # a bad name fails before any episode runs
+    _check_variants(variants, "--variants")
     records = ablation.run(out, args.tasks or 25, args.workers, variants,
                            progress=not args.quiet)  # fmt: skip
     table = ablation.table(records)
     sources = "\n".join(f"- `{n}`: {ablation.VARIANTS[n].source}" for n in variants)
     (out / "table.md").write_text(
         f"# Table I as the authors ran it: an ablation\n\nMade by `{_command()}`.\n\n"
-        f"Variants (each changes ours in one place; `authors` in all):\n\n{sources}\n\n"
+        f"Variants (each changes ours in one place, `authors` in the four its code "
+        f"shows):\n\n{sources}\n\n"
         "Every episode ends early once the robot has moved less than 0.25 m in 10 s "
         "(`stall_timeout`), counted with the timeouts as *stopped*.\n\n" + table
     )
@@ -310,7 +344,17 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="run one of the paper's experiments (resumable)")
     rep.add_argument("experiment", choices=["cartpole", "table1", "table1-ablation", "table2",
                                             "table3", "corridor"])  # fmt: skip
-    rep.add_argument("--seeds", type=int, default=20, help="cartpole: seeds 0..N-1 per config")
+    rep.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help="cartpole: seeds 0..N-1 per config (20; 10 with --sensitivity)",
+    )
+    rep.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="cartpole: both schemes over cart mass x pole mass x force bound",
+    )
     rep.add_argument(
         "--tasks",
         type=int,

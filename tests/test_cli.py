@@ -56,6 +56,9 @@ def test_figures_writes_the_papers_figures(tmp_path, capsys):
          "--tasks must be >= 1"),
         (["reproduce", "table1", "--tasks", "0"], "--tasks must be >= 1"),
         (["reproduce", "cartpole", "--seeds", "0"], "--seeds must be >= 1"),
+        (["reproduce", "table1", "--variant", "author"], "--variant must be one of"),
+        (["reproduce", "table1-ablation", "--variants", "ours,celll"],
+         "--variants must be one of .*'celll'"),
     ],
 )  # fmt: skip
 def test_bad_options_are_one_line_errors(argv, message):

@@ -1,9 +1,10 @@
-"""Table I as the authors ran it: each way their setup differs from ours, alone and all together.
+"""Table I as the authors ran it: each way their setup differs from ours, alone and together.
 
-Our Table I setup differs from the authors' code in five places (``VARIANTS`` names the source of
-each). The ablation runs both schemes on the same seeded worlds of scenarios 2 and 3 (1.5 m and
-2 m spacing) with each change alone, all of them together and none, so that the table says which
-change moves the success rate, and whether any moves log-MPPI relative to MPPI.
+Our Table I setup differs from the authors' code in four places, and our worlds may differ from
+theirs at the start (``VARIANTS`` names the source of each). The ablation runs both schemes on
+the same seeded worlds of scenarios 2 and 3 (1.5 m and 2 m spacing) with each change alone, the
+four code changes together (``authors``), all five together and none, so that the table says
+which change moves the success rate, and whether any moves log-MPPI relative to MPPI.
 
 Every cell ends a stuck episode early (``STALL``): in our Table I runs (300 episodes) no robot
 that moved less than 0.25 m in 10 s ever moved on (none went more than 5 cm further), and no
@@ -59,8 +60,10 @@ VARIANTS: dict[str, Variant] = {
                           "(costmap_size, mppi_params_sim.yaml)"),
     "start-2m": Variant(_START, source="no obstacle within 2 m of the start (ours: 1 m; the "
                         "authors' worlds are not published)"),
-    "authors": Variant({**_CELL, **_WINDOW, **_START}, {**_CLAMP, **_HORIZON},
-                       source="all five together"),
+    "authors": Variant({**_CELL, **_WINDOW}, {**_CLAMP, **_HORIZON},
+                       source="the four from the authors' code together"),
+    "authors+start-2m": Variant({**_CELL, **_WINDOW, **_START}, {**_CLAMP, **_HORIZON},
+                                source="all five together"),
 }  # fmt: skip
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import RecordWriter, canonical_json, pending, read_records
 from logmppi_gym.evaluation.runner import code_version
+from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
 
 ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"
 SIGMA_U = CARTPOLE_SIGMA_U  # Fig. 5a/b: the same noise variance for both schemes
@@ -33,6 +35,17 @@ class CartPoleConfig:
     num_samples: int
     sigma_u: float | None = None  # MPPI's Sigma_u; None keeps the preset (CARTPOLE_SIGMA_U)
     panel: str = "a"  # the Fig. 5 panel it belongs to
+    # CartPoleParams fields other than ours (for the env and the controller's model alike),
+    # as (name, value) pairs; () is ours.
+    params: tuple[tuple[str, float], ...] = ()
+
+    def cartpole_params(self) -> CartPoleParams:
+        """The model: ours with ``params`` replaced (``ValueError`` on an unknown field)."""
+        known = {f.name for f in dataclasses.fields(CartPoleParams)}
+        unknown = sorted({k for k, _ in self.params} - known)
+        if unknown:
+            raise ValueError(f"params has unknown field(s) {unknown}; allowed: {sorted(known)}")
+        return dataclasses.replace(CARTPOLE, **dict(self.params))
 
     def overrides(self) -> dict[str, Any]:
         out: dict[str, Any] = {"num_samples": self.num_samples}
@@ -59,9 +72,31 @@ def paper_configs() -> list[CartPoleConfig]:
     return configs
 
 
+# The sensitivity grid (the paper gives neither the masses nor the force bound): pole and cart
+# masses [kg] around ours (MPPI-Generic's 1 kg each; Gymnasium's CartPole has 1 and 0.1) and
+# the force bound [N] (ours 10).
+SENSITIVITY_POLE_MASS = (0.1, 0.5, 1.0)
+SENSITIVITY_CART_MASS = (0.5, 1.0, 2.0)
+SENSITIVITY_MAX_FORCE = (5.0, 10.0, 20.0)
+
+
+def sensitivity_configs() -> list[CartPoleConfig]:
+    """Both schemes at the paper's settings (M = 1000, the shared Sigma_u) on every model of
+    the grid ``SENSITIVITY_*`` (panel ``"s"``)."""
+    configs = []
+    for m_p in SENSITIVITY_POLE_MASS:
+        for m_c in SENSITIVITY_CART_MASS:
+            for f in SENSITIVITY_MAX_FORCE:
+                params = (("cart_mass", m_c), ("pole_mass", m_p), ("max_force", f))
+                for scheme, label in (("log-mppi", "log-MPPI"), ("mppi", "MPPI")):
+                    name = f"{label} m_c={m_c} m_p={m_p} F={f}"
+                    configs.append(CartPoleConfig(name, scheme, 1000, None, "s", params))
+    return configs
+
+
 def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dict[str, Any]:
     """One 12 s episode; the seed fixes the env and the controller's noise."""
-    env = gym.make(ENV_ID)
+    env = gym.make(ENV_ID, params=config.cartpole_params())
     obs, _ = env.reset(seed=seed)
     agent = make_agent(config.scheme, env, seed=seed, **config.overrides())
     xs, thetas, forces, costs, iter_ms = [float(obs[0])], [float(obs[2])], [], [], []
@@ -78,6 +113,7 @@ def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dic
         "overrides": config.overrides(),
         "tolerance": {"x": tol.x, "theta": tol.theta},
         "panel": config.panel,
+        "params": dict(config.params),
         "scheme": config.scheme,
         "num_samples": config.num_samples,
         "sigma_u": float(agent.controller.noise_covariance[0, 0]),
@@ -98,13 +134,15 @@ def _episode_key(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> tu
     seed, and the tolerance its metrics were computed with."""
     tolerance = {"x": tol.x, "theta": tol.theta}
     return (config.name, config.scheme, canonical_json(config.overrides()), seed,
-            canonical_json(tolerance))  # fmt: skip
+            canonical_json(tolerance), canonical_json(dict(config.params)))  # fmt: skip
 
 
 def _record_key(record: dict[str, Any]) -> tuple:
-    # Records without "overrides" (made before session 4) match no key and are run again.
+    # Records without "overrides" match no key and are run again; without "params", they were
+    # made with our model.
     return (record["config"], record["scheme"], canonical_json(record.get("overrides")),
-            record["seed"], canonical_json(record.get("tolerance")))  # fmt: skip
+            record["seed"], canonical_json(record.get("tolerance")),
+            canonical_json(record.get("params", {})))  # fmt: skip
 
 
 def run(

@@ -73,6 +73,91 @@ def cartpole_table(records: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _by_model(records: Sequence[dict[str, Any]]) -> dict[tuple, dict[str, list[dict[str, Any]]]]:
+    """Sensitivity records by model ``(cart_mass, pole_mass, max_force)``, then by scheme."""
+    out: dict[tuple, dict[str, list[dict[str, Any]]]] = {}
+    for r in records:
+        p = r["params"]
+        key = (p["cart_mass"], p["pole_mass"], p["max_force"])
+        out.setdefault(key, {}).setdefault(r["scheme"], []).append(r)
+    return dict(sorted(out.items()))
+
+
+def _paired_gain(by_scheme: dict[str, list[dict[str, Any]]]) -> tuple[float | None, int, int]:
+    """Over the seeds where both schemes converged: the median of MPPI's convergence time minus
+    log-MPPI's [s] (> 0: log-MPPI faster), how many seeds log-MPPI was faster, and the count."""
+    times = {s: {r["seed"]: r["convergence_time_s"] for r in rs if r["converged"]}
+             for s, rs in by_scheme.items()}  # fmt: skip
+    seeds = sorted(set(times.get("mppi", {})) & set(times.get("log-mppi", {})))
+    gains = [times["mppi"][k] - times["log-mppi"][k] for k in seeds]
+    if not gains:
+        return None, 0, 0
+    return float(np.median(gains)), sum(g > 0 for g in gains), len(gains)
+
+
+def sensitivity_table(records: Sequence[dict[str, Any]]) -> str:
+    """The cartpole sensitivity as Markdown, one row per model: each scheme's converged count
+    and median convergence time, and the paired gain of log-MPPI over MPPI on the same seeds."""
+    _check_one_per_episode(records)
+    lines = [
+        "| m_c [kg] | m_p [kg] | F_max [N] | MPPI converged | MPPI t_conv [s], median | "
+        "log-MPPI converged | log-MPPI t_conv [s], median | MPPI - log-MPPI [s], median over "
+        "seeds both converged | log-MPPI faster |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for (m_c, m_p, f), by_scheme in _by_model(records).items():
+        cells = []
+        for scheme in ("mppi", "log-mppi"):
+            rs = by_scheme.get(scheme, [])
+            done = [r["convergence_time_s"] for r in rs if r["converged"]]
+            t = f"{np.median(done):.2f}" if done else "-"
+            cells.append(f"{len(done)}/{len(rs)} | {t}")
+        gain, faster, n = _paired_gain(by_scheme)
+        g = f"{gain:+.2f}" if gain is not None else "-"
+        lines.append(f"| {m_c:g} | {m_p:g} | {f:g} | {cells[0]} | {cells[1]} | {g} | "
+                     f"{faster}/{n} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def sensitivity_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
+    """Heat maps of the median paired gain (MPPI's convergence time minus log-MPPI's, seconds;
+    > 0 where log-MPPI is faster) over pole x cart mass, one panel per force bound; each cell
+    also shows both schemes' converged counts."""
+    models = _by_model(records)
+    carts = sorted({k[0] for k in models})
+    poles = sorted({k[1] for k in models})
+    forces = sorted({k[2] for k in models})
+    fig = Figure(figsize=(4.2 * len(forces) + 1.0, 3.8), dpi=100)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(forces), squeeze=False)[0]
+    image = None
+    for ax, f in zip(axes, forces, strict=True):
+        grid = np.full((len(poles), len(carts)), np.nan)
+        for i, m_p in enumerate(poles):
+            for j, m_c in enumerate(carts):
+                by_scheme = models.get((m_c, m_p, f))
+                if by_scheme is None:
+                    continue
+                gain, _, _ = _paired_gain(by_scheme)
+                grid[i, j] = np.nan if gain is None else gain
+                counts = "/".join(str(sum(r["converged"] for r in by_scheme.get(s, [])))
+                                  for s in ("mppi", "log-mppi"))  # fmt: skip
+                label = f"{gain:+.2f} s" if gain is not None else "-"
+                ax.text(j, i, f"{label}\n{counts}", ha="center", va="center", fontsize=8)
+        image = ax.imshow(grid, cmap="RdBu", vmin=-1.0, vmax=1.0, origin="lower")
+        ax.set_xticks(range(len(carts)), [f"{c:g}" for c in carts])
+        ax.set_yticks(range(len(poles)), [f"{p:g}" for p in poles])
+        ax.set_xlabel("cart mass [kg]")
+        ax.set_ylabel("pole mass [kg]")
+        ax.set_title(f"F_max = {f:g} N", fontsize=10)
+    if image is not None:
+        fig.colorbar(image, ax=list(axes), label="MPPI - log-MPPI convergence time [s]")
+    fig.suptitle("Cartpole: log-MPPI's gain (blue: faster); converged MPPI/log-MPPI of seeds",
+                 fontsize=10)  # fmt: skip
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+
+
 def cartpole_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
     """Fig. 5 of the paper: x, theta and u over time per panel, mean with a 10-90 % band over
     seeds (mirrored so that every seed swings up to +pi)."""
