@@ -302,6 +302,43 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_stops(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation import stops
+    from logmppi_gym.evaluation.records import read_records
+
+    path = Path(args.records)
+    if not path.is_file():
+        raise SystemExit(f"--records must be an episodes.jsonl file, got {args.records!r}")
+    records = [r for r in read_records(path) if r["outcome"] in ("timeout", "stalled")]
+    if args.groups:
+        wanted = set(args.groups.split(","))
+        records = [r for r in records if r["group"] in wanted]
+    if not records:
+        raise SystemExit(f"no stopped runs (timeout or stalled) in {path} for these groups")
+    out = Path(args.out or path.parent / "stops")
+    out.mkdir(parents=True, exist_ok=True)
+    cells: dict[tuple[str, str], list[dict]] = {}
+    for r in records:
+        cells.setdefault((r["group"], r["agent"]), []).append(r)
+    rows, figures = [], []
+    for (grp, agent), rs in cells.items():
+        chosen = sorted(rs, key=lambda r: r["seed"])[: args.limit]
+        rows += [stops.diagnose(r) for r in chosen]
+        name = f"stop_{grp.replace('/', '_')}_{agent}_seed{chosen[0]['seed']}.png"
+        stops.stop_figure(chosen[0], out / name)
+        figures.append(out / name)
+    table = stops.stops_table(rows)
+    summary = stops.summary_table(rows)
+    (out / "stops.md").write_text(
+        f"# Why robots stop\n\nMade by `{_command()}`, from `{path}`: each stopped run "
+        "replayed to its last step, where its controller's last iteration is read with every "
+        f"rollout kept.\n\n{summary}\n{table}"
+    )
+    print(summary)
+    print("wrote " + ", ".join(str(p) for p in [out / "stops.md", *figures]))
+    return 0
+
+
 def _non_negative_int(text: str) -> int:
     value = int(text)
     if value < 0:
@@ -405,6 +442,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", required=True)
     ev.add_argument("--quiet", action="store_true")
     ev.set_defaults(func=_cmd_evaluate)
+    st = sub.add_parser("stops", help="why stopped runs stopped: replay them, read the controller")
+    st.add_argument("--records", required=True, help="an episodes.jsonl of navigation runs")
+    st.add_argument("--groups", default="", help="e.g. scenario2/ours,scenario2/authors")
+    st.add_argument("--limit", type=int, default=5, help="stops per group and agent, by seed")
+    st.add_argument("--out", default=None, help="default: the records' folder / stops")
+    st.set_defaults(func=_cmd_stops)
     return parser
 
 
@@ -412,7 +455,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the `logmppi-gym` command with `argv` (default: the process arguments); the exit
     status."""
     args = build_parser().parse_args(argv)
-    for name in ("seeds", "tasks", "workers", "trials", "forests", "rooms", "seeds_corridor"):
+    for name in ("seeds", "tasks", "workers", "trials", "forests", "rooms", "seeds_corridor",
+                 "limit"):  # fmt: skip
         value = getattr(args, name, 1)
         if value is not None and value < 1:
             raise SystemExit(f"--{name} must be >= 1, got {getattr(args, name)}")

@@ -64,3 +64,20 @@ def test_figures_writes_the_papers_figures(tmp_path, capsys):
 def test_bad_options_are_one_line_errors(argv, message):
     with pytest.raises(SystemExit, match=message):
         main(argv)
+
+
+def test_stops_replays_stopped_runs_and_writes_a_table_and_pictures(tmp_path, capsys):
+    argv = ["evaluate", "--env", "logmppi_gym/ClutteredNav-v0", "--tasks", "1", "--quiet",
+            "--env-kwargs", SMALL_NAV, "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    records = tmp_path / "episodes.jsonl"
+    assert main(["stops", "--records", str(records), "--limit", "1"]) == 0
+    text = (tmp_path / "stops" / "stops.md").read_text()
+    assert "| logmppi_gym/ClutteredNav-v0 | mppi | 1 |" in text
+    pictures = sorted(p.name for p in (tmp_path / "stops").glob("*.png"))
+    assert pictures == [
+        "stop_logmppi_gym_ClutteredNav-v0_log-mppi_seed0.png",
+        "stop_logmppi_gym_ClutteredNav-v0_mppi_seed0.png",
+    ]
+    with pytest.raises(SystemExit, match="no stopped runs"):
+        main(["stops", "--records", str(records), "--groups", "nothing-here"])

@@ -130,3 +130,26 @@ def stops_table(rows: Sequence[dict[str, Any]]) -> str:
             f"{r['obstacle_toward_goal_m']:.2f} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def summary_table(rows: Sequence[dict[str, Any]]) -> str:
+    """Markdown, per group and agent: medians of the stops' distance from the start, ESS and
+    share of colliding rollouts, and how many stops had a best rollout that collides or that
+    stands still (mean speed under 0.05 m/s)."""
+    lines = [
+        "| group | agent | stops | from start [m], median | ESS, median | rollouts colliding, "
+        "median | best rollout collides | best rollout stands still |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    keys = list(dict.fromkeys((r["group"], r["agent"]) for r in rows))
+    for grp, agent in keys:
+        rs = [r for r in rows if (r["group"], r["agent"]) == (grp, agent)]
+        n = len(rs)
+        still = sum(r["best_mean_speed_mps"] < 0.05 for r in rs)
+        lines.append(
+            f"| {grp} | {agent} | {n} | {np.median([r['from_start_m'] for r in rs]):.1f} | "
+            f"{np.median([r['ess'] for r in rs]):.1f} | "
+            f"{100 * np.median([r['colliding_share'] for r in rs]):.0f} % | "
+            f"{sum(r['best_collides'] for r in rs)}/{n} | {still}/{n} |"
+        )
+    return "\n".join(lines) + "\n"
