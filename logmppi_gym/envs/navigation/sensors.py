@@ -41,7 +41,9 @@ class CostmapConfig:
         resolution: cell side [m] (0.05, the paper's local costmap).
         window: side of the robot-centred square window [m]. ``None``: with the known map, every
             obstacle a horizon of ``lookahead`` at ``v_des`` can reach is inside,
-            ``2 (lookahead v_des + 1)``; with the lidar, 12 m (240 cells, Sec. IV-C).
+            ``2 (lookahead v_des + 1)``; with the lidar, 12 m (240 cells, Sec. IV-C). The
+            authors' controller reads 12 m with the map known too (``costmap_size: 240`` in
+            their ``mppi_params_sim.yaml``); cells off the window are free for the controller.
         lookahead: that horizon [s] (the controller's t_p = 5 s, Sec. IV-B1).
         inscribed_radius: the footprint's inscribed radius [m]; ``None``: the robot's
             ``footprint_radius`` (0.22 m, the authors' footprint).
