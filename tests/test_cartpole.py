@@ -52,8 +52,7 @@ def test_upright_is_unstable():
 
 
 def test_checkers_pass():
-    # 'human' needs a display, which CI has not: its render check is left to machines with one.
-    gym_check_env(gym.make(ENV_ID).unwrapped, skip_render_check=True)
+    gym_check_env(gym.make(ENV_ID).unwrapped, skip_render_check=True)  # render: conformance
     env = gym.make(ENV_ID, render_mode="rgb_array")
     env.reset(seed=0)
     env_render_passive_checker(env)

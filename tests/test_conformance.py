@@ -20,8 +20,13 @@ def test_every_env_id_has_small_settings():
 
 
 @pytest.mark.parametrize("env_id", IDS)
-def test_gymnasium_checker_with_defaults(env_id):
-    check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+def test_gymnasium_checker_with_defaults(env_id, monkeypatch):
+    """``check_env(env)`` as a user calls it, render modes included ('human' off screen when
+    there is no display)."""
+    from logmppi_gym.envs import rendering
+
+    monkeypatch.setattr(rendering, "_warned_headless", True)  # the warning has its own test
+    check_env(gym.make(env_id).unwrapped)
 
 
 def _rollout(env_id: str, steps: int = 40) -> list:

@@ -1,11 +1,13 @@
 """Rendering the same way for every env id: video through Gymnasium's RecordVideo, 'human' mode
-on a display (a virtual one, Xvfb, where installed) and a clear error without one."""
+on a display (a virtual one, Xvfb, where installed) and off screen, with one warning, without
+one."""
 
 import os
 import shutil
 import subprocess
 import sys
 import time
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -50,11 +52,22 @@ def test_record_video_writes_a_video(env_id, tmp_path):
 
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
-def test_human_mode_without_a_display_fails_clearly(env_id, monkeypatch):
+def test_human_mode_without_a_display_warns_once_and_draws_off_screen(env_id, monkeypatch):
+    from logmppi_gym.envs import rendering
+
+    monkeypatch.setattr(rendering.sys, "platform", "linux")
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    with pytest.raises(RuntimeError, match="needs a display"):
-        gym.make(env_id, render_mode="human", **SMALL[env_id])
+    monkeypatch.setattr(rendering, "_warned_headless", False)
+    with pytest.warns(UserWarning, match="without a display"):
+        env = gym.make(env_id, render_mode="human", **SMALL[env_id])
+    env.reset(seed=0)
+    env.step(env.action_space.sample())  # 'human' draws at every step
+    assert env.render() is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # said once per process, not per env
+        gym.make(env_id, render_mode="human", **SMALL[env_id]).close()
+    env.close()
 
 
 HUMAN_SCRIPT = """

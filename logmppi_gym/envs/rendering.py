@@ -7,6 +7,8 @@ and updated), so a frame costs a redraw, not a new figure.
 from __future__ import annotations
 
 import os
+import sys
+import warnings
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -15,15 +17,33 @@ from matplotlib.figure import Figure
 RENDER_MODES = ["human", "rgb_array"]
 
 
+# Whether this process has been told that 'human' frames go nowhere (told once).
+_warned_headless = False
+
+
+def has_display() -> bool:
+    """Whether a window can be shown: macOS and Windows have one; elsewhere ``DISPLAY`` or
+    ``WAYLAND_DISPLAY`` must be set."""
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 def check_render_mode(render_mode: str | None) -> None:
+    """``ValueError`` for an unknown mode. ``"human"`` without a display works, drawing every
+    frame off screen, and says so once per process (a warning), so that code written for a
+    desktop, Gymnasium's checker included, also runs on a server."""
+    global _warned_headless
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ValueError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
-    if render_mode == "human" and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
-        raise RuntimeError(
-            "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is unset); use "
-            "render_mode='rgb_array' and save the frames, or gymnasium.wrappers.RecordVideo"
+    if render_mode == "human" and not has_display() and not _warned_headless:
+        _warned_headless = True
+        warnings.warn(
+            "render_mode='human' without a display (DISPLAY and WAYLAND_DISPLAY are unset): "
+            "frames are drawn off screen and not shown; use render_mode='rgb_array' to get "
+            "them, or gymnasium.wrappers.RecordVideo",
+            UserWarning,
+            stacklevel=3,
         )
 
 
@@ -65,8 +85,11 @@ class Canvas:
 
 def present(canvas: Canvas, render_mode: str | None) -> np.ndarray | None:
     """What ``env.render()`` returns for ``render_mode``: the frame, or ``None`` after showing it
-    in a window (``"human"``)."""
+    in a window (``"human"``; without a display the frame is drawn and dropped)."""
     if render_mode == "human":
-        canvas.show()
+        if has_display():
+            canvas.show()
+        else:
+            canvas.rgb()
         return None
     return canvas.rgb()

@@ -211,8 +211,14 @@ class PedestrianCorridorEnv(NavigationEnv):
         """``(T, K, 2)`` recent pedestrian positions [m], every 5 steps over the last 2 s."""
         return np.array(self._tracks)
 
-    def _info(self, success: bool, parts: dict[str, float], collision: bool = False) -> dict:
-        info = super()._info(success, parts, collision)
+    def _info(
+        self,
+        success: bool,
+        parts: dict[str, float],
+        collision: bool = False,
+        stalled: bool = False,
+    ) -> dict:
+        info = super()._info(success, parts, collision, stalled)
         if self.crowd is not None and self.crowd.size:
             gaps = (np.hypot(*(self.crowd.positions - self.pose[:2]).T) - self.crowd.radii
                     - self.robot.footprint_radius)  # fmt: skip
