@@ -127,3 +127,26 @@ def test_play_steps_one_episode_to_its_end(agent_kind):
         assert steps[-1].controller_ms == agent.plan.iteration_ms
     else:
         assert agent.calls == 30 and np.all(steps[0].action == 1.0)
+
+
+def test_an_observation_from_another_env_names_both():
+    nav = gym.make("logmppi_gym/ClutteredNav-v0", world_size=10.0, obstacle_spacing=3.0)
+    cart = gym.make("logmppi_gym/CartPoleSwingUp-v0")
+    agent = make_agent("mppi", nav, seed=0, num_samples=16, horizon=20, sg_window=None)
+    cart_obs, _ = cart.reset(seed=0)
+    with pytest.raises(ValueError, match=r"task 'navigation'.*an array of shape \(4,\)"):
+        agent.act(cart_obs)
+    nav_obs, _ = nav.reset(seed=0)
+    cart_agent = make_agent("mppi", cart, seed=0, num_samples=16, horizon=20, sg_window=None)
+    with pytest.raises(ValueError, match=r"cartpole-swingup.*a dict \{pose: \(3,\)"):
+        cart_agent.act(nav_obs)
+
+
+def test_predict_defaults_to_sb3s_deterministic_false():
+    import inspect
+
+    from stable_baselines3.common.policies import BasePolicy
+
+    sb3 = inspect.signature(BasePolicy.predict).parameters["deterministic"].default
+    ours = inspect.signature(MPPIAgent.predict).parameters["deterministic"].default
+    assert ours is sb3 is False

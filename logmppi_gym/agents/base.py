@@ -27,9 +27,37 @@ class Agent(Protocol):
         observation: Any,
         state: Any = None,
         episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
+        deterministic: bool = False,
     ) -> tuple[np.ndarray, Any]:
-        """SB3's ``predict``: a single or batched observation -> ``(actions, state)``."""
+        """SB3's ``predict``: a single or batched observation -> ``(actions, state)``.
+        ``deterministic`` picks a policy's mode instead of a sample (SB3's default, False);
+        agents without such a mode document what it does."""
+
+
+def describe(observation: Any) -> str:
+    """A short account of an observation's structure (keys and shapes), for error messages."""
+    if isinstance(observation, dict):
+        parts = ", ".join(f"{k}: {np.shape(v)}" for k, v in observation.items())
+        return f"a dict {{{parts}}}"
+    return f"an array of shape {np.shape(observation)}"
+
+
+def check_observation(observation: Any, space: spaces.Space, owner: str) -> None:
+    """``ValueError`` naming ``owner`` (the agent and its env) and what arrived, when
+    ``observation`` does not have the keys and shapes of ``space`` (an observation from
+    another env)."""
+    if isinstance(space, spaces.Dict):
+        ok = isinstance(observation, dict) and all(
+            k in observation and np.shape(observation[k]) == s.shape
+            for k, s in space.spaces.items()
+        )
+    else:
+        ok = not isinstance(observation, dict) and np.shape(observation) == space.shape
+    if not ok:
+        raise ValueError(
+            f"{owner} expects observations of {space}, got {describe(observation)}: an "
+            f"observation from another env? Make the agent for the env it acts in"
+        )
 
 
 def batch_size(observation: Any, space: spaces.Space) -> int | None:
@@ -91,10 +119,12 @@ class BatchedAgent:
         observation: Any,
         state: Any = None,
         episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
+        deterministic: bool = False,
     ) -> tuple[np.ndarray, Any]:
-        """SB3-compatible. MPPI has no deterministic mode: ``deterministic`` is accepted and has
-        no effect (seed the agent for repeatable actions). ``state`` is passed through."""
+        """SB3-compatible, with SB3's default ``deterministic=False``. MPPI has no deterministic
+        mode: its action is the weighted mean of random rollouts, so the flag has no effect
+        (seed the agent, ``reset(seed=...)``, for repeatable actions). ``state`` is passed
+        through."""
         n = batch_size(observation, self.observation_space)
         if n is None:
             if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):

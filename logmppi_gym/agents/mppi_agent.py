@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from logmppi_gym.agents.base import BatchedAgent
+from logmppi_gym.agents.base import BatchedAgent, check_observation
 from logmppi_gym.agents.mppi import MPPIConfig, MPPIController, Plan
 from logmppi_gym.planning import PlanningProblem
 
@@ -50,6 +50,8 @@ class MPPIAgent(BatchedAgent):
         self._memories = []
 
     def act(self, obs: Any) -> np.ndarray:
+        check_observation(obs, self.observation_space,
+                          f"{self!r} (task {self.controller.problem.name!r})")  # fmt: skip
         u = self.controller.command(obs)
         return u.astype(self.action_space.dtype, copy=False)
 
