@@ -46,19 +46,28 @@ def _fake_episode(calls, fail_on=None):
 
 
 def _slow_or_failing_episode(spec):
-    """For worker processes (module level, so that it pickles): seed 0 fails at once, the
-    others take a moment."""
+    """For worker processes (module level, so that it pickles): seed 0 leaves a file and
+    fails; the others first wait for that file (however late seed 0's worker starts), then
+    give the driver a moment to see the failure before they finish."""
+    import pathlib
     import time
 
+    flag = pathlib.Path(spec.env_kwargs["handshake"]) / "seed0-failing"
     if spec.seed == 0:
+        flag.touch()
         raise RuntimeError("episode 0 failed")
-    time.sleep(1.0)
+    deadline = time.monotonic() + 60.0
+    while not flag.exists():
+        if time.monotonic() > deadline:
+            raise TimeoutError("seed 0 never started")
+        time.sleep(0.01)
+    time.sleep(0.5)
     return _record(spec)
 
 
 def test_a_failing_worker_episode_keeps_the_episodes_running_beside_it(tmp_path):
     path = tmp_path / "episodes.jsonl"
-    specs = runner.specs_for(NAV, ["mppi"], tasks=4)
+    specs = runner.specs_for(NAV, ["mppi"], tasks=4, env_kwargs={"handshake": str(tmp_path)})
     with pytest.raises(RuntimeError, match="episode 0 failed"):
         runner.run_specs(specs, path, workers=2, threads_per_worker=1, progress=False,
                          episode_fn=_slow_or_failing_episode)  # fmt: skip
@@ -172,3 +181,16 @@ def test_swing_up_metrics_on_a_made_up_episode():
     never = swing_up_metrics(np.zeros(5), np.zeros(5), dt)
     assert not never["converged"] and never["convergence_time_s"] is None
     assert never["overshoot_rad"] is None
+
+
+def test_a_serial_run_leaves_the_callers_thread_counts_alone(tmp_path):
+    import numba
+    import torch
+
+    before = torch.get_num_threads(), numba.get_num_threads()
+    specs = runner.specs_for(NAV, ["mppi"], tasks=1)
+    # Ask for a count other than the current one, so that not restoring it would show.
+    other = 1 if before[0] != 1 else 2
+    runner.run_specs(specs, tmp_path / "e.jsonl", threads_per_worker=other, progress=False,
+                     episode_fn=_fake_episode([]))  # fmt: skip
+    assert (torch.get_num_threads(), numba.get_num_threads()) == before

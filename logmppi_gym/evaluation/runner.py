@@ -6,12 +6,13 @@ the world) and the agent (``agent.reset(seed=...)``), so every scheme meets the 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import multiprocessing
 import os
 import subprocess
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -202,14 +203,30 @@ def run_specs(
     bar = tqdm(total=len(todo), desc="episodes", disable=not progress)
     with RecordWriter(out_path) as writer:
         if workers == 1:
-            _init_worker(threads)
-            for key in todo:
-                writer.write(episode_fn(by_key[key]))
-                bar.update()
+            with _thread_counts_restored():
+                _init_worker(threads)
+                for key in todo:
+                    writer.write(episode_fn(by_key[key]))
+                    bar.update()
         else:
             _run_in_workers([by_key[k] for k in todo], workers, threads, episode_fn, writer, bar)
     bar.close()
     return [r for r in read_records(out_path) if record_key(r) in by_key]
+
+
+@contextlib.contextmanager
+def _thread_counts_restored() -> Iterator[None]:
+    """Run in this process with its own torch and numba thread counts put back afterwards, so
+    that a serial run does not change them for the caller."""
+    import numba
+    import torch
+
+    before = torch.get_num_threads(), numba.get_num_threads()
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before[0])
+        numba.set_num_threads(before[1])
 
 
 def _run_in_workers(
