@@ -202,9 +202,11 @@ def test_bad_arguments(kwargs, match):
 
 
 def test_log_mppi_reaches_the_goal_in_a_small_world():
+    """A regression pin, not a rate: one world and controller seed known to succeed, so that a
+    change that breaks goal reaching shows here first. (World 2 succeeds with controller seeds
+    1-4; world 1 has a local minimum in front of a tree that traps log-MPPI in 4 of 6 seeds.)
+    Success rates are measured by the reproduce commands, not by tests."""
     env = gym.make(ENV_ID, **SMALL)
-    # World 2: log-MPPI succeeds with controller seeds 1-4. (World 1 has a local minimum in
-    # front of a tree that traps it in 4 of 6 seeds, with either noise generator.)
     obs, _ = env.reset(seed=2)
     agent = make_agent("log-mppi", env, seed=1, num_samples=500, horizon=150)
     terminated = truncated = False
