@@ -3,6 +3,7 @@ on a display (a virtual one, Xvfb, where installed) and off screen, with one war
 one."""
 
 import os
+import select
 import shutil
 import subprocess
 import sys
@@ -86,16 +87,29 @@ print("shown")
 
 @pytest.fixture(scope="module")
 def virtual_display():
+    """A free display from Xvfb itself (``-displayfd``: the server picks an unused number and
+    writes it once it accepts connections), so there is no guessed number and no sleep."""
     if shutil.which("Xvfb") is None:
         pytest.skip("Xvfb is not installed (Debian: apt-get install xvfb)")
-    display = f":{90 + os.getpid() % 9}"
+    read_end, write_end = os.pipe()
     server = subprocess.Popen(
-        ["Xvfb", display, "-screen", "0", "800x600x24"],
+        ["Xvfb", "-displayfd", str(write_end), "-screen", "0", "800x600x24", "-nolisten", "tcp"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        pass_fds=(write_end,),
     )
-    time.sleep(1.0)
-    yield display
+    os.close(write_end)
+    number = b""
+    deadline = time.monotonic() + 30.0
+    while not number.endswith(b"\n"):
+        ready, _, _ = select.select([read_end], [], [], max(deadline - time.monotonic(), 0))
+        chunk = os.read(read_end, 16) if ready else b""
+        if not chunk:
+            server.kill()
+            pytest.skip("Xvfb did not start (no display number within 30 s)")
+        number += chunk
+    os.close(read_end)
+    yield f":{int(number)}"
     server.terminate()
     server.wait(timeout=10)
 
