@@ -339,6 +339,42 @@ def _cmd_stops(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from logmppi_gym.training import train
+
+    env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
+    try:
+        out = train(args.env, args.algo, args.out, timesteps=args.timesteps, seed=args.seed,
+                    n_envs=args.n_envs, env_kwargs=env_kwargs, eval_episodes=args.eval_episodes,
+                    eval_freq=args.eval_freq, progress=not args.quiet)  # fmt: skip
+    except (ValueError, FileExistsError) as exc:
+        raise SystemExit(str(exc)) from None
+    print(f"wrote {out / 'model.zip'} and {out / 'logmppi_gym.json'}")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation.report import compare_table, navigation_success_figure
+    from logmppi_gym.evaluation.runner import run_specs, specs_for
+
+    env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
+    agents = args.agents.split(",")
+    for name in agents:
+        _, sep, path = name.partition(":")
+        if sep and not Path(path).exists():
+            raise SystemExit(f"--agents: no trained model at {path!r} (in {name!r})")
+    specs = specs_for(args.env, agents, args.tasks, args.base_seed, env_kwargs, group=args.env)
+    out = Path(args.out)
+    records = run_specs(specs, out / "episodes.jsonl", workers=args.workers,
+                        progress=not args.quiet)  # fmt: skip
+    table = compare_table(records)
+    (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
+    navigation_success_figure(records, {}, out / "success.png")
+    print(table)
+    print(f"wrote {out / 'table.md'}, {out / 'success.png'}, {out / 'episodes.jsonl'}")
+    return 0
+
+
 def _non_negative_int(text: str) -> int:
     value = int(text)
     if value < 0:
@@ -442,6 +478,31 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", required=True)
     ev.add_argument("--quiet", action="store_true")
     ev.set_defaults(func=_cmd_evaluate)
+    tr = sub.add_parser("train", help="train an SB3 baseline with the shipped hyperparameters")
+    tr.add_argument("--env", required=True, help="env id, e.g. logmppi_gym/CartPoleSwingUp-v0")
+    tr.add_argument("--algo", choices=["sac", "ppo", "td3", "tqc"], default="sac")
+    tr.add_argument("--timesteps", type=int, default=None,
+                    help="env steps (default: the hyperparameters' n_timesteps)")  # fmt: skip
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--n-envs", type=int, default=None, help="parallel envs")
+    tr.add_argument("--env-kwargs", default="", help="JSON gym.make settings")
+    tr.add_argument("--eval-episodes", type=int, default=5)
+    tr.add_argument("--eval-freq", type=int, default=10_000, help="env steps between evaluations")
+    tr.add_argument("--out", required=True, help="a new folder for the model")
+    tr.add_argument("--quiet", action="store_true")
+    tr.set_defaults(func=_cmd_train)
+
+    cmp = sub.add_parser("compare", help="agents (MPPI, trained models) on the same seeded tasks")
+    cmp.add_argument("--env", required=True)
+    cmp.add_argument("--agents", default="mppi,log-mppi", help="e.g. mppi,log-mppi,sac:runs/sac")
+    cmp.add_argument("--tasks", type=int, default=50)
+    cmp.add_argument("--base-seed", type=int, default=0)
+    cmp.add_argument("--workers", type=int, default=1)
+    cmp.add_argument("--env-kwargs", default="", help="JSON gym.make settings")
+    cmp.add_argument("--out", required=True)
+    cmp.add_argument("--quiet", action="store_true")
+    cmp.set_defaults(func=_cmd_compare)
+
     st = sub.add_parser("stops", help="why stopped runs stopped: replay them, read the controller")
     st.add_argument("--records", required=True, help="an episodes.jsonl of navigation runs")
     st.add_argument("--groups", default="", help="e.g. scenario2/ours,scenario2/authors")
@@ -456,7 +517,7 @@ def main(argv: list[str] | None = None) -> int:
     status."""
     args = build_parser().parse_args(argv)
     for name in ("seeds", "tasks", "workers", "trials", "forests", "rooms", "seeds_corridor",
-                 "limit"):  # fmt: skip
+                 "limit", "timesteps", "n_envs", "eval_episodes", "eval_freq"):  # fmt: skip
         value = getattr(args, name, 1)
         if value is not None and value < 1:
             raise SystemExit(f"--{name} must be >= 1, got {getattr(args, name)}")

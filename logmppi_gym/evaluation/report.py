@@ -219,6 +219,38 @@ def episode_table(records: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def compare_table(records: Sequence[dict[str, Any]]) -> str:
+    """Agents on the same seeded tasks, as Markdown, one row per agent: success rate with its
+    95 % Wilson interval, collisions, stops (timeouts and stalls), the return mean +- std, and
+    the time per action (median over episodes of each episode's median); for navigation also
+    the mean path length and pooled speed over the tasks every agent solved."""
+    by_agent = group(records, "agent")
+    navigation = all(r.get("path_length_m") is not None for r in records)
+    solved = [{r["seed"] for r in ar if r["is_success"]} for ar in by_agent.values()]
+    common = set.intersection(*solved) if solved else set()
+    head = "| agent | tasks | success [95 %] | collisions | stopped | return | ms per action |"
+    rule = "|---|---|---|---|---|---|---|"
+    if navigation:
+        head += f" l_av [m] ({len(common)} tasks all solved) | v_av [m/s] |"
+        rule += "---|---|"
+    lines = [head, rule]
+    for agent, ar in by_agent.items():
+        n, succ = len(ar), sum(r["is_success"] for r in ar)
+        lo, hi = wilson_interval(succ, n)
+        crashes = sum(r["outcome"] == "collision" for r in ar)
+        stopped = sum(r["outcome"] in ("timeout", "stalled") for r in ar)
+        ms = np.median([r["controller_ms_median"] for r in ar])
+        ret = _fmt([r.get("return") for r in ar])
+        line = (f"| {agent} | {n} | {100 * succ / n:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}] | "
+                f"{crashes} | {stopped} | {ret} | {ms:.2f} |")  # fmt: skip
+        if navigation:
+            ok = [r for r in ar if r["seed"] in common]
+            l_av = f"{np.mean([r['path_length_m'] for r in ok]):.2f}" if ok else "-"
+            line += f" {l_av} | {pooled_speed(ok)} |"
+        lines.append(line)
+    return "\n".join(lines) + "\n"
+
+
 def _by_agent(records: Sequence[dict[str, Any]]) -> list[tuple[str, list[dict[str, Any]]]]:
     """Records by agent, MPPI first, then the others by name (records of parallel workers
     arrive in any order)."""

@@ -1,0 +1,200 @@
+"""Learning observations and [-1, 1] actions for RL policies on every env id.
+
+The observation an RL policy sees is a pure function of the env's own observation
+(:func:`rl_observation`), so that the training wrapper (:class:`RLWrapper`) and an agent acting
+on the plain env (:class:`~logmppi_gym.agents.sb3.SB3Agent`) compute the very same thing.
+
+Cartpole (``"cartpole-swingup"``): ``[x, x_dot, sin theta, cos theta, theta_dot]`` float32
+([m, m/s, -, -, rad/s]): the angle as sine and cosine, so that a turn of the pole is not a jump.
+
+Navigation (every other task): float32 ``[g_x, g_y, |g|, v, w, r_1 .. r_K]``: the current goal in
+the robot's frame [m] (x ahead, y to the left) and its distance, the last applied velocity
+[m/s, rad/s], and ``K = beams`` ranges over the full circle, counter-clockwise from straight
+ahead, as fractions of ``max_range``: each is how far the robot's centre can go along that
+bearing before it meets a cell at or above ``hit_cost`` (253: inscribed or lethal) in the
+observed costmap, cast by marching through the grid. The same rule serves the known map and the
+lidar-built costmap (what the robot has seen; unknown cells are free, as for the controller).
+With ``costmap_image=True`` the observation is a ``Dict`` of that vector (``"state"``) and the
+costmap window resampled to ``image_size`` x ``image_size`` (``"costmap"``, ``(1, S, S)`` uint8,
+costmap_2d values), for a CNN policy (SB3's ``MultiInputPolicy``).
+
+Actions: the policy acts in ``[-1, 1]`` per channel, mapped linearly onto the env's action box.
+Rewards are the env's own, documented with each env.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import gymnasium as gym
+import numba
+import numpy as np
+from gymnasium import spaces
+
+from logmppi_gym.checks import check_positive, is_int
+
+CARTPOLE_TASK = "cartpole-swingup"
+
+
+@dataclass(frozen=True)
+class RLObservationConfig:
+    """What a navigation policy observes (the cartpole's observation has no settings).
+
+    Attributes:
+        beams: ranges over the full circle.
+        max_range: the farthest a range reaches [m] (8 m, the costmap's obstacle range).
+        hit_cost: costmap values at or above this stop a range (253: inscribed and lethal
+            cells, where the robot's centre cannot go); 255 (unknown) never does.
+        costmap_image: add the resampled costmap window for a CNN policy.
+        image_size: its side [cells].
+    """
+
+    beams: int = 64
+    max_range: float = 8.0
+    hit_cost: int = 253
+    costmap_image: bool = False
+    image_size: int = 64
+
+    def __post_init__(self) -> None:
+        for name in ("beams", "image_size"):
+            value = getattr(self, name)
+            if not is_int(value) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        check_positive("max_range", self.max_range, "m")
+        if not is_int(self.hit_cost) or not 1 <= self.hit_cost <= 254:
+            raise ValueError(f"hit_cost must be an integer in [1, 254], got {self.hit_cost!r}")
+        if not isinstance(self.costmap_image, bool):
+            raise ValueError(f"costmap_image must be a bool, got {self.costmap_image!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def task_of(env: gym.Env) -> str:
+    """The env's task name (its controller presets' key): ``"cartpole-swingup"``,
+    ``"navigation"``, ..."""
+    u = env.unwrapped
+    name = getattr(u, "task_name", None)
+    if name is None:
+        problem = getattr(u, "planning_problem", None)
+        name = problem().name if problem is not None else None
+    if name is None:
+        raise ValueError(f"env {u!r} has no task_name or planning_problem(); no RL observation")
+    return str(name)
+
+
+def observation_space(task: str, config: RLObservationConfig) -> spaces.Space:
+    """The RL observation space of ``task``."""
+    if task == CARTPOLE_TASK:
+        return spaces.Box(-np.inf, np.inf, (5,), np.float32)
+    state = spaces.Box(-np.inf, np.inf, (5 + config.beams,), np.float32)
+    if not config.costmap_image:
+        return state
+    s = config.image_size
+    return spaces.Dict({"state": state, "costmap": spaces.Box(0, 255, (1, s, s), np.uint8)})
+
+
+def rl_observation(obs: Any, task: str, config: RLObservationConfig) -> Any:
+    """The RL observation of one env observation ``obs`` of ``task`` (see the module)."""
+    if task == CARTPOLE_TASK:
+        x, x_dot, theta, theta_dot = np.asarray(obs, dtype=np.float64).reshape(4)
+        return np.array([x, x_dot, math.sin(theta), math.cos(theta), theta_dot], np.float32)
+    x, y, th = (float(v) for v in np.asarray(obs["pose"]).reshape(3))
+    gx, gy = (float(v) for v in np.asarray(obs["goal"]).reshape(3)[:2])
+    c, s = math.cos(th), math.sin(th)
+    dx, dy = gx - x, gy - y
+    data = np.asarray(obs["costmap"]).reshape(np.shape(obs["costmap"])[-2:])
+    origin = np.asarray(obs["costmap_origin"], dtype=np.float64).reshape(2)
+    res = float(np.asarray(obs["costmap_resolution"]).reshape(-1)[0])
+    ranges = np.empty(config.beams, np.float64)
+    _cast_ranges(np.ascontiguousarray(data, dtype=np.uint8), origin[0], origin[1], res, x, y,
+                 th, config.max_range, config.hit_cost, ranges)  # fmt: skip
+    v, w = (float(a) for a in np.asarray(obs["velocity"]).reshape(2))
+    head = [c * dx + s * dy, -s * dx + c * dy, math.hypot(dx, dy), v, w]
+    state = np.concatenate([head, ranges / config.max_range]).astype(np.float32)
+    if not config.costmap_image:
+        return state
+    return {"state": state, "costmap": _resample(data, config.image_size)[None]}
+
+
+@numba.njit(cache=True)
+def _cast_ranges(data, ox, oy, res, x, y, th, max_range, hit_cost, out):  # pragma: no cover
+    """For each of ``len(out)`` bearings, the distance [m] from ``(x, y)`` to the first cell of
+    ``data`` at or above ``hit_cost`` (not 255), in steps of half a cell, at most
+    ``max_range``; cells off the grid are free."""
+    h, w = data.shape
+    step = 0.5 * res
+    n = out.shape[0]
+    for k in range(n):
+        a = th + 2.0 * math.pi * k / n
+        ca, sa = math.cos(a), math.sin(a)
+        r = 0.0
+        hit = max_range
+        while r <= max_range:
+            col = math.floor((x + r * ca - ox) / res)
+            row = math.floor((y + r * sa - oy) / res)
+            if 0 <= row < h and 0 <= col < w:
+                v = data[row, col]
+                if v >= hit_cost and v != 255:
+                    hit = r
+                    break
+            r += step
+        out[k] = hit
+
+
+def _resample(data: np.ndarray, size: int) -> np.ndarray:
+    """``data`` ``(H, W)`` at ``size`` x ``size`` by taking each output cell's maximum input
+    cell (obstacles are never lost by shrinking), as uint8."""
+    h, w = data.shape
+    rows = np.linspace(0, h, size + 1).astype(int)
+    cols = np.linspace(0, w, size + 1).astype(int)
+    out = np.empty((size, size), np.uint8)
+    for i in range(size):
+        band = data[rows[i] : max(rows[i + 1], rows[i] + 1)]
+        out[i] = np.maximum.reduceat(band.max(axis=0), np.minimum(cols[:-1], w - 1))
+    return out
+
+
+class RLWrapper(gym.Wrapper):
+    """An env as an RL policy sees it: :func:`rl_observation` observations and actions in
+    ``[-1, 1]`` mapped onto the env's box (which saturates what lies outside it).
+
+    Args:
+        env: a logmppi_gym env (or a wrapper of one).
+        beams, max_range, hit_cost, costmap_image, image_size: :class:`RLObservationConfig`
+            fields (plain keyword arguments, as rl-zoo3's ``env_wrapper`` passes them).
+    """
+
+    def __init__(self, env: gym.Env, **config: Any) -> None:
+        super().__init__(env)
+        self.config = RLObservationConfig(**config)
+        self.task = task_of(env)
+        self.observation_space = observation_space(self.task, self.config)
+        box = env.action_space
+        if not isinstance(box, spaces.Box):
+            raise ValueError(f"RLWrapper needs a Box action space, got {box}")
+        self._low = box.low.astype(np.float64)
+        self._span = box.high.astype(np.float64) - self._low
+        self.action_space = spaces.Box(-1.0, 1.0, box.shape, np.float32)
+
+    def to_env_action(self, action: Any) -> np.ndarray:
+        """A policy action in ``[-1, 1]`` as the env's action (physical units)."""
+        a = np.asarray(action, dtype=np.float64).reshape(self._low.shape)
+        return (self._low + 0.5 * (a + 1.0) * self._span).astype(self.env.action_space.dtype)
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        return rl_observation(obs, self.task, self.config), info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(self.to_env_action(action))
+        return rl_observation(obs, self.task, self.config), reward, terminated, truncated, info
+
+
+def make_rl_env(env_id: str, rl: RLObservationConfig | None = None, **kwargs: Any) -> RLWrapper:
+    """``gym.make(env_id, **kwargs)`` wrapped for RL (:class:`RLWrapper`)."""
+    import logmppi_gym  # noqa: F401  (registers the ids)
+
+    return RLWrapper(gym.make(env_id, **kwargs), **(rl or RLObservationConfig()).to_dict())
