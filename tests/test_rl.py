@@ -114,3 +114,25 @@ def test_bad_trained_agent_names(name, error, match):
 def test_train_refuses_an_env_without_hyperparameters(tmp_path):
     with pytest.raises(SystemExit, match="no sac hyperparameters for 'logmppi_gym/IndoorNav-v0'"):
         main(["train", "--env", "logmppi_gym/IndoorNav-v0", "--out", str(tmp_path / "x")])
+
+
+def test_rl_zoo3_trains_an_env_id_and_its_log_folder_loads_as_an_agent(tmp_path):
+    pytest.importorskip("rl_zoo3")
+    import subprocess
+    import sys
+    from importlib import resources
+
+    conf = resources.files("logmppi_gym.hyperparams").joinpath("sac.yml")
+    result = subprocess.run(
+        [sys.executable, "-m", "rl_zoo3.train", "--algo", "sac", "--env", CARTPOLE,
+         "--gym-packages", "logmppi_gym", "--conf-file", str(conf), "-n", "300",
+         "--log-folder", str(tmp_path), "--eval-freq", "-1", "--seed", "0"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-3000:]
+    (run,) = (tmp_path / "sac").iterdir()
+    env = gym.make(CARTPOLE)
+    agent = make_agent(f"sac:{run}", env, seed=0)
+    assert agent._norm is not None  # the zoo run's VecNormalize statistics
+    obs, _ = env.reset(seed=0)
+    assert env.action_space.contains(agent.act(obs))
