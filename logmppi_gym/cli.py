@@ -302,6 +302,27 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from logmppi_gym.evaluation import sweep
+    from logmppi_gym.evaluation.runner import run_specs
+
+    try:
+        axes = [sweep.Axis.parse(text) for text in args.grid]
+        specs = sweep.specs(args.env, args.agents.split(","), axes, args.tasks, args.random,
+                            _json_kwargs(args.env_kwargs, "--env-kwargs"))  # fmt: skip
+    except ValueError as exc:
+        raise SystemExit(f"--grid: {exc}") from None
+    out = Path(args.out)
+    records = run_specs(specs, out / "episodes.jsonl", workers=args.workers,
+                        progress=not args.quiet)  # fmt: skip
+    table = sweep.table(records, axes)
+    (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
+    sweep.heat_maps(records, axes, out / "heat_maps.png")
+    print(table)
+    print(f"wrote {out / 'table.md'}, {out / 'heat_maps.png'}, {out / 'episodes.jsonl'}")
+    return 0
+
+
 def _cmd_stops(args: argparse.Namespace) -> int:
     from logmppi_gym.evaluation import stops
     from logmppi_gym.evaluation.records import read_records
@@ -503,6 +524,29 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--quiet", action="store_true")
     cmp.set_defaults(func=_cmd_compare)
 
+    sw = sub.add_parser("sweep", help="two controller settings over a grid: tables, heat maps")
+    sw.add_argument("--env", required=True)
+    sw.add_argument("--agents", default="mppi,log-mppi")
+    sw.add_argument(
+        "--grid",
+        nargs=2,
+        required=True,
+        metavar="NAME=LOW:HIGH:log|lin:COUNT",
+        help="the two swept MPPIConfig fields, e.g. lambda_=0.01:10:log:8",
+    )
+    sw.add_argument(
+        "--random",
+        type=int,
+        default=None,
+        help="K random points in the grid's ranges instead of the grid",
+    )
+    sw.add_argument("--tasks", type=int, default=10, help="seeded tasks per point")
+    sw.add_argument("--workers", type=int, default=1)
+    sw.add_argument("--env-kwargs", default="", help="JSON gym.make settings")
+    sw.add_argument("--out", required=True)
+    sw.add_argument("--quiet", action="store_true")
+    sw.set_defaults(func=_cmd_sweep)
+
     st = sub.add_parser("stops", help="why stopped runs stopped: replay them, read the controller")
     st.add_argument("--records", required=True, help="an episodes.jsonl of navigation runs")
     st.add_argument("--groups", default="", help="e.g. scenario2/ours,scenario2/authors")
@@ -517,7 +561,8 @@ def main(argv: list[str] | None = None) -> int:
     status."""
     args = build_parser().parse_args(argv)
     for name in ("seeds", "tasks", "workers", "trials", "forests", "rooms", "seeds_corridor",
-                 "limit", "timesteps", "n_envs", "eval_episodes", "eval_freq"):  # fmt: skip
+                 "limit", "timesteps", "n_envs", "eval_episodes", "eval_freq",
+                 "random"):  # fmt: skip
         value = getattr(args, name, 1)
         if value is not None and value < 1:
             raise SystemExit(f"--{name} must be >= 1, got {getattr(args, name)}")

@@ -1,0 +1,193 @@
+"""Sweeps of two controller settings: a grid (or random points) x seeded tasks x schemes.
+
+``logmppi-gym sweep --env ID --agents mppi,log-mppi --grid lambda_=0.01:10:log:8
+noise_sigma=0.0004:0.16:log:8 --tasks N`` runs every scheme at every point of the grid on tasks
+``0..N-1`` (world seed ``i``, the same at every point), resumable like every run, and draws one
+heat map of the success rate (and one of the mean path length of the successes) per scheme,
+side by side. ``--random K`` draws K points log- or linearly uniform in the same ranges instead
+(seeded), each on its own task as the paper's Scenario 1 does when ``--tasks 1``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from logmppi_gym.evaluation.report import group, wilson_interval
+from logmppi_gym.evaluation.runner import EpisodeSpec
+
+_AXIS = re.compile(r"^(\w+)=([^:]+):([^:]+):(log|lin):(\d+)$")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept setting: ``name`` from ``low`` to ``high`` in ``count`` steps, log- or
+    linearly spaced (``NAME=LOW:HIGH:log|lin:COUNT`` on the command line)."""
+
+    name: str
+    low: float
+    high: float
+    scale: str
+    count: int
+
+    @classmethod
+    def parse(cls, text: str) -> Axis:
+        m = _AXIS.match(text.strip())
+        if m is None:
+            raise ValueError(
+                f"a grid axis is NAME=LOW:HIGH:log|lin:COUNT (e.g. lambda_=0.01:10:log:8), got "
+                f"{text!r}"
+            )
+        name, low, high, scale, count = m.groups()
+        try:
+            axis = cls(name, float(low), float(high), scale, int(count))
+        except ValueError:
+            raise ValueError(f"LOW and HIGH of a grid axis must be numbers, got {text!r}") from None
+        if not (math.isfinite(axis.low) and math.isfinite(axis.high) and axis.low < axis.high):
+            raise ValueError(f"a grid axis needs finite LOW < HIGH, got {text!r}")
+        if axis.scale == "log" and axis.low <= 0:
+            raise ValueError(f"a log axis needs LOW > 0, got {text!r}")
+        if axis.count < 1:
+            raise ValueError(f"a grid axis needs COUNT >= 1, got {text!r}")
+        return axis
+
+    def values(self) -> list[float]:
+        """The grid's values, rounded to 6 significant digits (so that records match)."""
+        if self.count == 1:
+            raw = [self.low]
+        elif self.scale == "log":
+            raw = np.geomspace(self.low, self.high, self.count).tolist()
+        else:
+            raw = np.linspace(self.low, self.high, self.count).tolist()
+        return [float(f"{v:.6g}") for v in raw]
+
+    def draw(self, rng: np.random.Generator) -> float:
+        """One value uniform (log-uniform on a log axis) in ``[low, high]``."""
+        if self.scale == "log":
+            v = math.exp(rng.uniform(math.log(self.low), math.log(self.high)))
+        else:
+            v = rng.uniform(self.low, self.high)
+        return float(f"{v:.6g}")
+
+
+def points(axes: Sequence[Axis], random: int | None = None, seed: int = 0) -> list[tuple]:
+    """The swept points: every grid combination, or ``random`` seeded random points."""
+    if len(axes) != 2:
+        raise ValueError(f"a sweep has two axes, got {len(axes)}")
+    if axes[0].name == axes[1].name:
+        raise ValueError(f"the two axes must differ, both are {axes[0].name!r}")
+    if random is None:
+        return [(a, b) for a in axes[0].values() for b in axes[1].values()]
+    if random < 1:
+        raise ValueError(f"random must be >= 1, got {random}")
+    rng = np.random.default_rng(seed)
+    return [(axes[0].draw(rng), axes[1].draw(rng)) for _ in range(random)]
+
+
+def specs(env_id: str, agents: Sequence[str], axes: Sequence[Axis], tasks: int,
+          random: int | None = None, env_kwargs: dict[str, Any] | None = None,
+          base_seed: int = 0) -> list[EpisodeSpec]:  # fmt: skip
+    """Every agent at every point on tasks ``0..tasks-1`` (world seed ``base_seed + i``; with
+    ``random``, point ``k`` is also shifted to its own tasks ``k * tasks + i``), point-major
+    within each task so that an early stop has covered the grid evenly."""
+    if tasks < 1:
+        raise ValueError(f"tasks must be >= 1, got {tasks}")
+    pts = points(axes, random)
+    out = []
+    for i in range(tasks):
+        for k, (a, b) in enumerate(pts):
+            seed = base_seed + (k * tasks + i if random is not None else i)
+            settings = {axes[0].name: a, axes[1].name: b}
+            out += [EpisodeSpec(env_id, seed, agent, dict(env_kwargs or {}), dict(settings),
+                                "sweep") for agent in agents]  # fmt: skip
+    return out
+
+
+def table(records: Sequence[dict[str, Any]], axes: Sequence[Axis]) -> str:
+    """Markdown, one row per point: each agent's successes of tasks with the 95 % interval and
+    the mean path length of its successes."""
+    x, y = axes[0].name, axes[1].name
+    agents = list(dict.fromkeys(r["agent"] for r in records))
+    head = f"| {x} | {y} | " + " | ".join(f"{a} success [95 %] | {a} l_av [m]" for a in agents)
+    lines = [head + " |", "|---|---|" + "---|---|" * len(agents)]
+    cells = _cells(records, axes)
+    for (a, b), by_agent in sorted(cells.items()):
+        row = f"| {a:g} | {b:g} |"
+        for agent in agents:
+            rs = by_agent.get(agent, [])
+            s, n = sum(r["is_success"] for r in rs), len(rs)
+            lo, hi = wilson_interval(s, n)
+            ls = [r["path_length_m"] for r in rs if r["is_success"] and r["path_length_m"]]
+            l_av = f"{np.mean(ls):.2f}" if ls else "-"
+            row += f" {s}/{n} [{100 * lo:.0f}, {100 * hi:.0f} %] | {l_av} |"
+        lines.append(row)
+    return "\n".join(lines) + "\n"
+
+
+def _cells(records: Sequence[dict[str, Any]], axes: Sequence[Axis]) -> dict[tuple, dict]:
+    x, y = axes[0].name, axes[1].name
+    out: dict[tuple, dict[str, list]] = {}
+    for r in records:
+        key = (r["agent_kwargs"][x], r["agent_kwargs"][y])
+        out.setdefault(key, {}).setdefault(r["agent"], []).append(r)
+    return out
+
+
+def heat_maps(records: Sequence[dict[str, Any]], axes: Sequence[Axis], path: str | Path) -> None:
+    """Success rate (top) and mean path length of the successes (bottom) over the two swept
+    settings, one column per agent on the same axes; random points are drawn as dots."""
+    agents = list(group(records, "agent"))
+    cells = _cells(records, axes)
+    fig = Figure(figsize=(4.6 * len(agents) + 1.2, 8.0), dpi=100)
+    FigureCanvasAgg(fig)
+    axs = fig.subplots(2, len(agents), squeeze=False)
+    xs = sorted({k[0] for k in cells})
+    ys = sorted({k[1] for k in cells})
+    grid = len(cells) == len(xs) * len(ys)
+    for j, agent in enumerate(agents):
+        for i, (label, cmap) in enumerate((("success rate", "viridis"), ("l_av [m]", "magma"))):
+            ax = axs[i, j]
+            values = {}
+            for key, by_agent in cells.items():
+                rs = by_agent.get(agent, [])
+                if not rs:
+                    continue
+                if i == 0:
+                    values[key] = np.mean([r["is_success"] for r in rs])
+                else:
+                    ls = [r["path_length_m"] for r in rs
+                          if r["is_success"] and r["path_length_m"]]  # fmt: skip
+                    values[key] = np.mean(ls) if ls else np.nan
+            vmin, vmax = (0.0, 1.0) if i == 0 else (None, None)
+            if grid:
+                img = np.full((len(ys), len(xs)), np.nan)
+                for (a, b), v in values.items():
+                    img[ys.index(b), xs.index(a)] = v
+                im = ax.imshow(img, origin="lower", cmap=cmap, vmin=vmin, vmax=vmax,
+                               aspect="auto")  # fmt: skip
+                ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs], rotation=60,
+                              fontsize=7)  # fmt: skip
+                ax.set_yticks(range(len(ys)), [f"{v:.3g}" for v in ys], fontsize=7)
+            else:
+                keys = list(values)
+                im = ax.scatter([k[0] for k in keys], [k[1] for k in keys],
+                                c=[values[k] for k in keys], cmap=cmap, vmin=vmin, vmax=vmax,
+                                s=25)  # fmt: skip
+                for axis, a in zip(("x", "y"), axes, strict=True):
+                    if a.scale == "log":
+                        getattr(ax, f"set_{axis}scale")("log")
+            fig.colorbar(im, ax=ax, label=label)
+            ax.set_xlabel(axes[0].name)
+            ax.set_ylabel(axes[1].name)
+            ax.set_title(f"{agent}: {label}", fontsize=10)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
