@@ -102,8 +102,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         scenarios = ["scenario1"] if args.scenario1 else ["scenario2", "scenario3", "scenario4"]
         if args.scenarios:
             scenarios = args.scenarios.split(",")
-        records = table1.run(out, scenarios, args.tasks or 50, args.workers,
-                             progress=not args.quiet,
+        records = table1.run(out, scenarios, args.tasks or 50, progress=not args.quiet,
+                             **_executor(args),
                              variant=args.variant)  # fmt: skip
         table = navigation_table(records)
         paper = "\n".join(
@@ -162,8 +162,8 @@ def _reproduce_ablation(args: argparse.Namespace) -> int:
     out = Path(args.out or "docs/results/table1_ablation")
     variants = args.variants.split(",") if args.variants else list(ablation.VARIANTS)
     _check_variants(variants, "--variants")
-    records = ablation.run(out, args.tasks or 25, args.workers, variants,
-                           progress=not args.quiet)  # fmt: skip
+    records = ablation.run(out, args.tasks or 25, variants=variants, progress=not args.quiet,
+                           **_executor(args))  # fmt: skip
     table = ablation.table(records)
     sources = "\n".join(f"- `{n}`: {ablation.VARIANTS[n].source}" for n in variants)
     (out / "table.md").write_text(
@@ -196,7 +196,7 @@ def _reproduce_unknown_worlds(args: argparse.Namespace) -> int:
     specs = [replace(s, env_kwargs={**s.env_kwargs, **env_kwargs},
                      agent_kwargs={**s.agent_kwargs, **agent_kwargs}) for s in specs]  # fmt: skip
     out = Path(args.out or f"docs/results/{args.experiment}")
-    records = run_specs(specs, out / "episodes.jsonl", workers=args.workers,
+    records = run_specs(specs, out / "episodes.jsonl", **_executor(args),
                         progress=not args.quiet)  # fmt: skip
     table = route_table(records)
     (out / "table.md").write_text(
@@ -219,7 +219,7 @@ def _reproduce_corridor(args: argparse.Namespace) -> int:
                      agent_kwargs={**s.agent_kwargs, **agent_kwargs})
              for s in corridor.specs(args.seeds_corridor, args.sweep_seeds)]  # fmt: skip
     out = Path(args.out or "docs/results/corridor")
-    records = run_specs(specs, out / "episodes.jsonl", workers=args.workers,
+    records = run_specs(specs, out / "episodes.jsonl", **_executor(args),
                         progress=not args.quiet)  # fmt: skip
     table = corridor_table(records)
     (out / "table.md").write_text(
@@ -292,9 +292,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     group = args.group or args.env
     specs = specs_for(args.env, agents, args.tasks, args.base_seed, env_kwargs, group=group)
     out = Path(args.out)
-    records = run_specs(
-        specs, out / "episodes.jsonl", workers=args.workers, progress=not args.quiet
-    )
+    records = run_specs(specs, out / "episodes.jsonl", **_executor(args), progress=not args.quiet)
     navigation = all(r.get("path_length_m") is not None for r in records)
     table = (navigation_table if navigation else episode_table)(records)
     (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
@@ -313,7 +311,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise SystemExit(f"--grid: {exc}") from None
     out = Path(args.out)
-    records = run_specs(specs, out / "episodes.jsonl", workers=args.workers,
+    records = run_specs(specs, out / "episodes.jsonl", **_executor(args),
                         progress=not args.quiet)  # fmt: skip
     table = sweep.table(records, axes)
     (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
@@ -386,7 +384,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             raise SystemExit(f"--agents: no trained model at {path!r} (in {name!r})")
     specs = specs_for(args.env, agents, args.tasks, args.base_seed, env_kwargs, group=args.env)
     out = Path(args.out)
-    records = run_specs(specs, out / "episodes.jsonl", workers=args.workers,
+    records = run_specs(specs, out / "episodes.jsonl", **_executor(args),
                         progress=not args.quiet)  # fmt: skip
     table = compare_table(records)
     (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
@@ -394,6 +392,21 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     print(table)
     print(f"wrote {out / 'table.md'}, {out / 'success.png'}, {out / 'episodes.jsonl'}")
     return 0
+
+
+def _executor(args: argparse.Namespace) -> dict:
+    """The runner's executor settings from the command line."""
+    return {"workers": args.workers, "backend": args.backend, "address": args.address}
+
+
+def _add_executor_options(parser: argparse.ArgumentParser, workers_help: str) -> None:
+    parser.add_argument("--workers", type=int, default=1, help=workers_help)
+    parser.add_argument("--backend", choices=["serial", "process", "ray"], default=None,
+                        help="where episodes run (default: serial for one worker, else a "
+                        "local process pool); ray needs the 'ray' extra")  # fmt: skip
+    parser.add_argument(
+        "--address", default=None, help="--backend ray: the cluster to join (default: a local Ray)"
+    )
 
 
 def _non_negative_int(text: str) -> int:
@@ -463,7 +476,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--variants", default="", help="table1-ablation: e.g. ours,cell (default: all)"
     )
-    rep.add_argument("--workers", type=int, default=1, help="tables: worker processes")
+    _add_executor_options(rep, "tables: episodes at a time")
     rep.add_argument("--trials", type=int, default=10, help="table2/3: trials per scheme")
     rep.add_argument("--forests", type=int, default=1, help="table2: forests 0..K-1 per route")
     rep.add_argument("--rooms", type=int, default=1, help="table3: rooms 0..K-1")
@@ -493,7 +506,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--agents", default="mppi,log-mppi")
     ev.add_argument("--tasks", type=int, default=10)
     ev.add_argument("--base-seed", type=int, default=0)
-    ev.add_argument("--workers", type=int, default=1)
+    _add_executor_options(ev, "episodes at a time")
     ev.add_argument("--env-kwargs", default="", help="JSON, e.g. '{\"obstacle_spacing\": 1.5}'")
     ev.add_argument("--group", default="", help="label stored with the records")
     ev.add_argument("--out", required=True)
@@ -518,7 +531,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--agents", default="mppi,log-mppi", help="e.g. mppi,log-mppi,sac:runs/sac")
     cmp.add_argument("--tasks", type=int, default=50)
     cmp.add_argument("--base-seed", type=int, default=0)
-    cmp.add_argument("--workers", type=int, default=1)
+    _add_executor_options(cmp, "episodes at a time")
     cmp.add_argument("--env-kwargs", default="", help="JSON gym.make settings")
     cmp.add_argument("--out", required=True)
     cmp.add_argument("--quiet", action="store_true")
@@ -541,7 +554,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="K random points in the grid's ranges instead of the grid",
     )
     sw.add_argument("--tasks", type=int, default=10, help="seeded tasks per point")
-    sw.add_argument("--workers", type=int, default=1)
+    _add_executor_options(sw, "episodes at a time")
     sw.add_argument("--env-kwargs", default="", help="JSON gym.make settings")
     sw.add_argument("--out", required=True)
     sw.add_argument("--quiet", action="store_true")
@@ -566,7 +579,18 @@ def main(argv: list[str] | None = None) -> int:
         value = getattr(args, name, 1)
         if value is not None and value < 1:
             raise SystemExit(f"--{name} must be >= 1, got {getattr(args, name)}")
-    return args.func(args)
+    from logmppi_gym.evaluation.runner import EpisodesFailed
+
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        # Records are written as episodes finish: the same command skips what is there.
+        print("\ninterrupted: every finished episode is in the records; run the same command "
+              "again to resume", file=sys.stderr)  # fmt: skip
+        return 130
+    except EpisodesFailed as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

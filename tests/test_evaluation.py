@@ -45,34 +45,52 @@ def _fake_episode(calls, fail_on=None):
     return episode
 
 
-def _slow_or_failing_episode(spec):
-    """For worker processes (module level, so that it pickles): seed 0 leaves a file and
-    fails; the others first wait for that file (however late seed 0's worker starts), then
-    give the driver a moment to see the failure before they finish."""
+def _failing_episode(spec):
+    """For worker processes (module level, so that it pickles): seed 0 always fails; seed 1
+    fails at its first try only (a file remembers it); the others succeed."""
     import pathlib
-    import time
 
-    flag = pathlib.Path(spec.env_kwargs["handshake"]) / "seed0-failing"
     if spec.seed == 0:
-        flag.touch()
         raise RuntimeError("episode 0 failed")
-    deadline = time.monotonic() + 60.0
-    while not flag.exists():
-        if time.monotonic() > deadline:
-            raise TimeoutError("seed 0 never started")
-        time.sleep(0.01)
-    time.sleep(0.5)
+    if spec.seed == 1:
+        flag = pathlib.Path(spec.env_kwargs["scratch"]) / "seed1-tried"
+        if not flag.exists():
+            flag.touch()
+            raise RuntimeError("episode 1 failed once")
     return _record(spec)
 
 
-def test_a_failing_worker_episode_keeps_the_episodes_running_beside_it(tmp_path):
+@pytest.mark.parametrize(("backend", "workers"), [("serial", 1), ("process", 2)])
+def test_a_failing_episode_is_retried_once_and_the_others_go_on(tmp_path, backend, workers):
     path = tmp_path / "episodes.jsonl"
-    specs = runner.specs_for(NAV, ["mppi"], tasks=4, env_kwargs={"handshake": str(tmp_path)})
-    with pytest.raises(RuntimeError, match="episode 0 failed"):
-        runner.run_specs(specs, path, workers=2, threads_per_worker=1, progress=False,
-                         episode_fn=_slow_or_failing_episode)  # fmt: skip
-    # Seed 1 was running beside seed 0: it is written; no episode starts after the failure.
-    assert [r["seed"] for r in read_records(path)] == [1]
+    specs = runner.specs_for(NAV, ["mppi"], tasks=5, env_kwargs={"scratch": str(tmp_path)})
+    with pytest.raises(runner.EpisodesFailed, match=r"1 episode\(s\) failed twice.*seed 0") as e:
+        runner.run_specs(specs, path, workers=workers, threads_per_worker=1, progress=False,
+                         episode_fn=_failing_episode, backend=backend)  # fmt: skip
+    assert [s.seed for s, _ in e.value.failures] == [0]
+    # Seed 1 succeeded at its retry; 2-4 ran although seed 0 had failed.
+    assert sorted(r["seed"] for r in read_records(path)) == [1, 2, 3, 4]
+
+
+def _killed_episode(spec):
+    """Seed 0's worker dies (as if killed or out of memory) at its first try only."""
+    import os
+    import pathlib
+
+    flag = pathlib.Path(spec.env_kwargs["scratch"]) / "seed0-died"
+    if spec.seed == 0 and not flag.exists():
+        flag.touch()
+        os._exit(1)
+    return _record(spec)
+
+
+def test_a_crashed_worker_loses_only_the_episodes_in_flight(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    specs = runner.specs_for(NAV, ["mppi"], tasks=6, env_kwargs={"scratch": str(tmp_path)})
+    records = runner.run_specs(specs, path, workers=2, threads_per_worker=1, progress=False,
+                               episode_fn=_killed_episode)  # fmt: skip
+    assert sorted(r["seed"] for r in records) == list(range(6))
+    assert len(read_records(path)) == 6  # nothing twice
 
 
 def test_other_settings_are_other_episodes(tmp_path):
@@ -99,13 +117,14 @@ def test_run_specs_resumes_where_it_stopped(tmp_path):
     path = tmp_path / "episodes.jsonl"
     specs = runner.specs_for(NAV, ["mppi", "log-mppi"], tasks=3, group="g")
     calls = []
-    with pytest.raises(RuntimeError, match="killed"):
+    with pytest.raises(runner.EpisodesFailed, match="killed"):
         runner.run_specs(specs, path, progress=False, episode_fn=_fake_episode(calls, fail_on=1))
-    assert calls == [("g", "mppi", 0), ("g", "log-mppi", 0)]
-    assert len(read_records(path)) == 2
+    # Both of seed 1's episodes failed twice; every other episode was written.
+    assert calls == [(s.group, s.agent, s.seed) for s in specs if s.seed != 1]
+    assert len(read_records(path)) == 4
     calls.clear()
     records = runner.run_specs(specs, path, progress=False, episode_fn=_fake_episode(calls))
-    assert calls == [(s.group, s.agent, s.seed) for s in specs[2:]]
+    assert calls == [("g", "mppi", 1), ("g", "log-mppi", 1)]
     assert sorted((r["agent"], r["seed"]) for r in records) == sorted(
         (s.agent, s.seed) for s in specs
     )

@@ -106,10 +106,13 @@ def run(
     workers: int = 1,
     variants: Sequence[str] = tuple(VARIANTS),
     progress: bool = True,
+    backend: str | None = None,
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run (or resume) the ablation; records go to ``out_dir/episodes.jsonl``."""
     todo = specs(tasks, variants)
-    return run_specs(todo, Path(out_dir) / "episodes.jsonl", workers=workers, progress=progress)
+    return run_specs(todo, Path(out_dir) / "episodes.jsonl", workers=workers, progress=progress,
+                     backend=backend, address=address)  # fmt: skip
 
 
 def _cell(records: Sequence[dict[str, Any]]) -> tuple[int, int, str, str]:

@@ -8,12 +8,10 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import multiprocessing
 import os
 import subprocess
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,6 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from logmppi_gym.evaluation.episode import play
+from logmppi_gym.evaluation.executors import init_worker
 from logmppi_gym.evaluation.records import RecordWriter, canonical_json, pending, read_records
 
 # A pedestrian closer than this to the robot's disc counts as close [m].
@@ -162,17 +161,16 @@ def kernel_threads() -> int:
     return numba.get_num_threads()
 
 
-def _init_worker(threads: int) -> None:
-    import torch
+class EpisodesFailed(RuntimeError):
+    """Episodes that raised twice (first try and retry); every other episode was run and
+    written. ``failures`` holds ``(spec, exception)`` pairs."""
 
-    code_version()  # as the code is when the worker starts, which is the code it runs
-    torch.set_num_threads(threads)
-    try:
-        import numba
-
-        numba.set_num_threads(threads)
-    except (ImportError, ValueError):
-        pass
+    def __init__(self, failures: list[tuple[EpisodeSpec, BaseException]]) -> None:
+        self.failures = failures
+        first = failures[0][1]
+        names = ", ".join(f"{s.agent} seed {s.seed} ({s.group or s.env_id})" for s, _ in failures)
+        super().__init__(f"{len(failures)} episode(s) failed twice and were not written: "
+                         f"{names}; the first error: {first!r}")  # fmt: skip
 
 
 def run_specs(
@@ -182,15 +180,35 @@ def run_specs(
     threads_per_worker: int | None = None,
     progress: bool = True,
     episode_fn: Callable[[EpisodeSpec], dict[str, Any]] = run_episode,
+    backend: str | None = None,
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run the specs not yet recorded in ``out_path`` and return every matching record.
 
-    With ``workers > 1`` episodes run in that many processes (``threads_per_worker`` torch and
-    numba threads each, default ``cpu_count // workers``); each finished episode is written at
-    once, so an interrupted run resumes where it stopped.
+    Args:
+        specs: the episodes.
+        out_path: the JSON-lines file of records; each finished episode is appended at once,
+            so an interrupted run resumes where it stopped.
+        workers: episodes at a time.
+        threads_per_worker: torch and numba threads per episode (default ``cpu_count //
+            workers``); records do not depend on it.
+        progress: a progress bar.
+        episode_fn: runs one episode (tests replace it).
+        backend: ``"serial"`` (this process), ``"process"`` (a local pool of ``workers``
+            processes) or ``"ray"`` (``address`` joins a cluster, else a local Ray); default
+            serial for one worker, else the pool. The same seeds give the same records on all.
+        address: the Ray cluster's address.
+
+    An episode that raises is tried once more (a crashed worker's episodes too) while the
+    others go on; one that fails twice is reported by :class:`EpisodesFailed` at the end.
     """
+    from logmppi_gym.evaluation.executors import BACKENDS, EXECUTORS
+
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    backend = backend or ("serial" if workers == 1 else "process")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     by_key: dict[tuple, EpisodeSpec] = {}
     for spec in specs:
         if spec.key in by_key:
@@ -198,19 +216,29 @@ def run_specs(
         by_key[spec.key] = spec
     out_path = Path(out_path)
     done = read_records(out_path)
-    todo = list(pending(by_key, done, record_key))
+    todo = [by_key[k] for k in pending(by_key, done, record_key)]
     threads = threads_per_worker or max((os.cpu_count() or 1) // workers, 1)
+    executor = EXECUTORS[backend]
     bar = tqdm(total=len(todo), desc="episodes", disable=not progress)
-    with RecordWriter(out_path) as writer:
-        if workers == 1:
-            with _thread_counts_restored():
-                _init_worker(threads)
-                for key in todo:
-                    writer.write(episode_fn(by_key[key]))
-                    bar.update()
-        else:
-            _run_in_workers([by_key[k] for k in todo], workers, threads, episode_fn, writer, bar)
+    failures: list[tuple[EpisodeSpec, BaseException]] = []
+    with RecordWriter(out_path) as writer, _thread_counts_restored():
+        if backend == "serial":
+            init_worker(threads)
+        for _ in range(2):  # the first try, then one retry of what failed
+            batch, failures = todo, []
+            for spec, result in executor(batch, episode_fn, workers=workers, threads=threads,
+                                         address=address):  # fmt: skip
+                if isinstance(result, BaseException):
+                    failures.append((spec, result))
+                    continue
+                writer.write(result)
+                bar.update()
+            todo = [spec for spec, _ in failures]
+            if not todo:
+                break
     bar.close()
+    if failures:
+        raise EpisodesFailed(failures)
     return [r for r in read_records(out_path) if record_key(r) in by_key]
 
 
@@ -227,54 +255,6 @@ def _thread_counts_restored() -> Iterator[None]:
     finally:
         torch.set_num_threads(before[0])
         numba.set_num_threads(before[1])
-
-
-def _run_in_workers(
-    todo: Sequence[EpisodeSpec],
-    workers: int,
-    threads: int,
-    episode_fn: Callable[[EpisodeSpec], dict[str, Any]],
-    writer: RecordWriter,
-    bar: tqdm,
-) -> None:
-    """Run ``todo`` in ``workers`` processes, writing each record as it finishes. If an episode
-    fails, no new one starts, the ones running finish and are written, and the first error is
-    raised (the others, if any, in its notes)."""
-    # "spawn": forked children inherit the parent's OpenMP thread pools, which then crawl.
-    ctx = multiprocessing.get_context("spawn")
-    errors: list[Exception] = []
-    with ProcessPoolExecutor(
-        workers, mp_context=ctx, initializer=_init_worker, initargs=(threads,)
-    ) as pool:
-        queue = iter(todo)
-        running = {pool.submit(episode_fn, s) for s in _take(queue, workers)}
-        while running:
-            finished, running = wait(running, return_when=FIRST_COMPLETED)
-            records = []
-            for fut in finished:  # all of the batch first: a failure stops new episodes
-                try:
-                    records.append(fut.result())
-                except Exception as exc:  # raised below, once the others have finished
-                    errors.append(exc)
-            for record in records:
-                writer.write(record)
-                bar.update()
-            if not errors:
-                running |= {pool.submit(episode_fn, s) for s in _take(queue, len(finished))}
-    if errors:
-        for other in errors[1:]:
-            errors[0].add_note(f"another episode failed too: {other!r}")
-        raise errors[0]
-
-
-def _take(it: Iterable, n: int) -> list:
-    out = []
-    for _ in range(n):
-        try:
-            out.append(next(it))
-        except StopIteration:
-            break
-    return out
 
 
 def specs_for(

@@ -56,6 +56,8 @@ def run(
     progress: bool = True,
     agent_kwargs: dict[str, Any] | None = None,
     variant: str | None = None,
+    backend: str | None = None,
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run (or resume) the scenarios; records go to ``out_dir/episodes.jsonl``. ``variant``
     names a setup of :data:`logmppi_gym.evaluation.ablation.VARIANTS` (e.g. ``"authors"``),
@@ -73,4 +75,5 @@ def run(
     if env_kwargs or agent_kwargs:
         todo = [EpisodeSpec(s.env_id, s.seed, s.agent, {**s.env_kwargs, **env_kwargs},
                             {**s.agent_kwargs, **agent_kwargs}, s.group) for s in todo]  # fmt: skip
-    return run_specs(todo, Path(out_dir) / "episodes.jsonl", workers=workers, progress=progress)
+    return run_specs(todo, Path(out_dir) / "episodes.jsonl", workers=workers, progress=progress,
+                     backend=backend, address=address)  # fmt: skip
