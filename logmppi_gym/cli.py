@@ -434,7 +434,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="controller timings, one JSON line per case")
     bench.add_argument("--cases", default="", help="comma-separated; default all")
     bench.add_argument("--schemes", default="mppi,log-mppi")
-    bench.add_argument("--repeats", type=int, default=50)
+    bench.add_argument(
+        "--repeats", type=int, default=50, help="timed calls per case (soak: env steps per env)"
+    )
     bench.add_argument("--warmup", type=int, default=5)
     bench.add_argument("--device", default="cpu")
     bench.add_argument("--threads", type=int, default=None)

@@ -81,3 +81,13 @@ def test_stops_replays_stopped_runs_and_writes_a_table_and_pictures(tmp_path, ca
     ]
     with pytest.raises(SystemExit, match="no stopped runs"):
         main(["stops", "--records", str(records), "--groups", "nothing-here"])
+
+
+def test_bench_soak_reports_memory_per_navigation_env(capsys):
+    assert main(["bench", "--cases", "soak", "--repeats", "40", "--no-peers"]) == 0
+    lines = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line]
+    assert [r["env"] for r in lines] == [
+        "logmppi_gym/ClutteredNav-v0", "logmppi_gym/ForestNav-v0", "logmppi_gym/IndoorNav-v0",
+        "logmppi_gym/PedestrianCorridor-v0",
+    ]  # fmt: skip
+    assert all(r["steps"] == 40 and r["rss_end_mb"] > 50 for r in lines)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import gc
 import itertools
 import json
+import os
 import resource
 import statistics
 import sys
@@ -288,6 +290,56 @@ def episode_record(
     }
 
 
+# The soak: long single-process runs whose memory must stay flat (not in the default cases).
+SOAK_ENVS = ("logmppi_gym/ClutteredNav-v0", "logmppi_gym/ForestNav-v0",
+             "logmppi_gym/IndoorNav-v0", "logmppi_gym/PedestrianCorridor-v0")  # fmt: skip
+
+
+def rss_mb() -> float:
+    """This process's resident set size [MB] (Linux ``/proc``; else the peak, from
+    ``resource``)."""
+    try:
+        with open("/proc/self/statm") as f:
+            pages = int(f.read().split()[1])
+        return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def soak_record(env_id: str, scheme: str = "log-mppi", steps: int = 10_000,
+                seed: int = 0) -> dict[str, Any]:  # fmt: skip
+    """``steps`` env steps of ``scheme`` on ``env_id`` in this process, episodes restarting
+    (next seed) when they end: the RSS after the first 1000 steps (the warm-up: compilation,
+    buffers, the first world) and at the end, and the growth per 1000 steps between them."""
+    import gymnasium as gym
+
+    from logmppi_gym.agents import make_agent
+
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=seed)
+    agent = make_agent(scheme, env, seed=seed)
+    episodes, start_rss, t0 = 1, None, time.perf_counter()
+    warm = min(1000, steps // 2)
+    for k in range(steps):
+        if k == warm:
+            gc.collect()
+            start_rss = rss_mb()
+        obs, _, terminated, truncated, _ = env.step(agent.act(obs))
+        if terminated or truncated:
+            seed += 1
+            episodes += 1
+            obs, _ = env.reset(seed=seed)
+            agent.reset(seed=seed)
+    gc.collect()
+    end_rss = rss_mb()
+    env.close()
+    per_1000 = (end_rss - start_rss) / ((steps - warm) / 1000)
+    return {"case": "soak", "env": env_id, "scheme": scheme, "steps": steps,
+            "episodes": episodes, "rss_start_mb": round(start_rss, 1),
+            "rss_end_mb": round(end_rss, 1), "growth_mb_per_1000_steps": round(per_1000, 3),
+            "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
+
+
 def time_call(fn: Callable[[], Any], repeats: int, warmup: int, device: str) -> list[float]:
     """Wall times [ms] of ``repeats`` calls after ``warmup`` calls."""
     return time_calls([fn], repeats, warmup, device)[0]
@@ -390,6 +442,12 @@ def run(
             pass
     records = []
     for name in cases:
+        if name == "soak":
+            for env_id in SOAK_ENVS:
+                record = soak_record(env_id, "log-mppi", steps=max(repeats, 2))
+                print(json.dumps(record), file=out, flush=True)
+                records.append(record)
+            continue
         if name in ENV_CASES:
             times = time_call(ENV_CASES[name](), repeats, warmup, "cpu")
             record: dict[str, Any] = {"case": name, "repeats": repeats, **_stats(times)}
@@ -405,7 +463,7 @@ def run(
                 records.append(record)
             continue
         if name not in CASES:
-            allowed = sorted(CASES) + sorted(ENV_CASES) + sorted(EPISODE_CASES)
+            allowed = sorted(CASES) + sorted(ENV_CASES) + sorted(EPISODE_CASES) + ["soak"]
             raise ValueError(f"case must be one of {allowed}, got {name!r}")
         task, samples, horizon, path = CASES[name]
         case = Case(task, samples, horizon, path)
