@@ -78,8 +78,9 @@ class ClutteredNavEnv(NavigationEnv):
 
     ## Arguments
     ``gym.make("logmppi_gym/ClutteredNav-v0", obstacle_spacing=2.0, v_des=1.5,
-    obstacle_radius=0.25, obstacle_model="disc", start_clear_radius=1.0, time_limit=100.0,
-    costmap="known", render_mode=None, ...)``;
+    obstacle_radius=None, obstacle_model="disc", start_clear_radius=1.0, time_limit=100.0,
+    costmap="known", stall_timeout=None, render_mode=None, ...)`` (``obstacle_radius`` None:
+    0.25 m discs; it is refused with ``obstacle_model="cell"``);
     ``costmap="lidar"`` observes the world through a lidar-built rolling costmap instead (as
     ForestNav-v0; adds ``scan``), and ``cost`` sets the controller's ``NavigationCost``.
     """
