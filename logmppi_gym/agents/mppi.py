@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from numpy.typing import ArrayLike
 
 from logmppi_gym.agents.sampling import (
     CounterNoise,
@@ -88,12 +89,12 @@ class MPPIConfig:
     horizon: int = 250  # t_p = 5 s at 50 Hz, Sec. IV-B1
     lambda_: float = 0.572  # MPPI, Sec. IV-B1
     sampler: str = "gaussian"
-    noise_sigma: Any = (0.023, 0.028)  # Sigma_u of MPPI, Sec. IV-B1
-    nln_mu_ln: Any = None
-    nln_sigma_ln_sq: Any = None
+    noise_sigma: ArrayLike = (0.023, 0.028)  # Sigma_u of MPPI, Sec. IV-B1
+    nln_mu_ln: ArrayLike | None = None
+    nln_sigma_ln_sq: ArrayLike | None = None
     nln_shared: bool = False
     nu: float = 1200.0  # Sec. IV-B1
-    control_cost_R: Any = None
+    control_cost_R: ArrayLike | None = None
     control_cost_scale: float = 1.0  # R = lambda * Sigma_n^(-1/2), Sec. IV-B1
     sg_window: int | None = 51  # Sec. IV-B1
     sg_order: int = 3  # Sec. IV-B1
