@@ -115,6 +115,13 @@ def run(
                      backend=backend, address=address)  # fmt: skip
 
 
+def _order(group_name: str) -> tuple[str, int, str]:
+    """Sort key of a ``"scenario/variant"`` group: scenario, then the variants' table order."""
+    scenario, _, var = group_name.partition("/")
+    names = list(VARIANTS)
+    return scenario, names.index(var) if var in names else len(names), var
+
+
 def _cell(records: Sequence[dict[str, Any]]) -> tuple[int, int, str, str]:
     succ = [r for r in records if r["is_success"]]
     n = len(records)
@@ -135,7 +142,7 @@ def table(records: Sequence[dict[str, Any]]) -> str:
         "(collision, stopped) | log - MPPI |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name, rs in group(records, "group").items():
+    for name, rs in sorted(group(records, "group").items(), key=lambda kv: _order(kv[0])):
         scenario, var = name.split("/", 1)
         by_agent = group(rs, "agent")
         cells, fails, wins = [], [], {}
@@ -165,8 +172,8 @@ def figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
     schemes side by side."""
     by_group = group(records, "group")
     scenarios = sorted({g.split("/", 1)[0] for g in by_group})
-    variants = list(dict.fromkeys(g.split("/", 1)[1] for g in by_group))
-    fig = Figure(figsize=(5.2 * len(scenarios), 0.5 * len(variants) + 1.6), dpi=100)
+    variants = sorted({g.split("/", 1)[1] for g in by_group}, key=lambda v: _order(f"/{v}")[1])
+    fig = Figure(figsize=(5.2 * len(scenarios), 0.5 * len(variants) + 1.9), dpi=100)
     FigureCanvasAgg(fig)
     for k, scenario in enumerate(scenarios):
         ax = fig.add_subplot(1, len(scenarios), k + 1)
@@ -188,7 +195,8 @@ def figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
         spacing = TABLE1[scenario]["obstacle_spacing"]
         ax.set_title(f"{scenario} ({spacing} m spacing)", fontsize=10)
         ax.grid(axis="x", alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
-    fig.tight_layout()
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=9)
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
