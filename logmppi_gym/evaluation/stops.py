@@ -62,7 +62,12 @@ def diagnose(record: dict[str, Any]) -> dict[str, Any]:
     costs = np.asarray(plan.sample_costs, dtype=np.float64)
     # The plan keeps every sample; its first entry is the best one, in place of sample 0.
     colliding = float(np.mean(costs >= crash_cost))
-    best = np.asarray(plan.sample_controls[0])
+    controls = np.asarray(plan.sample_controls)
+    best = controls[0]
+    # Rollouts that go somewhere (mean speed over 0.3 m/s) without touching an occupied cell:
+    # how many there are, and how much more than the best rollout the cheapest of them costs.
+    moving_free = (np.mean(controls[:, :, 0], axis=1) > 0.3) & (costs < crash_cost)
+    detour = float(costs[moving_free].min() - costs.min()) if moving_free.any() else math.inf
     goal = np.asarray(u.mission.goals[u.goal_index][:2])
     pose = np.asarray(u.pose)
     env.close()
@@ -79,6 +84,8 @@ def diagnose(record: dict[str, Any]) -> dict[str, Any]:
         "best_collides": bool(costs.min() >= crash_cost),
         "best_mean_speed_mps": float(np.mean(np.abs(best[:, 0]))),
         "best_travel_m": float(np.sum(best[:, 0]) * u.robot.dt),
+        "moving_free_share": float(np.mean(moving_free)),
+        "moving_free_extra_cost": detour,
         "obstacle_toward_goal_m": _free_run(u.local_costmap(), pose[:2], goal),
     }
 
@@ -119,14 +126,16 @@ def stops_table(rows: Sequence[dict[str, Any]]) -> str:
     """Markdown, one line per diagnosed stop, then the medians per group and agent."""
     lines = [
         "| group | agent | seed | from start [m] | to goal [m] | ESS | rollouts colliding | "
-        "best rollout collides | best rollout's mean speed [m/s] | free run toward goal [m] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "best rollout collides | best rollout's mean speed [m/s] | moving and free rollouts | "
+        "their cheapest, over the best | free run toward goal [m] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['group']} | {r['agent']} | {r['seed']} | {r['from_start_m']:.1f} | "
             f"{r['to_goal_m']:.1f} | {r['ess']:.1f} | {100 * r['colliding_share']:.0f} % | "
             f"{'yes' if r['best_collides'] else 'no'} | {r['best_mean_speed_mps']:.3f} | "
+            f"{100 * r['moving_free_share']:.1f} % | {r['moving_free_extra_cost']:.3g} | "
             f"{r['obstacle_toward_goal_m']:.2f} |"
         )
     return "\n".join(lines) + "\n"
@@ -138,8 +147,9 @@ def summary_table(rows: Sequence[dict[str, Any]]) -> str:
     stands still (mean speed under 0.05 m/s)."""
     lines = [
         "| group | agent | stops | from start [m], median | ESS, median | rollouts colliding, "
-        "median | best rollout collides | best rollout stands still |",
-        "|---|---|---|---|---|---|---|---|",
+        "median | best rollout collides | best rollout stands still | no moving rollout is "
+        "free |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     keys = list(dict.fromkeys((r["group"], r["agent"]) for r in rows))
     for grp, agent in keys:
@@ -150,6 +160,7 @@ def summary_table(rows: Sequence[dict[str, Any]]) -> str:
             f"| {grp} | {agent} | {n} | {np.median([r['from_start_m'] for r in rs]):.1f} | "
             f"{np.median([r['ess'] for r in rs]):.1f} | "
             f"{100 * np.median([r['colliding_share'] for r in rs]):.0f} % | "
-            f"{sum(r['best_collides'] for r in rs)}/{n} | {still}/{n} |"
+            f"{sum(r['best_collides'] for r in rs)}/{n} | {still}/{n} | "
+            f"{sum(r['moving_free_share'] == 0 for r in rs)}/{n} |"
         )
     return "\n".join(lines) + "\n"
