@@ -127,7 +127,7 @@ def sensitivity_figure(records: Sequence[dict[str, Any]], path: str | Path) -> N
     carts = sorted({k[0] for k in models})
     poles = sorted({k[1] for k in models})
     forces = sorted({k[2] for k in models})
-    fig = Figure(figsize=(4.2 * len(forces) + 1.0, 3.8), dpi=100)
+    fig = Figure(figsize=(4.0 * len(forces) + 1.2, 4.0), dpi=100, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, len(forces), squeeze=False)[0]
     image = None
@@ -148,7 +148,8 @@ def sensitivity_figure(records: Sequence[dict[str, Any]], path: str | Path) -> N
         ax.set_xticks(range(len(carts)), [f"{c:g}" for c in carts])
         ax.set_yticks(range(len(poles)), [f"{p:g}" for p in poles])
         ax.set_xlabel("cart mass [kg]")
-        ax.set_ylabel("pole mass [kg]")
+        if ax is axes[0]:
+            ax.set_ylabel("pole mass [kg]")
         ax.set_title(f"F_max = {f:g} N", fontsize=10)
     if image is not None:
         fig.colorbar(image, ax=list(axes), label="MPPI - log-MPPI convergence time [s]")
