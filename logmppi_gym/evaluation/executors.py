@@ -59,8 +59,14 @@ def run_process_pool(specs: Sequence[Any], fn: Callable[[Any], dict], workers: i
             broken = False
             while (queue or running) and not broken:
                 while queue and len(running) < workers:
-                    spec = queue.pop()
-                    running[pool.submit(fn, spec)] = spec
+                    try:
+                        fut = pool.submit(fn, queue[-1])
+                    except BrokenProcessPool:  # a worker died since the last wait
+                        broken = True
+                        break
+                    running[fut] = queue.pop()
+                if not running:
+                    break
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for fut in finished:
                     spec = running.pop(fut)
@@ -71,9 +77,13 @@ def run_process_pool(specs: Sequence[Any], fn: Callable[[Any], dict], workers: i
                         yield spec, exc
                     except Exception as exc:
                         yield spec, exc
-            if broken:
-                for spec in running.values():
-                    yield spec, BrokenProcessPool(f"the pool broke while {spec} ran")
+            # A broken pool fails every future it still holds; one that finished first keeps
+            # its record.
+            for fut, spec in running.items():
+                try:
+                    yield spec, fut.result()
+                except Exception as exc:
+                    yield spec, exc
 
 
 def _in_ray_worker(fn: Callable[[Any], dict], threads: int, spec: Any) -> dict:
