@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from logmppi_gym.agents.sb3 import ALGOS, METADATA, algorithm_class
-from logmppi_gym.envs.rl import RLObservationConfig, make_rl_env
+from logmppi_gym.envs.rl import RLObservationConfig, config_from_zoo, make_rl_env
 
 EVAL_SEED_OFFSET = 10_000
 # Settings of a zoo entry that are not the algorithm's own.
@@ -48,10 +48,7 @@ def hyperparameters(algo: str, env_id: str) -> dict[str, Any]:
 
 def rl_config_of(entry: dict[str, Any]) -> RLObservationConfig:
     """The RLWrapper settings named in a zoo entry's ``env_wrapper``."""
-    for wrapper in entry.get("env_wrapper") or []:
-        if isinstance(wrapper, dict) and "logmppi_gym.envs.rl.RLWrapper" in wrapper:
-            return RLObservationConfig(**(wrapper["logmppi_gym.envs.rl.RLWrapper"] or {}))
-    raise ValueError("the hyperparameters must wrap the env with logmppi_gym.envs.rl.RLWrapper")
+    return config_from_zoo(entry.get("env_wrapper"))
 
 
 def _action_noise(entry: dict[str, Any], dim: int) -> Any:

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import pickle
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,7 +25,13 @@ import gymnasium as gym
 import numpy as np
 
 from logmppi_gym.agents.base import batch_size, check_observation, select
-from logmppi_gym.envs.rl import RLObservationConfig, rl_observation, task_of
+from logmppi_gym.envs.rl import (
+    RLObservationConfig,
+    config_from_zoo,
+    rl_observation,
+    task_of,
+    to_env_action,
+)
 
 # The algorithms `make_agent("ALGO:PATH", env)` and `logmppi-gym train` know (TQC from
 # sb3-contrib).
@@ -121,19 +126,12 @@ def _read_zoo_config(path: Path) -> dict[str, Any]:
 
 def _zoo_rl_config(env_dir: Path) -> RLObservationConfig:
     """The RLWrapper settings in an rl-zoo3 ``config.yml`` (its ``env_wrapper`` entry)."""
-    config = _read_zoo_config(env_dir / "config.yml")
-    wrappers = config.get("env_wrapper") or []
-    if isinstance(wrappers, str | dict):
-        wrappers = [wrappers]
-    for w in wrappers:
-        if isinstance(w, dict) and any(k.endswith("RLWrapper") for k in w):
-            return RLObservationConfig(**(next(iter(w.values())) or {}))
-        if isinstance(w, str) and w.endswith("RLWrapper"):
-            return RLObservationConfig()
-    raise ValueError(
-        f"{env_dir / 'config.yml'} does not wrap the env with logmppi_gym.envs.rl.RLWrapper; "
-        "an SB3Agent acts through that wrapper's observation"
-    )
+    try:
+        return config_from_zoo(_read_zoo_config(env_dir / "config.yml").get("env_wrapper"))
+    except ValueError as exc:
+        raise ValueError(
+            f"{env_dir / 'config.yml'}: {exc}; an SB3Agent acts through that wrapper's observation"
+        ) from None
 
 
 class SB3Agent:
@@ -170,8 +168,7 @@ class SB3Agent:
             )
         self._norm = vec_normalize
         self._low = env.action_space.low.astype(np.float64)
-        self._span = env.action_space.high.astype(np.float64) - self._low
-        self.last_ms = 0.0
+        self._high = env.action_space.high.astype(np.float64)
 
     def reset(self, seed: int | None = None) -> None:
         """A policy keeps nothing between episodes; ``seed`` seeds its sampling (used only with
@@ -192,13 +189,10 @@ class SB3Agent:
 
     def act(self, obs: Any) -> np.ndarray:
         check_observation(obs, self.observation_space, f"{self!r}")
-        start = time.perf_counter()
         x = self._policy_input(obs)
         action, _ = self.model.predict(x, deterministic=self.deterministic)
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(self._low.shape), -1.0, 1.0)
-        out = (self._low + 0.5 * (a + 1.0) * self._span).astype(self.action_space.dtype)
-        self.last_ms = (time.perf_counter() - start) * 1e3
-        return out
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return to_env_action(a, self._low, self._high).astype(self.action_space.dtype)
 
     def predict(self, observation: Any, state: Any = None,
                 episode_start: np.ndarray | None = None,

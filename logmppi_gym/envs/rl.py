@@ -72,6 +72,29 @@ class RLObservationConfig:
         return asdict(self)
 
 
+# How rl-zoo3's `env_wrapper` setting names our wrapper.
+WRAPPER_PATH = "logmppi_gym.envs.rl.RLWrapper"
+
+
+def config_from_zoo(env_wrapper: Any) -> RLObservationConfig:
+    """The :class:`RLWrapper` settings in an rl-zoo3 ``env_wrapper`` entry (a name, a
+    ``{name: kwargs}`` mapping, or a list of them); ``ValueError`` when it does not use it."""
+    wrappers = env_wrapper if isinstance(env_wrapper, list) else [env_wrapper]
+    for w in wrappers:
+        if isinstance(w, dict) and WRAPPER_PATH in w:
+            return RLObservationConfig(**(w[WRAPPER_PATH] or {}))
+        if w == WRAPPER_PATH:
+            return RLObservationConfig()
+    raise ValueError(f"env_wrapper must use {WRAPPER_PATH}, got {env_wrapper!r}")
+
+
+def to_env_action(action: Any, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """A policy action in ``[-1, 1]`` per channel, mapped linearly onto ``[low, high]``
+    (float64)."""
+    a = np.asarray(action, dtype=np.float64).reshape(np.shape(low))
+    return low + 0.5 * (a + 1.0) * (high - low)
+
+
 def task_of(env: gym.Env) -> str:
     """The env's task name (its controller presets' key): ``"cartpole-swingup"``,
     ``"navigation"``, ..."""
@@ -176,13 +199,13 @@ class RLWrapper(gym.Wrapper):
         if not isinstance(box, spaces.Box):
             raise ValueError(f"RLWrapper needs a Box action space, got {box}")
         self._low = box.low.astype(np.float64)
-        self._span = box.high.astype(np.float64) - self._low
+        self._high = box.high.astype(np.float64)
         self.action_space = spaces.Box(-1.0, 1.0, box.shape, np.float32)
 
     def to_env_action(self, action: Any) -> np.ndarray:
         """A policy action in ``[-1, 1]`` as the env's action (physical units)."""
-        a = np.asarray(action, dtype=np.float64).reshape(self._low.shape)
-        return (self._low + 0.5 * (a + 1.0) * self._span).astype(self.env.action_space.dtype)
+        a = to_env_action(action, self._low, self._high)
+        return a.astype(self.env.action_space.dtype)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
