@@ -102,9 +102,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         scenarios = ["scenario1"] if args.scenario1 else ["scenario2", "scenario3", "scenario4"]
         if args.scenarios:
             scenarios = args.scenarios.split(",")
+        overrides = {
+            "env_kwargs": _json_kwargs(args.env_kwargs, "--env-kwargs"),
+            "agent_kwargs": _json_kwargs(args.agent_kwargs, "--agent-kwargs"),
+        }
         records = table1.run(out, scenarios, args.tasks or 50, progress=not args.quiet,
-                             **_executor(args),
-                             variant=args.variant)  # fmt: skip
+                             **_executor(args), variant=args.variant, **overrides)  # fmt: skip
         table = navigation_table(records)
         paper = "\n".join(
             f"| {name} | {p['tasks']} | {p['mppi']} | {p['log-mppi']} |"
@@ -118,6 +121,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         )
         made = [out / "table.md", out / "episodes.jsonl", out / "success_rates.png"]
         navigation_success_figure(records, TABLE1_PAPER, made[-1])
+        if "scenario1" in scenarios:
+            made += _scenario1_heat_map(records, out)
         for name in ("scenario2", "scenario3"):
             if name in scenarios:
                 made.append(out / f"paths_{name}.png")
@@ -132,6 +137,22 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.experiment == "corridor":
         return _reproduce_corridor(args)
     raise AssertionError(args.experiment)
+
+
+def _scenario1_heat_map(records: list[dict], out: Path) -> list[Path]:
+    """Scenario 1 as a sweep: its random (lambda, Sigma) pooled into bins, a table and heat maps."""
+    from logmppi_gym.evaluation import sweep
+    from logmppi_gym.evaluation.table1 import SCENARIO1_AXES
+
+    s1 = [r for r in records if r["group"] == "scenario1"]
+    made = [out / "scenario1_bins.md", out / "heat_maps.png"]
+    made[0].write_text(
+        f"# Scenario 1 by (lambda, Sigma) bin\n\nMade by `{_command()}`; each task has its own "
+        "world and its own point, pooled here into bins equal in log scale.\n\n"
+        + sweep.table(s1, SCENARIO1_AXES, binned=True)
+    )
+    sweep.heat_maps(s1, SCENARIO1_AXES, made[1], binned=True)
+    return made
 
 
 def _reproduce_cartpole_sensitivity(args: argparse.Namespace) -> int:
@@ -313,9 +334,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     records = run_specs(specs, out / "episodes.jsonl", **_executor(args),
                         progress=not args.quiet)  # fmt: skip
-    table = sweep.table(records, axes)
+    binned = args.random is not None
+    table = sweep.table(records, axes, binned)
     (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
-    sweep.heat_maps(records, axes, out / "heat_maps.png")
+    sweep.heat_maps(records, axes, out / "heat_maps.png", binned)
     print(table)
     print(f"wrote {out / 'table.md'}, {out / 'heat_maps.png'}, {out / 'episodes.jsonl'}")
     return 0
@@ -489,9 +511,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--gif-every", type=_non_negative_int, default=10,
                      help="corridor: a GIF of seed 0 per scheme, a frame every this many steps; "
                      "0: none")  # fmt: skip
-    rep.add_argument("--env-kwargs", default="", help="table2/3, corridor: JSON env overrides")
+    rep.add_argument("--env-kwargs", default="", help="table1/2/3, corridor: JSON env overrides")
     rep.add_argument("--agent-kwargs", default="",
-                     help="table2/3, corridor: JSON controller overrides")  # fmt: skip
+                     help="table1/2/3, corridor: JSON controller overrides")  # fmt: skip
     rep.add_argument("--scenario1", action="store_true", help="table1: the lambda/Sigma sweep")
     rep.add_argument("--scenarios", default="", help="table1: e.g. scenario2,scenario3")
     rep.add_argument("--out", default=None, help="output folder (default docs/results/NAME)")

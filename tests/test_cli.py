@@ -7,6 +7,7 @@ import pytest
 
 from logmppi_gym.cli import main
 from logmppi_gym.evaluation.records import read_records
+from logmppi_gym.evaluation.table1 import SCENARIO1_AXES
 
 SMALL_NAV = '{"world_size": 10.0, "obstacle_spacing": 3.0, "time_limit": 0.2}'
 
@@ -23,6 +24,26 @@ def test_evaluate_writes_records_and_a_second_run_adds_nothing(tmp_path, capsys)
     assert "l_av" in (tmp_path / "table.md").read_text()
     assert main(argv) == 0
     assert read_records(tmp_path / "episodes.jsonl") == records
+
+
+def test_reproduce_table1_scenario1_writes_its_sweep_and_takes_overrides(tmp_path, capsys):
+    argv = ["reproduce", "table1", "--scenario1", "--tasks", "2", "--variant", "authors",
+            "--env-kwargs", SMALL_NAV, "--agent-kwargs", '{"num_samples": 64}', "--quiet",
+            "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    records = read_records(tmp_path / "episodes.jsonl")
+    assert len(records) == 4 and {r["group"] for r in records} == {"scenario1"}
+    for r in records:
+        assert r["env_kwargs"]["world_size"] == 10.0 and r["env_kwargs"]["obstacle_model"] == "cell"
+        assert r["agent_kwargs"]["num_samples"] == 64 and r["agent_kwargs"]["horizon"] == 300
+    lam, sig = SCENARIO1_AXES
+    cells = {(lam.bin(r["agent_kwargs"]["lambda_"]), sig.bin(r["agent_kwargs"]["noise_sigma"]))
+             for r in records}  # fmt: skip
+    rows = (tmp_path / "scenario1_bins.md").read_text().splitlines()[-len(cells) :]
+    assert [row.split(" | ")[:2] for row in rows] == [
+        [f"| {lam.bin_label(a)}", sig.bin_label(b)] for a, b in sorted(cells)
+    ]
+    assert (tmp_path / "heat_maps.png").stat().st_size > 10_000
 
 
 def test_bench_prints_one_json_line_per_case(capsys):

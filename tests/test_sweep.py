@@ -72,3 +72,19 @@ def test_sweep_command_runs_and_resumes(tmp_path, capsys):
     assert np.isclose(records[0]["agent_kwargs"]["noise_sigma"], 0.01)
     with pytest.raises(SystemExit, match="--grid: a grid axis is"):
         main([*argv[:6], "lambda_=1", "noise_sigma=1:2:lin:2", "--out", str(tmp_path)])
+
+
+def test_random_points_pool_into_bins(tmp_path):
+    axes = [sweep.Axis.parse("lambda_=0.01:10:log:3"), sweep.Axis.parse("noise_sigma=1:4:lin:3")]
+    assert np.allclose(axes[0].edges(), [0.01, 0.1, 1.0, 10.0])
+    assert [axes[0].bin(v) for v in (0.01, 0.099, 0.1, 9.99, 10.0)] == [0, 0, 1, 2, 2]
+    assert [axes[1].bin(v) for v in (1.0, 1.99, 2.0, 4.0)] == [0, 0, 1, 2]
+    with pytest.raises(ValueError, match=r"lambda_ = 20.0 is outside the axis's range"):
+        axes[0].bin(20.0)
+    records = [_rec("mppi", 0.02, 1.5, True), _rec("mppi", 0.05, 1.2, False),
+               _rec("mppi", 5.0, 3.9, True)]  # fmt: skip
+    text = sweep.table(records, axes, binned=True)
+    assert "| 0.01-0.1 | 1-2 | 1/2 [" in text and "| 1-10 | 3-4 | 1/1 [" in text
+    assert text.count("\n") == 4
+    sweep.heat_maps(records, axes, tmp_path / "h.png", binned=True)
+    assert (tmp_path / "h.png").stat().st_size > 10_000

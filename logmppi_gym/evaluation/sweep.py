@@ -5,7 +5,9 @@ noise_sigma=0.0004:0.16:log:8 --tasks N`` runs every scheme at every point of th
 ``0..N-1`` (world seed ``i``, the same at every point), resumable like every run, and draws one
 heat map of the success rate (and one of the mean path length of the successes) per scheme,
 side by side. ``--random K`` draws K points log- or linearly uniform in the same ranges instead
-(seeded), each on its own task as the paper's Scenario 1 does when ``--tasks 1``.
+(seeded), each on its own task as the paper's Scenario 1 does when ``--tasks 1``; random points
+are then pooled into COUNT bins per axis (equal in log or linear scale), and the table and heat
+maps show each bin's rate over the points that fell in it.
 """
 
 from __future__ import annotations
@@ -69,6 +71,24 @@ class Axis:
             raw = np.linspace(self.low, self.high, self.count).tolist()
         return [float(f"{v:.6g}") for v in raw]
 
+    def edges(self) -> np.ndarray:
+        """The ``count + 1`` edges of the axis's bins, equal in its scale."""
+        space = np.geomspace if self.scale == "log" else np.linspace
+        return space(self.low, self.high, self.count + 1)
+
+    def bin(self, value: float) -> int:
+        """The bin (``0..count-1``) that ``value`` falls in; ``high`` is in the last bin."""
+        if not self.low <= value <= self.high:
+            raise ValueError(
+                f"{self.name} = {value!r} is outside the axis's range [{self.low}, {self.high}]"
+            )
+        return min(int(np.searchsorted(self.edges(), value, side="right")) - 1, self.count - 1)
+
+    def bin_label(self, index: int) -> str:
+        """``"lo-hi"`` of bin ``index``."""
+        e = self.edges()
+        return f"{e[index]:.3g}-{e[index + 1]:.3g}"
+
     def draw(self, rng: np.random.Generator) -> float:
         """One value uniform (log-uniform on a log axis) in ``[low, high]``."""
         if self.scale == "log":
@@ -111,16 +131,19 @@ def specs(env_id: str, agents: Sequence[str], axes: Sequence[Axis], tasks: int,
     return out
 
 
-def table(records: Sequence[dict[str, Any]], axes: Sequence[Axis]) -> str:
-    """Markdown, one row per point: each agent's successes of tasks with the 95 % interval and
-    the mean path length of its successes."""
+def table(records: Sequence[dict[str, Any]], axes: Sequence[Axis], binned: bool = False) -> str:
+    """Markdown, one row per point (per bin with ``binned``): each agent's successes of tasks
+    with the 95 % interval and the mean path length of its successes."""
     x, y = axes[0].name, axes[1].name
     agents = list(dict.fromkeys(r["agent"] for r in records))
     head = f"| {x} | {y} | " + " | ".join(f"{a} success [95 %] | {a} l_av [m]" for a in agents)
     lines = [head + " |", "|---|---|" + "---|---|" * len(agents)]
-    cells = _cells(records, axes)
+    cells = _cells(records, axes, binned)
     for (a, b), by_agent in sorted(cells.items()):
-        row = f"| {a:g} | {b:g} |"
+        if binned:
+            row = f"| {axes[0].bin_label(a)} | {axes[1].bin_label(b)} |"
+        else:
+            row = f"| {a:g} | {b:g} |"
         for agent in agents:
             rs = by_agent.get(agent, [])
             s, n = sum(r["is_success"] for r in rs), len(rs)
@@ -132,58 +155,74 @@ def table(records: Sequence[dict[str, Any]], axes: Sequence[Axis]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _cells(records: Sequence[dict[str, Any]], axes: Sequence[Axis]) -> dict[tuple, dict]:
+def _cells(
+    records: Sequence[dict[str, Any]], axes: Sequence[Axis], binned: bool = False
+) -> dict[tuple, dict]:
+    """Records by point (by pair of bin indices with ``binned``), then by agent."""
     x, y = axes[0].name, axes[1].name
     out: dict[tuple, dict[str, list]] = {}
     for r in records:
-        key = (r["agent_kwargs"][x], r["agent_kwargs"][y])
+        a, b = r["agent_kwargs"][x], r["agent_kwargs"][y]
+        key = (axes[0].bin(a), axes[1].bin(b)) if binned else (a, b)
         out.setdefault(key, {}).setdefault(r["agent"], []).append(r)
     return out
 
 
-def heat_maps(records: Sequence[dict[str, Any]], axes: Sequence[Axis], path: str | Path) -> None:
+def heat_maps(
+    records: Sequence[dict[str, Any]], axes: Sequence[Axis], path: str | Path, binned: bool = False
+) -> None:
     """Success rate (top) and mean path length of the successes (bottom) over the two swept
-    settings, one column per agent on the same axes; random points are drawn as dots."""
+    settings, one column per agent on the same axes. With ``binned`` (random points), each cell
+    is a bin of the axes, written with its number of tasks, and the points are drawn as dots."""
     agents = list(group(records, "agent"))
-    cells = _cells(records, axes)
+    cells = _cells(records, axes, binned)
     fig = Figure(figsize=(4.6 * len(agents) + 1.2, 8.0), dpi=100)
     FigureCanvasAgg(fig)
     axs = fig.subplots(2, len(agents), squeeze=False)
-    xs = sorted({k[0] for k in cells})
-    ys = sorted({k[1] for k in cells})
-    grid = len(cells) == len(xs) * len(ys)
+    if binned:
+        xs, ys = list(range(axes[0].count)), list(range(axes[1].count))
+    else:
+        xs = sorted({k[0] for k in cells})
+        ys = sorted({k[1] for k in cells})
     for j, agent in enumerate(agents):
         for i, (label, cmap) in enumerate((("success rate", "viridis"), ("l_av [m]", "magma"))):
             ax = axs[i, j]
-            values = {}
-            for key, by_agent in cells.items():
+            img = np.full((len(ys), len(xs)), np.nan)
+            counts = np.zeros((len(ys), len(xs)), dtype=int)
+            for (a, b), by_agent in cells.items():
                 rs = by_agent.get(agent, [])
                 if not rs:
                     continue
+                counts[ys.index(b), xs.index(a)] = len(rs)
                 if i == 0:
-                    values[key] = np.mean([r["is_success"] for r in rs])
+                    img[ys.index(b), xs.index(a)] = np.mean([r["is_success"] for r in rs])
                 else:
                     ls = [r["path_length_m"] for r in rs
                           if r["is_success"] and r["path_length_m"]]  # fmt: skip
-                    values[key] = np.mean(ls) if ls else np.nan
+                    img[ys.index(b), xs.index(a)] = np.mean(ls) if ls else np.nan
             vmin, vmax = (0.0, 1.0) if i == 0 else (None, None)
-            if grid:
-                img = np.full((len(ys), len(xs)), np.nan)
-                for (a, b), v in values.items():
-                    img[ys.index(b), xs.index(a)] = v
+            if binned:
+                ex, ey = axes[0].edges(), axes[1].edges()
+                im = ax.pcolormesh(ex, ey, np.ma.masked_invalid(img), cmap=cmap, vmin=vmin,
+                                   vmax=vmax)  # fmt: skip
+                for (xi, yi), n in np.ndenumerate(counts.T):
+                    if n:
+                        cx = _centre(ex[xi], ex[xi + 1], axes[0].scale)
+                        cy = _centre(ey[yi], ey[yi + 1], axes[1].scale)
+                        ax.text(cx, cy, f"n={n}", ha="center", va="center", fontsize=7,
+                                bbox={"fc": "white", "alpha": 0.6, "lw": 0, "pad": 1})  # fmt: skip
+                pts = [(r["agent_kwargs"][axes[0].name], r["agent_kwargs"][axes[1].name])
+                       for r in records if r["agent"] == agent]  # fmt: skip
+                ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=4, c="k", alpha=0.5)
+                for axis, a in zip(("x", "y"), axes, strict=True):
+                    if a.scale == "log":
+                        getattr(ax, f"set_{axis}scale")("log")
+            else:
                 im = ax.imshow(img, origin="lower", cmap=cmap, vmin=vmin, vmax=vmax,
                                aspect="auto")  # fmt: skip
                 ax.set_xticks(range(len(xs)), [f"{v:.3g}" for v in xs], rotation=60,
                               fontsize=7)  # fmt: skip
                 ax.set_yticks(range(len(ys)), [f"{v:.3g}" for v in ys], fontsize=7)
-            else:
-                keys = list(values)
-                im = ax.scatter([k[0] for k in keys], [k[1] for k in keys],
-                                c=[values[k] for k in keys], cmap=cmap, vmin=vmin, vmax=vmax,
-                                s=25)  # fmt: skip
-                for axis, a in zip(("x", "y"), axes, strict=True):
-                    if a.scale == "log":
-                        getattr(ax, f"set_{axis}scale")("log")
             fig.colorbar(im, ax=ax, label=label)
             ax.set_xlabel(axes[0].name)
             ax.set_ylabel(axes[1].name)
@@ -191,3 +230,7 @@ def heat_maps(records: Sequence[dict[str, Any]], axes: Sequence[Axis], path: str
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
+
+
+def _centre(lo: float, hi: float, scale: str) -> float:
+    return math.sqrt(lo * hi) if scale == "log" else 0.5 * (lo + hi)

@@ -10,12 +10,19 @@ import numpy as np
 
 from logmppi_gym.envs.navigation.scenarios import TABLE1
 from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs
+from logmppi_gym.evaluation.sweep import Axis
 
 ENV_ID = "logmppi_gym/ClutteredNav-v0"
 AGENTS = ("mppi", "log-mppi")
 # Scenario 1 ranges (Sec. IV-B2): lambda in [0.01, 10], Sigma_u in [0.0004, 0.16].
 SWEEP_LAMBDA = (0.01, 10.0)
 SWEEP_SIGMA = (0.0004, 0.16)
+# Scenario 1's points pooled for its heat map: 4 bins per axis, 6 tasks per bin on average at
+# the paper's 100 tasks.
+SCENARIO1_AXES = (
+    Axis("lambda_", *SWEEP_LAMBDA, "log", 4),
+    Axis("noise_sigma", *SWEEP_SIGMA, "log", 4),
+)
 
 
 def sweep_settings(task: int) -> dict[str, float]:
@@ -56,21 +63,23 @@ def run(
     progress: bool = True,
     agent_kwargs: dict[str, Any] | None = None,
     variant: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
     backend: str | None = None,
     address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run (or resume) the scenarios; records go to ``out_dir/episodes.jsonl``. ``variant``
     names a setup of :data:`logmppi_gym.evaluation.ablation.VARIANTS` (e.g. ``"authors"``),
-    run with the ablation's early end of stuck episodes; ``None``: ours, to the time limit."""
+    run with the ablation's early end of stuck episodes; ``None``: ours, to the time limit.
+    ``env_kwargs`` and ``agent_kwargs`` override the scenario's and the variant's settings."""
     todo = specs(scenarios, tasks)
-    env_kwargs: dict[str, Any] = {}
+    env_kwargs = dict(env_kwargs or {})
     agent_kwargs = dict(agent_kwargs or {})
     if variant is not None:
         from logmppi_gym.evaluation.ablation import STALL
         from logmppi_gym.evaluation.ablation import variant as named
 
         v = named(variant)
-        env_kwargs = {**v.env_kwargs, **STALL}
+        env_kwargs = {**v.env_kwargs, **STALL, **env_kwargs}
         agent_kwargs = {**v.agent_kwargs, **agent_kwargs}
     if env_kwargs or agent_kwargs:
         todo = [EpisodeSpec(s.env_id, s.seed, s.agent, {**s.env_kwargs, **env_kwargs},
