@@ -76,7 +76,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
 
         out = Path(args.out or "docs/results/cartpole")
-        records = ce.run(out, seeds=range(args.seeds or 20), progress=not args.quiet)
+        records = ce.run(out, seeds=range(args.seeds or 20), progress=not args.quiet,
+                         **_executor(args))  # fmt: skip
         command = _command()
         table = cartpole_table(records)
         (out / "table.md").write_text(
@@ -161,7 +162,7 @@ def _reproduce_cartpole_sensitivity(args: argparse.Namespace) -> int:
 
     out = Path(args.out or "docs/results/cartpole_sensitivity")
     records = ce.run(out, seeds=range(args.seeds or 10), configs=ce.sensitivity_configs(),
-                     progress=not args.quiet)  # fmt: skip
+                     progress=not args.quiet, **_executor(args))  # fmt: skip
     table = sensitivity_table(records)
     tol = ce.SwingUpTolerance()
     (out / "table.md").write_text(
@@ -500,7 +501,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--variants", default="", help="table1-ablation: e.g. ours,cell (default: all)"
     )
-    _add_executor_options(rep, "tables: episodes at a time")
+    _add_executor_options(rep, "episodes at a time")
     rep.add_argument("--trials", type=int, default=10, help="table2/3: trials per scheme")
     rep.add_argument("--forests", type=int, default=1, help="table2: forests 0..K-1 per route")
     rep.add_argument("--rooms", type=int, default=1, help="table3: rooms 0..K-1")

@@ -88,3 +88,22 @@ def test_sigkill_mid_run_then_the_same_command_gives_an_uninterrupted_runs_recor
     assert len(again) == 12  # nothing duplicated, nothing lost
     whole = read_records(tmp_path / "whole" / "episodes.jsonl")
     assert _without_timing(again) == _without_timing(whole)
+
+
+def test_the_cartpole_experiment_runs_on_a_process_pool_with_the_serial_records(tmp_path):
+    from logmppi_gym.evaluation import cartpole_experiment as ce
+
+    configs = [ce.CartPoleConfig("MPPI M=5", "mppi", 5, None, "b"),
+               ce.CartPoleConfig("log-MPPI M=5", "log-mppi", 5, None, "b")]  # fmt: skip
+
+    def records(backend, workers):
+        got = ce.run(tmp_path / backend, seeds=[0, 1], configs=configs, progress=False,
+                     workers=workers, backend=backend)  # fmt: skip
+        rows = [{k: v for k, v in r.items() if k not in TIMING} for r in got]
+        return sorted(rows, key=lambda r: (r["config"], r["seed"]))
+
+    serial = records("serial", 1)
+    assert [(r["config"], r["seed"]) for r in serial] == [
+        ("MPPI M=5", 0), ("MPPI M=5", 1), ("log-MPPI M=5", 0), ("log-MPPI M=5", 1)
+    ]  # fmt: skip
+    assert records("process", 2) == serial

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,14 +10,13 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 from logmppi_gym.agents import make_agent
 from logmppi_gym.agents.presets import CARTPOLE_SIGMA_U
 from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
-from logmppi_gym.evaluation.records import RecordWriter, canonical_json, pending, read_records
-from logmppi_gym.evaluation.runner import code_version
+from logmppi_gym.evaluation.records import canonical_json
+from logmppi_gym.evaluation.runner import code_version, run_specs
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
 
 ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"
@@ -145,30 +143,49 @@ def _record_key(record: dict[str, Any]) -> tuple:
             canonical_json(record.get("params", {})))  # fmt: skip
 
 
+@dataclass(frozen=True)
+class CartPoleEpisode:
+    """One episode of the experiment, as the runner takes it: a configuration and a seed, its
+    metrics computed with ``tol``."""
+
+    config: CartPoleConfig
+    seed: int
+    tol: SwingUpTolerance = DEFAULT_TOLERANCE
+
+    @property
+    def key(self) -> tuple:
+        return _episode_key(self.config, self.seed, self.tol)
+
+    @property
+    def label(self) -> str:
+        return f"{self.config.name} seed {self.seed}"
+
+
+def _run_cartpole_episode(episode: CartPoleEpisode) -> dict[str, Any]:
+    return run_episode(episode.config, episode.seed, episode.tol)
+
+
 def run(
     out_dir: str | Path,
     seeds: Sequence[int] = tuple(range(20)),
     configs: Sequence[CartPoleConfig] | None = None,
     tol: SwingUpTolerance = DEFAULT_TOLERANCE,
     progress: bool = True,
+    workers: int = 1,
+    backend: str | None = None,
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run every (config, seed) not yet in ``out_dir/episodes.jsonl`` (with these settings and
-    this tolerance); return the records of all of them."""
+    this tolerance) on the runner's executors (``workers``, ``backend``, ``address`` as in
+    :func:`~logmppi_gym.evaluation.runner.run_specs`); return the records of all of them."""
     configs = list(configs or paper_configs())
     names = [c.name for c in configs]
     if len(set(names)) != len(names):
         raise ValueError(f"configuration names must be distinct, got {names}")
-    path = Path(out_dir) / "episodes.jsonl"
-    by_key = {_episode_key(c, s, tol): (c, s) for c in configs for s in seeds}
-    todo = list(pending(by_key, read_records(path), _record_key))
-    start = time.perf_counter()
-    with RecordWriter(path) as writer:
-        for key in tqdm(todo, desc="cartpole episodes", disable=not progress):
-            writer.write(run_episode(*by_key[key], tol))
-    records = [r for r in read_records(path) if _record_key(r) in by_key]
-    if progress and todo:
-        print(f"{len(todo)} episodes in {time.perf_counter() - start:.0f} s")
-    return records
+    episodes = [CartPoleEpisode(c, s, tol) for c in configs for s in seeds]
+    return run_specs(episodes, Path(out_dir) / "episodes.jsonl", workers=workers,
+                     progress=progress, episode_fn=_run_cartpole_episode, backend=backend,
+                     address=address, key_of_record=_record_key)  # fmt: skip
 
 
 def select(

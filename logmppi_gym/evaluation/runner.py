@@ -45,6 +45,11 @@ class EpisodeSpec:
         return episode_key(self.env_id, self.env_kwargs, self.agent, self.agent_kwargs,
                            self.seed, self.group)  # fmt: skip
 
+    @property
+    def label(self) -> str:
+        """The episode in a few words, for messages."""
+        return f"{self.agent} seed {self.seed} ({self.group or self.env_id})"
+
 
 def episode_key(
     env_id: str,
@@ -168,13 +173,13 @@ class EpisodesFailed(RuntimeError):
     def __init__(self, failures: list[tuple[EpisodeSpec, BaseException]]) -> None:
         self.failures = failures
         first = failures[0][1]
-        names = ", ".join(f"{s.agent} seed {s.seed} ({s.group or s.env_id})" for s, _ in failures)
+        names = ", ".join(s.label for s, _ in failures)
         super().__init__(f"{len(failures)} episode(s) failed twice and were not written: "
                          f"{names}; the first error: {first!r}")  # fmt: skip
 
 
 def run_specs(
-    specs: Sequence[EpisodeSpec],
+    specs: Sequence[Any],
     out_path: str | Path,
     workers: int = 1,
     threads_per_worker: int | None = None,
@@ -182,11 +187,13 @@ def run_specs(
     episode_fn: Callable[[EpisodeSpec], dict[str, Any]] = run_episode,
     backend: str | None = None,
     address: str | None = None,
+    key_of_record: Callable[[dict[str, Any]], tuple] = record_key,
 ) -> list[dict[str, Any]]:
     """Run the specs not yet recorded in ``out_path`` and return every matching record.
 
     Args:
-        specs: the episodes.
+        specs: the episodes: :class:`EpisodeSpec`, or any picklable object with the ``key``
+            and ``label`` of one (with ``episode_fn`` and ``key_of_record`` to match).
         out_path: the JSON-lines file of records; each finished episode is appended at once,
             so an interrupted run resumes where it stopped.
         workers: episodes at a time.
@@ -198,6 +205,7 @@ def run_specs(
             processes) or ``"ray"`` (``address`` joins a cluster, else a local Ray); default
             serial for one worker, else the pool. The same seeds give the same records on all.
         address: the Ray cluster's address.
+        key_of_record: a record's key, equal to its spec's ``key``.
 
     An episode that raises is tried once more (a crashed worker's episodes too) while the
     others go on; one that fails twice is reported by :class:`EpisodesFailed` at the end.
@@ -216,7 +224,7 @@ def run_specs(
         by_key[spec.key] = spec
     out_path = Path(out_path)
     done = read_records(out_path)
-    todo = [by_key[k] for k in pending(by_key, done, record_key)]
+    todo = [by_key[k] for k in pending(by_key, done, key_of_record)]
     threads = threads_per_worker or max((os.cpu_count() or 1) // workers, 1)
     executor = EXECUTORS[backend]
     bar = tqdm(total=len(todo), desc="episodes", disable=not progress)
@@ -239,7 +247,7 @@ def run_specs(
     bar.close()
     if failures:
         raise EpisodesFailed(failures)
-    return [r for r in read_records(out_path) if record_key(r) in by_key]
+    return [r for r in read_records(out_path) if key_of_record(r) in by_key]
 
 
 @contextlib.contextmanager
