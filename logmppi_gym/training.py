@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from logmppi_gym.agents.sb3 import ALGOS, METADATA, algorithm_class
-from logmppi_gym.envs.rl import RLObservationConfig, config_from_zoo, make_rl_env
+from logmppi_gym.envs.rl import RLConfig, config_from_zoo, make_rl_env
 
 EVAL_SEED_OFFSET = 10_000
 # Settings of a zoo entry that are not the algorithm's own.
@@ -46,9 +46,18 @@ def hyperparameters(algo: str, env_id: str) -> dict[str, Any]:
     return dict(table[env_id])
 
 
-def rl_config_of(entry: dict[str, Any]) -> RLObservationConfig:
+def rl_config_of(entry: dict[str, Any]) -> RLConfig:
     """The RLWrapper settings named in a zoo entry's ``env_wrapper``."""
     return config_from_zoo(entry.get("env_wrapper"))
+
+
+def with_overrides(rl: RLConfig, overrides: dict[str, Any]) -> RLConfig:
+    """``rl`` with some fields replaced; ``ValueError`` naming the fields there are."""
+    fields = rl.to_dict()
+    unknown = sorted(set(overrides) - set(fields))
+    if unknown:
+        raise ValueError(f"unknown RL setting(s) {unknown}; allowed: {sorted(fields)}")
+    return RLConfig(**{**fields, **overrides})
 
 
 def _action_noise(entry: dict[str, Any], dim: int) -> Any:
@@ -73,6 +82,7 @@ def train(
     eval_episodes: int = 5,
     eval_freq: int = 10_000,
     progress: bool = True,
+    rl_kwargs: dict[str, Any] | None = None,
 ) -> Path:
     """Train ``algo`` on ``env_id`` with the shipped hyperparameters; returns the folder.
 
@@ -87,13 +97,15 @@ def train(
         eval_episodes, eval_freq: the evaluation callback's episodes, every ``eval_freq``
             steps of each env.
         progress: SB3's progress bar (needs ``tqdm`` and ``rich``).
+        rl_kwargs: :class:`~logmppi_gym.envs.rl.RLConfig` fields over the entry's wrapper
+            settings (e.g. ``{"success_bonus": 1.0}``, the shaped reward).
     """
     from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
     entry = hyperparameters(algo, env_id)
-    rl = rl_config_of(entry)
+    rl = with_overrides(rl_config_of(entry), rl_kwargs or {})
     timesteps = int(timesteps if timesteps is not None else entry["n_timesteps"])
     n_envs = int(n_envs if n_envs is not None else entry.get("n_envs", 1))
     for name, value in (("timesteps", timesteps), ("n_envs", n_envs),

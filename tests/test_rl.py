@@ -14,7 +14,7 @@ import logmppi_gym  # noqa: F401
 from logmppi_gym import make_agent
 from logmppi_gym.cli import main
 from logmppi_gym.envs import ENV_IDS
-from logmppi_gym.envs.rl import RLObservationConfig, make_rl_env, rl_observation
+from logmppi_gym.envs.rl import RLConfig, make_rl_env, rl_observation
 from logmppi_gym.evaluation.records import read_records
 
 CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
@@ -24,7 +24,7 @@ NAV = "logmppi_gym/ClutteredNav-v0"
 @pytest.mark.parametrize("image", [False, True])
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_rl_observation_fits_its_space_and_both_checkers(env_id, image, recwarn):
-    env = make_rl_env(env_id, RLObservationConfig(costmap_image=image), **SMALL[env_id])
+    env = make_rl_env(env_id, RLConfig(costmap_image=image), **SMALL[env_id])
     sb3_check_env(env, warn=True)
     assert not [w for w in recwarn if "stable_baselines3" in str(w.filename)]
     obs, _ = env.reset(seed=0)
@@ -38,8 +38,24 @@ def test_rl_observation_fits_its_space_and_both_checkers(env_id, image, recwarn)
 
 def test_cartpole_rl_observation_is_sin_cos_of_the_angle():
     x = rl_observation(np.array([0.1, -0.2, math.pi / 2, 0.3]), "cartpole-swingup",
-                       RLObservationConfig())  # fmt: skip
+                       RLConfig())  # fmt: skip
     np.testing.assert_allclose(x, [0.1, -0.2, 1.0, 0.0, 0.3], atol=1e-7)
+
+
+def test_success_bonus_is_added_only_on_success_steps_and_the_env_reward_kept():
+    plain = make_rl_env(CARTPOLE)
+    shaped = make_rl_env(CARTPOLE, RLConfig(success_bonus=2.5))
+    upright = {"state": [0.0, 0.0, math.pi, 0.0]}
+    for state, bonus in ((upright, 2.5), ({"state": [0.0, 0.0, 0.0, 0.0]}, 0.0)):
+        plain.reset(options=state)
+        shaped.reset(options=state)
+        _, r0, *_, info0 = plain.step(np.zeros(1))
+        _, r1, *_, info1 = shaped.step(np.zeros(1))
+        assert info1["is_success"] == (bonus > 0) and "env_reward" not in info0
+        assert info1["env_reward"] == r0 and r1 == pytest.approx(r0 + bonus)
+    for bad in (-1.0, float("nan"), True, "1"):
+        with pytest.raises(ValueError, match="success_bonus must be"):
+            RLConfig(success_bonus=bad)
 
 
 def test_navigation_rl_observation_by_hand():
@@ -48,7 +64,7 @@ def test_navigation_rl_observation_by_hand():
     obs = {"pose": np.array([0.3, 1.025, 0.0]), "goal": np.array([0.3, 3.025, 0.0]),
            "velocity": np.array([0.5, -0.1]), "costmap": data[None],
            "costmap_origin": np.zeros(2), "costmap_resolution": np.array([0.05])}  # fmt: skip
-    x = rl_observation(obs, "navigation", RLObservationConfig(beams=4, max_range=2.0))
+    x = rl_observation(obs, "navigation", RLConfig(beams=4, max_range=2.0))
     # The goal 2 m to the left, at rest-ish; ahead the cell 1.2 m away (half-cell steps), the
     # other bearings free to 2 m (the window's edge is free, too).
     np.testing.assert_allclose(x[:5], [0.0, 2.0, 2.0, 0.5, -0.1], atol=1e-6)
@@ -58,11 +74,17 @@ def test_navigation_rl_observation_by_hand():
 
 def test_train_save_load_act_and_compare(tmp_path, capsys):
     run = tmp_path / "sac"
+    starts = '{"start_low": -0.2, "start_high": 0.2}'
     assert main(["train", "--env", CARTPOLE, "--algo", "sac", "--timesteps", "300",
                  "--eval-episodes", "1", "--eval-freq", "200", "--out", str(run),
+                 "--env-kwargs", starts, "--rl-kwargs", '{"success_bonus": 1.0}',
                  "--quiet"]) == 0  # fmt: skip
     meta = json.loads((run / "logmppi_gym.json").read_text())
     assert meta["timesteps"] == 300 and meta["algo"] == "sac"
+    assert meta["rl"]["success_bonus"] == 1.0 and meta["env_kwargs"] == json.loads(starts)
+    with pytest.raises(SystemExit, match=r"unknown RL setting\(s\) \['bonus'\]; allowed: \["):
+        main(["train", "--env", CARTPOLE, "--rl-kwargs", '{"bonus": 1}', "--out",
+              str(tmp_path / "x")])  # fmt: skip
     assert (run / "vecnormalize.pkl").is_file() and (run / "best_model.zip").is_file()
     env = gym.make(CARTPOLE)
     agent = make_agent(f"sac:{run}", env, seed=0)

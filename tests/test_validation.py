@@ -70,6 +70,33 @@ def test_cartpole_reset_options_are_checked(options, message):
         env.reset(seed=0, options=options)
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"start_low": -1.0}, "start_low and start_high go together"),
+        ({"start_high": [1, 2, 3, 4]}, "start_low and start_high go together"),
+        ({"start_low": [0, 0], "start_high": 1.0}, "start_low must be one finite number or 4"),
+        ({"start_low": 0.0, "start_high": float("inf")}, "start_high must be one finite number"),
+        ({"start_low": 1.0, "start_high": 0.0}, "start_low .* must not exceed start_high"),
+    ],
+)
+def test_cartpole_random_start_bounds_are_checked(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        gym.make(CARTPOLE, **kwargs)
+
+
+def test_cartpole_random_starts_differ_by_seed_within_their_bounds():
+    low, high = [-0.5, -0.1, -0.4, -0.3], [0.5, 0.1, 0.4, 0.3]
+    env = gym.make(CARTPOLE, start_low=low, start_high=high)
+    starts = np.array([env.reset(seed=s)[0] for s in range(20)])
+    assert np.all(starts >= np.float32(low)) and np.all(starts <= np.float32(high))
+    assert len({tuple(s) for s in starts}) == 20
+    np.testing.assert_array_equal(env.reset(seed=3)[0], starts[3])
+    # A reset's own options still win.
+    np.testing.assert_array_equal(env.reset(options={"state": [1, 0, 0, 0]})[0], [1, 0, 0, 0])
+    assert np.all(gym.make(CARTPOLE).reset(seed=3)[0] == 0)
+
+
 def test_cartpole_reset_draws_between_the_bounds():
     env = gym.make(CARTPOLE)
     obs, _ = env.reset(seed=0, options={"low": [-1, 0, 2, 0], "high": [1, 0, 3, 0.5]})

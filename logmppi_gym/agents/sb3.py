@@ -26,7 +26,7 @@ import numpy as np
 
 from logmppi_gym.agents.base import batch_size, check_observation, select
 from logmppi_gym.envs.rl import (
-    RLObservationConfig,
+    RLConfig,
     config_from_zoo,
     rl_observation,
     task_of,
@@ -69,7 +69,7 @@ class SavedPolicy:
 
     model: Path
     vecnormalize: Path | None
-    rl: RLObservationConfig
+    rl: RLConfig
 
 
 def find_policy(path: str | Path) -> SavedPolicy:
@@ -85,7 +85,7 @@ def find_policy(path: str | Path) -> SavedPolicy:
         model = p if p.is_file() else folder / "model.zip"
         norm = folder / "vecnormalize.pkl"
         return SavedPolicy(model, norm if norm.is_file() else None,
-                           RLObservationConfig(**info.get("rl", {})))  # fmt: skip
+                           RLConfig(**info.get("rl", {})))  # fmt: skip
     # rl-zoo3: <env>.zip (final) and best_model.zip, with <env>/config.yml, vecnormalize.pkl.
     subdirs = [d for d in folder.iterdir() if d.is_dir() and (d / "config.yml").is_file()]
     if not subdirs:
@@ -124,7 +124,7 @@ def _read_zoo_config(path: Path) -> dict[str, Any]:
     return dict(loaded)
 
 
-def _zoo_rl_config(env_dir: Path) -> RLObservationConfig:
+def _zoo_rl_config(env_dir: Path) -> RLConfig:
     """The RLWrapper settings in an rl-zoo3 ``config.yml`` (its ``env_wrapper`` entry)."""
     try:
         return config_from_zoo(_read_zoo_config(env_dir / "config.yml").get("env_wrapper"))
@@ -148,7 +148,7 @@ class SB3Agent:
             ``False`` samples from the policy.
     """
 
-    def __init__(self, model: Any, env: gym.Env, rl: RLObservationConfig,
+    def __init__(self, model: Any, env: gym.Env, rl: RLConfig,
                  vec_normalize: Any = None, name: str = "sb3",
                  deterministic: bool = True) -> None:  # fmt: skip
         from logmppi_gym.envs.rl import observation_space

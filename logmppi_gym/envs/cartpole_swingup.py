@@ -11,6 +11,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 from matplotlib.patches import Rectangle
+from numpy.typing import ArrayLike
 
 from logmppi_gym.checks import check_positive
 from logmppi_gym.envs.rendering import Canvas, check_render_mode, present
@@ -123,9 +124,11 @@ class CartPoleSwingUpEnv(gym.Env):
     costs ``-80`` per step; upright at rest at ``x = 0``, ``0``.
 
     ## Starting State
-    At rest, pole hanging down: ``[0, 0, 0, 0]``. ``reset(options={"state": s})`` starts from a
-    given state; ``reset(options={"low": a, "high": b})`` draws each state variable uniformly
-    from ``[a, b]`` (both given, each a number or a 4-vector) with the env's ``np_random``.
+    At rest, pole hanging down: ``[0, 0, 0, 0]``; with ``start_low`` and ``start_high`` given
+    (each a number or a 4-vector), every reset draws each state variable uniformly from
+    ``[start_low, start_high]`` with the env's ``np_random``, so that each seed is another start
+    (for held-out evaluation of learned policies). ``reset(options={"state": s})`` starts from a
+    given state; ``reset(options={"low": a, "high": b})`` draws from ``[a, b]`` for this reset.
 
     ## Success
     ``info["is_success"]`` on every step: the state is within ``tolerance``
@@ -141,10 +144,10 @@ class CartPoleSwingUpEnv(gym.Env):
 
     ## Arguments
     ``gym.make("logmppi_gym/CartPoleSwingUp-v0", render_mode=None, params=CartPoleParams(),
-    track_limit=None, cost=SwingUpCost(), tolerance=SwingUpTolerance())``: the model's
-    constants, the running cost's weights and the success tolerance (``CartPoleParams`` of
-    :mod:`logmppi_gym.models.cartpole`, the others of this module; the paper's values where it
-    gives them).
+    track_limit=None, cost=SwingUpCost(), tolerance=SwingUpTolerance(), start_low=None,
+    start_high=None)``: the model's constants, the running cost's weights, the success tolerance
+    (``CartPoleParams`` of :mod:`logmppi_gym.models.cartpole`, the others of this module; the
+    paper's values where it gives them) and the range of random starts (none: the paper's).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -156,8 +159,17 @@ class CartPoleSwingUpEnv(gym.Env):
         track_limit: float | None = None,
         cost: SwingUpCost = SWING_UP_COST,
         tolerance: SwingUpTolerance | None = None,
+        start_low: ArrayLike | None = None,
+        start_high: ArrayLike | None = None,
     ) -> None:
         check_render_mode(render_mode)
+        self._start: tuple[np.ndarray, np.ndarray] | None = None
+        if start_low is not None or start_high is not None:
+            bounds = {"start_low": start_low, "start_high": start_high}
+            low, high = (_state_bound(bounds, key, "") for key in bounds)
+            if np.any(low > high):
+                raise ValueError(f"start_low {low} must not exceed start_high {high}")
+            self._start = (low, high)
         if not isinstance(params, CartPoleParams):
             raise ValueError(f"params must be a CartPoleParams, got {params!r}")
         for name, unit in (("cart_mass", "kg"), ("pole_mass", "kg"), ("pole_length", "m"),
@@ -200,6 +212,8 @@ class CartPoleSwingUpEnv(gym.Env):
             if np.any(low > high):
                 raise ValueError(f"options['low'] {low} must not exceed options['high'] {high}")
             self.state = self.np_random.uniform(low, high)
+        elif self._start is not None:
+            self.state = self.np_random.uniform(*self._start)
         else:
             self.state = np.zeros(4, dtype=np.float64)
         self._last_force = 0.0
@@ -375,11 +389,13 @@ class _CartPoleViewer:
         self.label.set_text(f"x={x:+.2f} m  theta={theta:+.2f} rad  F={force:+.1f} N")
 
 
-def _state_bound(options: dict[str, Any], key: str) -> np.ndarray:
+def _state_bound(options: dict[str, Any], key: str, kind: str = "reset options") -> np.ndarray:
     """``options[key]``: one finite number or 4 of them, as a ``(4,)`` array."""
-    if key not in options:
-        raise ValueError("reset options 'low' and 'high' go together; got only one of them")
-    message = f"options[{key!r}] must be one finite number or 4 of them, got {options[key]!r}"
+    name = f"options[{key!r}]" if kind else key
+    if options.get(key) is None:
+        pair = "'low' and 'high'" if kind else "start_low and start_high"
+        raise ValueError(f"{kind + ' ' if kind else ''}{pair} go together; got only one of them")
+    message = f"{name} must be one finite number or 4 of them, got {options[key]!r}"
     try:
         value = np.asarray(options[key], dtype=np.float64)
     except (TypeError, ValueError):

@@ -19,7 +19,11 @@ costmap window resampled to ``image_size`` x ``image_size`` (``"costmap"``, ``(1
 costmap_2d values), for a CNN policy (SB3's ``MultiInputPolicy``).
 
 Actions: the policy acts in ``[-1, 1]`` per channel, mapped linearly onto the env's action box.
-Rewards are the env's own, documented with each env.
+Rewards are the env's own, documented with each env; ``success_bonus > 0`` is the one shaped
+variant: that much is added on every step whose ``info["is_success"]`` is true (the cartpole's
+tolerance holds, a navigation goal is reached), with the env's own reward in
+``info["env_reward"]``. Only training sees the bonus: ``evaluate`` and ``compare`` run the plain
+env and report its reward.
 """
 
 from __future__ import annotations
@@ -39,8 +43,9 @@ CARTPOLE_TASK = "cartpole-swingup"
 
 
 @dataclass(frozen=True)
-class RLObservationConfig:
-    """What a navigation policy observes (the cartpole's observation has no settings).
+class RLConfig:
+    """What a navigation policy observes (the cartpole's observation has no settings), and the
+    shaped reward's bonus.
 
     Attributes:
         beams: ranges over the full circle.
@@ -49,6 +54,8 @@ class RLObservationConfig:
             cells, where the robot's centre cannot go); 255 (unknown) never does.
         costmap_image: add the resampled costmap window for a CNN policy.
         image_size: its side [cells].
+        success_bonus: added to the reward on every step with ``info["is_success"]`` (0: the
+            env's reward unchanged).
     """
 
     beams: int = 64
@@ -56,6 +63,7 @@ class RLObservationConfig:
     hit_cost: int = 253
     costmap_image: bool = False
     image_size: int = 64
+    success_bonus: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("beams", "image_size"):
@@ -67,6 +75,11 @@ class RLObservationConfig:
             raise ValueError(f"hit_cost must be an integer in [1, 254], got {self.hit_cost!r}")
         if not isinstance(self.costmap_image, bool):
             raise ValueError(f"costmap_image must be a bool, got {self.costmap_image!r}")
+        bonus = self.success_bonus
+        if isinstance(bonus, bool) or not isinstance(bonus, (int, float)) or not bonus >= 0:
+            raise ValueError(f"success_bonus must be a number >= 0, got {bonus!r}")
+        if not math.isfinite(bonus):
+            raise ValueError(f"success_bonus must be finite, got {bonus!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -76,15 +89,15 @@ class RLObservationConfig:
 WRAPPER_PATH = "logmppi_gym.envs.rl.RLWrapper"
 
 
-def config_from_zoo(env_wrapper: Any) -> RLObservationConfig:
+def config_from_zoo(env_wrapper: Any) -> RLConfig:
     """The :class:`RLWrapper` settings in an rl-zoo3 ``env_wrapper`` entry (a name, a
     ``{name: kwargs}`` mapping, or a list of them); ``ValueError`` when it does not use it."""
     wrappers = env_wrapper if isinstance(env_wrapper, list) else [env_wrapper]
     for w in wrappers:
         if isinstance(w, dict) and WRAPPER_PATH in w:
-            return RLObservationConfig(**(w[WRAPPER_PATH] or {}))
+            return RLConfig(**(w[WRAPPER_PATH] or {}))
         if w == WRAPPER_PATH:
-            return RLObservationConfig()
+            return RLConfig()
     raise ValueError(f"env_wrapper must use {WRAPPER_PATH}, got {env_wrapper!r}")
 
 
@@ -108,7 +121,7 @@ def task_of(env: gym.Env) -> str:
     return str(name)
 
 
-def observation_space(task: str, config: RLObservationConfig) -> spaces.Space:
+def observation_space(task: str, config: RLConfig) -> spaces.Space:
     """The RL observation space of ``task``."""
     if task == CARTPOLE_TASK:
         return spaces.Box(-np.inf, np.inf, (5,), np.float32)
@@ -119,7 +132,7 @@ def observation_space(task: str, config: RLObservationConfig) -> spaces.Space:
     return spaces.Dict({"state": state, "costmap": spaces.Box(0, 255, (1, s, s), np.uint8)})
 
 
-def rl_observation(obs: Any, task: str, config: RLObservationConfig) -> Any:
+def rl_observation(obs: Any, task: str, config: RLConfig) -> Any:
     """The RL observation of one env observation ``obs`` of ``task`` (see the module)."""
     if task == CARTPOLE_TASK:
         x, x_dot, theta, theta_dot = np.asarray(obs, dtype=np.float64).reshape(4)
@@ -186,13 +199,14 @@ class RLWrapper(gym.Wrapper):
 
     Args:
         env: a logmppi_gym env (or a wrapper of one).
-        beams, max_range, hit_cost, costmap_image, image_size: :class:`RLObservationConfig`
-            fields (plain keyword arguments, as rl-zoo3's ``env_wrapper`` passes them).
+        beams, max_range, hit_cost, costmap_image, image_size, success_bonus:
+            :class:`RLConfig` fields (plain keyword arguments, as rl-zoo3's ``env_wrapper``
+            passes them).
     """
 
     def __init__(self, env: gym.Env, **config: Any) -> None:
         super().__init__(env)
-        self.config = RLObservationConfig(**config)
+        self.config = RLConfig(**config)
         self.task = task_of(env)
         self.observation_space = observation_space(self.task, self.config)
         box = env.action_space
@@ -213,11 +227,14 @@ class RLWrapper(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(self.to_env_action(action))
+        if self.config.success_bonus:
+            info = {**info, "env_reward": reward}
+            reward = float(reward) + self.config.success_bonus * bool(info.get("is_success"))
         return rl_observation(obs, self.task, self.config), reward, terminated, truncated, info
 
 
-def make_rl_env(env_id: str, rl: RLObservationConfig | None = None, **kwargs: Any) -> RLWrapper:
+def make_rl_env(env_id: str, rl: RLConfig | None = None, **kwargs: Any) -> RLWrapper:
     """``gym.make(env_id, **kwargs)`` wrapped for RL (:class:`RLWrapper`)."""
     import logmppi_gym  # noqa: F401  (registers the ids)
 
-    return RLWrapper(gym.make(env_id, **kwargs), **(rl or RLObservationConfig()).to_dict())
+    return RLWrapper(gym.make(env_id, **kwargs), **(rl or RLConfig()).to_dict())
