@@ -306,11 +306,28 @@ def rss_mb() -> float:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def release_free_memory() -> bool:
+    """Collect garbage and hand the C allocator's free memory back to the OS (glibc's
+    ``malloc_trim``; a no-op elsewhere). True when it could trim."""
+    gc.collect()
+    try:
+        import ctypes
+
+        return bool(ctypes.CDLL("libc.so.6").malloc_trim(0))
+    except (OSError, AttributeError):
+        return False
+
+
 def soak_record(env_id: str, scheme: str = "log-mppi", steps: int = 10_000,
                 seed: int = 0) -> dict[str, Any]:  # fmt: skip
     """``steps`` env steps of ``scheme`` on ``env_id`` in this process, episodes restarting
     (next seed) when they end: the RSS after the first 1000 steps (the warm-up: compilation,
-    buffers, the first world) and at the end, and the growth per 1000 steps between them."""
+    buffers, the first world) and at the end, and the growth per 1000 steps between them.
+
+    Both readings follow :func:`release_free_memory`: a new world's costmap arrays (a few MB
+    each on the 75 m worlds) come and go, and glibc keeps the freed space as its own (RSS grew
+    ~0.5-1 MB per ClutteredNav-v0 reset with no live object added, and fell below the start
+    after a trim), which is reuse, not a leak. ``rss_end_untrimmed_mb`` is the RSS before it."""
     import gymnasium as gym
 
     from logmppi_gym.agents import make_agent
@@ -322,7 +339,7 @@ def soak_record(env_id: str, scheme: str = "log-mppi", steps: int = 10_000,
     warm = min(1000, steps // 2)
     for k in range(steps):
         if k == warm:
-            gc.collect()
+            release_free_memory()
             start_rss = rss_mb()
         obs, _, terminated, truncated, _ = env.step(agent.act(obs))
         if terminated or truncated:
@@ -331,12 +348,15 @@ def soak_record(env_id: str, scheme: str = "log-mppi", steps: int = 10_000,
             obs, _ = env.reset(seed=seed)
             agent.reset(seed=seed)
     gc.collect()
+    untrimmed = rss_mb()
+    release_free_memory()
     end_rss = rss_mb()
     env.close()
     per_1000 = (end_rss - start_rss) / ((steps - warm) / 1000)
     return {"case": "soak", "env": env_id, "scheme": scheme, "steps": steps,
             "episodes": episodes, "rss_start_mb": round(start_rss, 1),
-            "rss_end_mb": round(end_rss, 1), "growth_mb_per_1000_steps": round(per_1000, 3),
+            "rss_end_mb": round(end_rss, 1), "rss_end_untrimmed_mb": round(untrimmed, 1),
+            "growth_mb_per_1000_steps": round(per_1000, 3),
             "wall_s": round(time.perf_counter() - t0, 1)}  # fmt: skip
 
 
