@@ -329,7 +329,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     try:
         axes = [sweep.Axis.parse(text) for text in args.grid]
         specs = sweep.specs(args.env, args.agents.split(","), axes, args.tasks, args.random,
-                            _json_kwargs(args.env_kwargs, "--env-kwargs"))  # fmt: skip
+                            _json_kwargs(args.env_kwargs, "--env-kwargs"),
+                            base_seed=args.base_seed)  # fmt: skip
     except ValueError as exc:
         raise SystemExit(f"--grid: {exc}") from None
     out = Path(args.out)
@@ -434,6 +435,20 @@ def _add_executor_options(parser: argparse.ArgumentParser, workers_help: str) ->
     )
 
 
+def _add_run_options(parser: argparse.ArgumentParser, agents_help: str, tasks: int,
+                     tasks_help: str) -> None:  # fmt: skip
+    """What every command that runs agents on seeded tasks of one env takes."""
+    parser.add_argument("--env", required=True, help="env id, e.g. logmppi_gym/ClutteredNav-v0")
+    parser.add_argument("--agents", default="mppi,log-mppi", help=agents_help)
+    parser.add_argument("--tasks", type=int, default=tasks, help=f"{tasks_help} ({tasks})")
+    parser.add_argument("--base-seed", type=int, default=0, help="task i is seed base + i")
+    _add_executor_options(parser, "episodes at a time")
+    example = "JSON gym.make settings, e.g. '{\"obstacle_spacing\": 1.5}'"
+    parser.add_argument("--env-kwargs", default="", help=example)
+    parser.add_argument("--out", required=True, help="folder of the records and the table")
+    parser.add_argument("--quiet", action="store_true")
+
+
 def _non_negative_int(text: str) -> int:
     value = int(text)
     if value < 0:
@@ -529,15 +544,8 @@ def build_parser() -> argparse.ArgumentParser:
     fig.set_defaults(func=_cmd_figures)
 
     ev = sub.add_parser("evaluate", help="agents x seeded tasks on one env (resumable)")
-    ev.add_argument("--env", required=True, help="env id, e.g. logmppi_gym/ClutteredNav-v0")
-    ev.add_argument("--agents", default="mppi,log-mppi")
-    ev.add_argument("--tasks", type=int, default=10)
-    ev.add_argument("--base-seed", type=int, default=0)
-    _add_executor_options(ev, "episodes at a time")
-    ev.add_argument("--env-kwargs", default="", help="JSON, e.g. '{\"obstacle_spacing\": 1.5}'")
+    _add_run_options(ev, agents_help="e.g. mppi,log-mppi", tasks=10, tasks_help="seeded tasks")
     ev.add_argument("--group", default="", help="label stored with the records")
-    ev.add_argument("--out", required=True)
-    ev.add_argument("--quiet", action="store_true")
     ev.set_defaults(func=_cmd_evaluate)
     tr = sub.add_parser("train", help="train an SB3 baseline with the shipped hyperparameters")
     tr.add_argument("--env", required=True, help="env id, e.g. logmppi_gym/CartPoleSwingUp-v0")
@@ -557,19 +565,13 @@ def build_parser() -> argparse.ArgumentParser:
     tr.set_defaults(func=_cmd_train)
 
     cmp = sub.add_parser("compare", help="agents (MPPI, trained models) on the same seeded tasks")
-    cmp.add_argument("--env", required=True)
-    cmp.add_argument("--agents", default="mppi,log-mppi", help="e.g. mppi,log-mppi,sac:runs/sac")
-    cmp.add_argument("--tasks", type=int, default=50)
-    cmp.add_argument("--base-seed", type=int, default=0)
-    _add_executor_options(cmp, "episodes at a time")
-    cmp.add_argument("--env-kwargs", default="", help="JSON gym.make settings")
-    cmp.add_argument("--out", required=True)
-    cmp.add_argument("--quiet", action="store_true")
+    _add_run_options(cmp, agents_help="e.g. mppi,log-mppi,sac:runs/sac", tasks=50,
+                     tasks_help="seeded tasks")  # fmt: skip
     cmp.set_defaults(func=_cmd_compare)
 
     sw = sub.add_parser("sweep", help="two controller settings over a grid: tables, heat maps")
-    sw.add_argument("--env", required=True)
-    sw.add_argument("--agents", default="mppi,log-mppi")
+    _add_run_options(sw, agents_help="e.g. mppi,log-mppi", tasks=10,
+                     tasks_help="seeded tasks per point")  # fmt: skip
     sw.add_argument(
         "--grid",
         nargs=2,
@@ -583,11 +585,6 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="K random points in the grid's ranges instead of the grid",
     )
-    sw.add_argument("--tasks", type=int, default=10, help="seeded tasks per point")
-    _add_executor_options(sw, "episodes at a time")
-    sw.add_argument("--env-kwargs", default="", help="JSON gym.make settings")
-    sw.add_argument("--out", required=True)
-    sw.add_argument("--quiet", action="store_true")
     sw.set_defaults(func=_cmd_sweep)
 
     st = sub.add_parser("stops", help="why stopped runs stopped: replay them, read the controller")
