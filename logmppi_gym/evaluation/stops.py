@@ -18,6 +18,9 @@ import gymnasium as gym
 import numpy as np
 
 from logmppi_gym.agents import make_agent
+from logmppi_gym.agents.mppi import MPPIConfig
+from logmppi_gym.agents.presets import preset
+from logmppi_gym.envs.rl import task_of
 
 
 def replay(record: dict[str, Any], render: bool = False) -> tuple[gym.Env, Any, dict[str, Any]]:
@@ -32,8 +35,8 @@ def replay(record: dict[str, Any], render: bool = False) -> tuple[gym.Env, Any, 
     kwargs = dict(record["env_kwargs"])
     env = gym.make(record["env_id"], render_mode="rgb_array" if render else None, **kwargs)
     obs, info = env.reset(seed=record["seed"])
-    probe = make_agent(record["agent"], env, seed=record["seed"], **record["agent_kwargs"])
-    samples = probe.controller.config.num_samples
+    settings = {**preset(task_of(env), record["agent"]), **record["agent_kwargs"]}
+    samples = MPPIConfig(**settings).num_samples
     agent = make_agent(record["agent"], env, seed=record["seed"], num_plot_rollouts=samples,
                        **record["agent_kwargs"])  # fmt: skip
     path = record["path"]  # the pose after steps 1, 11, 21, ...
