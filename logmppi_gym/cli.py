@@ -91,8 +91,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         print(f"wrote {out / 'table.md'}, {out / 'fig5.png'}, {out / 'episodes.jsonl'}")
         return 0
     if args.experiment == "table1":
-        from logmppi_gym.envs.navigation.scenarios import TABLE1_PAPER
         from logmppi_gym.evaluation import table1
+        from logmppi_gym.evaluation.paper import TABLE1_PAPER
         from logmppi_gym.evaluation.report import (
             navigation_paths_figure,
             navigation_success_figure,
@@ -202,8 +202,8 @@ def _reproduce_ablation(args: argparse.Namespace) -> int:
 
 
 def _reproduce_unknown_worlds(args: argparse.Namespace) -> int:
-    from logmppi_gym.envs.navigation.scenarios import TABLE2_PAPER, TABLE3_PAPER
     from logmppi_gym.evaluation import unknown_worlds as uw
+    from logmppi_gym.evaluation.paper import TABLE2_PAPER, TABLE3_PAPER
     from logmppi_gym.evaluation.report import route_paths_figure, route_table
     from logmppi_gym.evaluation.runner import run_specs
 
