@@ -337,3 +337,30 @@ def test_costmap_config_from_a_mapping():
     env = ClutteredNavEnv(costmap_config={"window": 12.0}, **SMALL)
     obs, _ = env.reset(seed=0)
     assert obs["costmap"].shape == (1, 240, 240)
+
+
+def test_a_generator_of_ones_own_makes_the_worlds():
+    from logmppi_gym.envs.navigation.worlds import World
+
+    def one_post(rng):
+        y = rng.uniform(-0.5, 0.5)
+        return World(np.array([[3.0, y]]), np.array([0.3]), (0.0, -5.0, 10.0, 10.0))
+
+    nav = "logmppi_gym/ClutteredNav-v0"
+    env = gym.make(nav, world_size=10.0, generator=one_post)
+    obs, _ = env.reset(seed=1)
+    world = env.unwrapped.world
+    assert world.num_obstacles == 1 and world.centers[0, 0] == 3.0
+    assert env.reset(seed=1)[0]["costmap"].tobytes() == obs["costmap"].tobytes()
+
+    def value_at(point):
+        col, row = ((point - obs["costmap_origin"]) / obs["costmap_resolution"][0]).astype(int)
+        return obs["costmap"][0, row, col]
+
+    # The post is in the map: lethal at its centre, free 1 m to its side.
+    assert value_at(world.centers[0]) == 254 and value_at(world.centers[0] + [0.0, 1.0]) == 0
+    assert "generator=" in repr(env.unwrapped)
+    with pytest.raises(ValueError, match=r"\['obstacle_spacing'\] are settings of the built-in"):
+        gym.make(nav, obstacle_spacing=1.5, generator=one_post)
+    with pytest.raises(TypeError, match="must return a World, got list"):
+        gym.make(nav, generator=lambda rng: []).reset(seed=0)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
+
+import numpy as np
 
 from logmppi_gym.checks import check_non_negative
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
@@ -83,6 +86,10 @@ class ClutteredNavEnv(NavigationEnv):
     0.25 m discs; it is refused with ``obstacle_model="cell"``);
     ``costmap="lidar"`` observes the world through a lidar-built rolling costmap instead (as
     ForestNav-v0; adds ``scan``), and ``cost`` sets the controller's ``NavigationCost``.
+    ``generator`` replaces the Poisson-disk worlds with your own: any callable taking the env's
+    ``np_random`` and returning a :class:`~logmppi_gym.envs.navigation.worlds.World` (it should
+    keep the start and the goal ``(world_size, world_size)`` clear); the obstacle settings are
+    then its own, and giving one of them as well is an error.
     """
 
     def __init__(
@@ -103,7 +110,19 @@ class ClutteredNavEnv(NavigationEnv):
         cost: NavigationCost | None = None,
         stall_timeout: float | None = None,
         stall_distance: float = 0.25,
+        generator: Callable[[np.random.Generator], World] | None = None,
     ) -> None:
+        if generator is not None:
+            given = {"obstacle_spacing": (obstacle_spacing, 2.0),
+                     "obstacle_radius": (obstacle_radius, None),
+                     "obstacle_model": (obstacle_model, "disc"),
+                     "start_clear_radius": (start_clear_radius, 1.0)}  # fmt: skip
+            clash = sorted(k for k, (value, default) in given.items() if value != default)
+            if clash:
+                raise ValueError(f"{clash} are settings of the built-in worlds; with a generator "
+                                 "the worlds are the generator's")  # fmt: skip
+            if not callable(generator):
+                raise ValueError(f"generator must be a callable (rng -> World), got {generator!r}")
         if not world_size > 2.0:
             raise ValueError(f"world_size must be > 2 m, got {world_size}")
         check_non_negative("start_clear_radius", start_clear_radius, "m")
@@ -118,6 +137,9 @@ class ClutteredNavEnv(NavigationEnv):
                          reward=reward, time_limit=time_limit, render_mode=render_mode,
                          cost=cost, stall_timeout=stall_timeout,
                          stall_distance=stall_distance)  # fmt: skip
+        if generator is not None:
+            self.generator = generator
+            return
         # The generator's default radius unless one is given.
         radius = {} if obstacle_radius is None else {"obstacle_radius": obstacle_radius}
         self.generator = PoissonForestGenerator(
@@ -130,8 +152,13 @@ class ClutteredNavEnv(NavigationEnv):
         )
 
     def _make_world(self) -> World:
-        return self.generator(self.np_random)
+        world = self.generator(self.np_random)
+        if not isinstance(world, World):
+            raise TypeError(f"the generator must return a World, got {type(world).__name__}")
+        return world
 
     def __repr__(self) -> str:
         g: Any = self.generator
-        return f"ClutteredNavEnv(obstacle_spacing={g.obstacle_spacing}, v_des={self.v_des})"
+        if isinstance(g, PoissonForestGenerator):
+            return f"ClutteredNavEnv(obstacle_spacing={g.obstacle_spacing}, v_des={self.v_des})"
+        return f"ClutteredNavEnv(generator={g!r}, v_des={self.v_des})"
