@@ -8,7 +8,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from gymnasium.utils.passive_env_checker import env_render_passive_checker
 
 from logmppi_gym import make_agent
-from logmppi_gym.envs.cartpole_swingup import CartPoleSwingUpEnv
+from logmppi_gym.envs.cartpole import CartPoleSwingUpEnv
 from logmppi_gym.models import CARTPOLE, cartpole
 
 ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"

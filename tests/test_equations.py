@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from logmppi_gym.agents import MPPIConfig, MPPIController
-from logmppi_gym.envs.cartpole_swingup import CartPoleProblem, CartPoleSwingUpEnv
+from logmppi_gym.envs.cartpole import CartPoleProblem, CartPoleSwingUpEnv
 from logmppi_gym.envs.navigation import NavigationProblem
 from logmppi_gym.planning import Rollouts
 from logmppi_gym.sample_kernels import perturb_lanes

@@ -16,8 +16,8 @@ from logmppi_gym.agents.kernels import sample_perturbations, standard_noise
 from logmppi_gym.agents.mppi import MPPIConfig, MPPIController
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.agents.sampling import CounterNoise
-from logmppi_gym.envs.cartpole_kernels import PolynomialMath
-from logmppi_gym.envs.cartpole_swingup import CartPoleProblem
+from logmppi_gym.envs.cartpole import CartPoleProblem
+from logmppi_gym.envs.cartpole.kernels import PolynomialMath
 from logmppi_gym.envs.navigation import NavigationProblem
 from logmppi_gym.evaluation import bench
 from logmppi_gym.evaluation.bench import paper_costmap

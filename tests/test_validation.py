@@ -6,7 +6,7 @@ import pytest
 
 from logmppi_gym.agents.mppi import MPPIConfig
 from logmppi_gym.cli import main
-from logmppi_gym.envs.cartpole_swingup import SwingUpTolerance
+from logmppi_gym.envs.cartpole import SwingUpTolerance
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, RewardConfig
 from logmppi_gym.evaluation import demo
 from logmppi_gym.models.unicycle import DiffDriveParams

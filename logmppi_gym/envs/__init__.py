@@ -6,7 +6,7 @@ import gymnasium as gym
 
 ENV_IDS: dict[str, dict] = {
     "logmppi_gym/CartPoleSwingUp-v0": {
-        "entry_point": "logmppi_gym.envs.cartpole_swingup:CartPoleSwingUpEnv",
+        "entry_point": "logmppi_gym.envs.cartpole.env:CartPoleSwingUpEnv",
         "max_episode_steps": 600,  # 12 s at 50 Hz, Sec. IV-A1
     },
     # The env truncates at its own time_limit (default 100 s), so no TimeLimit wrapper here.

@@ -18,7 +18,7 @@ import torch
 
 from logmppi_gym.agents.mppi import MPPIConfig, MPPIController
 from logmppi_gym.agents.presets import preset
-from logmppi_gym.envs.cartpole_swingup import CartPoleProblem
+from logmppi_gym.envs.cartpole import CartPoleProblem
 from logmppi_gym.envs.navigation.costmap import Costmap, Inflation, inflate, rasterize_circles
 from logmppi_gym.envs.navigation.problem import NavigationProblem
 from logmppi_gym.evaluation.runner import kernel_threads

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from logmppi_gym.envs.cartpole_swingup import SwingUpTolerance, upright_error
+from logmppi_gym.envs.cartpole import SwingUpTolerance, upright_error
 
 __all__ = ["SwingUpTolerance", "swing_up_metrics", "upright_error"]
 

@@ -11,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from logmppi_gym.envs.cartpole_swingup import CartPoleProblem
+from logmppi_gym.envs.cartpole import CartPoleProblem
 from logmppi_gym.envs.navigation.problem import NavigationProblem
 from logmppi_gym.models import cartpole
 from logmppi_gym.planning import DynamicsProblem

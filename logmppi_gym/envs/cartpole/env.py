@@ -1,83 +1,22 @@
-"""Cartpole swing-up (the log-MPPI paper, Sec. IV-A)."""
+"""CartPoleSwingUp-v0: the paper's cartpole swing-up (Sec. IV-A)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
-import torch
 from gymnasium import spaces
-from matplotlib.patches import Rectangle
 from numpy.typing import ArrayLike
 
 from logmppi_gym.checks import check_positive
-from logmppi_gym.envs.rendering import Canvas, check_render_mode, present
+from logmppi_gym.envs.cartpole.cost import SWING_UP_COST, SwingUpCost, SwingUpTolerance
+from logmppi_gym.envs.cartpole.problem import CartPoleProblem
+from logmppi_gym.envs.cartpole.viewer import CartPoleViewer
+from logmppi_gym.envs.rendering import check_render_mode, present
 from logmppi_gym.models import cartpole
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
-from logmppi_gym.planning import BlockUpdates, Perturbations, Rollouts, sample_block_size
-
-
-def build_swing_up_cost(xp: Any, decorate: Any = lambda f: f) -> Any:
-    """``q(x, x_dot, theta, theta_dot, w)`` with ``w = (w_x, w_theta, w_thd, w_xd)``, written
-    with ``xp.cos`` (``math``, ``torch``) and wrapped by ``decorate`` (``numba.njit``)."""
-
-    def q(x: Any, x_dot: Any, theta: Any, theta_dot: Any, w: tuple) -> Any:
-        up = 1.0 + xp.cos(theta)
-        return w[0] * x * x + w[1] * up * up + w[2] * theta_dot * theta_dot + w[3] * x_dot * x_dot
-
-    return decorate(q)
-
-
-_COST = {"math": build_swing_up_cost(math), "torch": build_swing_up_cost(torch)}
-
-
-@dataclass(frozen=True)
-class SwingUpCost:
-    """Running cost ``q = w_x x^2 + w_theta (1 + cos theta)^2 + w_thd thd^2 + w_xd xd^2``
-    (Sec. IV-A1, Eq. 10)."""
-
-    w_x: float = 10.0
-    w_theta: float = 1000.0
-    w_theta_dot: float = 2.0
-    w_x_dot: float = 2.0
-
-    @property
-    def weights(self) -> tuple[float, float, float, float]:
-        return (self.w_x, self.w_theta, self.w_theta_dot, self.w_x_dot)
-
-    def __call__(self, x: Any, x_dot: Any, theta: Any, theta_dot: Any, xp: Any = math) -> Any:
-        return _COST[xp.__name__](x, x_dot, theta, theta_dot, self.weights)
-
-
-SWING_UP_COST = SwingUpCost()
-
-
-def upright_error(theta: Any) -> Any:
-    """``theta - pi`` wrapped to ``[-pi, pi)`` [rad], for a float or an array (floor modulo in
-    both: a float stays a Python float, which keeps the env's step cheap)."""
-    return theta % (2.0 * math.pi) - math.pi
-
-
-@dataclass(frozen=True)
-class SwingUpTolerance:
-    """When the pole counts as up: ``|x| < x`` [m] and ``|theta - pi| < theta`` [rad] (angle
-    wrapped). Chosen before any run, not fitted to the paper's numbers; the env's
-    ``info["is_success"]`` and the experiment's convergence use the same one."""
-
-    x: float = 0.05
-    theta: float = 0.05
-
-    def __post_init__(self) -> None:
-        check_positive("tolerance x", self.x, "m")
-        check_positive("tolerance theta", self.theta, "rad")
-
-    def holds(self, x: Any, theta: Any) -> Any:
-        """Whether (each) ``x`` [m], ``theta`` [rad] is within the tolerance: a bool for floats,
-        a bool array for arrays."""
-        return (abs(x) < self.x) & (abs(upright_error(theta)) < self.theta)
 
 
 class CartPoleSwingUpEnv(gym.Env):
@@ -188,7 +127,7 @@ class CartPoleSwingUpEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
         self.state = np.zeros(4, dtype=np.float64)
         self._last_force = 0.0
-        self._viewer: _CartPoleViewer | None = None
+        self._viewer: CartPoleViewer | None = None
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -248,7 +187,7 @@ class CartPoleSwingUpEnv(gym.Env):
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
         if self._viewer is None:
-            self._viewer = _CartPoleViewer(self.params)
+            self._viewer = CartPoleViewer(self.params)
         self._viewer.update(self.state, self._last_force)
         return present(self._viewer.canvas, self.render_mode)
 
@@ -256,137 +195,6 @@ class CartPoleSwingUpEnv(gym.Env):
         if self._viewer is not None:
             self._viewer.canvas.close()
             self._viewer = None
-
-
-class CartPoleProblem:
-    """The cartpole swing-up as a :class:`~logmppi_gym.planning.PlanningProblem`.
-
-    State ``[x, x_dot, theta, theta_dot]``; control ``[F]`` within ``+-max_force``. On the CPU
-    the costs come from a numba kernel (``use_kernel``); the torch path keeps one ``(M,)`` tensor
-    per state variable, loops over the horizon only, and is the kernel's reference.
-    """
-
-    name = "cartpole-swingup"
-    state_dim = 4
-    control_dim = 1
-
-    def __init__(
-        self,
-        params: CartPoleParams = CARTPOLE,
-        cost: SwingUpCost = SWING_UP_COST,
-        use_kernel: bool = True,
-    ) -> None:
-        self.use_kernel = use_kernel
-        self.params = params
-        self.cost = cost
-        self.dt = params.dt
-        self.control_low = np.array([-params.max_force])
-        self.control_high = np.array([params.max_force])
-        self.device, self.dtype = torch.device("cpu"), torch.float32
-
-    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
-        self.device, self.dtype = torch.device(device), dtype
-
-    def update(self, obs: Any) -> torch.Tensor:
-        state = np.asarray(obs, dtype=np.float64).reshape(-1)
-        if state.shape != (4,):
-            raise ValueError(f"cartpole observation must have 4 entries, got shape {state.shape}")
-        return torch.as_tensor(state, device=self.device, dtype=self.dtype)
-
-    def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
-        if self.use_kernel and controls.device.type == "cpu":
-            from logmppi_gym.envs.cartpole_kernels import swing_up_cost
-
-            samples, horizon, _ = controls.shape
-            cost = torch.empty(samples, dtype=controls.dtype)
-            # Samples last, (N, M); a view when the controller's storage is samples last.
-            forces = controls.permute(1, 2, 0).reshape(horizon, samples).numpy()
-            block = sample_block_size(samples)
-            swing_up_cost(
-                tuple(x0.double().tolist()), forces, self.params.constants, self.cost.weights,
-                block, cost.numpy(),
-            )  # fmt: skip
-            return Rollouts(cost=cost, recompute=lambda: self.rollout(x0, controls))
-        return self.evaluate_reference(x0, controls)
-
-    def evaluate_perturbations(
-        self, x0: torch.Tensor, perturbations: Perturbations, out: BlockUpdates
-    ) -> bool:
-        """Draw, perturb, roll out and weigh the samples in one kernel
-        (:func:`~logmppi_gym.envs.cartpole_kernels.swing_up_sampled_cost`); ``False`` off the
-        CPU kernel path."""
-        if not (self.use_kernel and self.device.type == "cpu"):
-            return False
-        from logmppi_gym.envs.cartpole_kernels import swing_up_sampled_cost
-
-        swing_up_sampled_cost(
-            tuple(x0.double().tolist()),
-            self.params.constants,
-            self.cost.weights,
-            perturbations,
-            out,
-        )
-        return True
-
-    def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
-        """States ``(M, N + 1, 4)`` of ``controls`` ``(M, N, 1)`` from ``x0``."""
-        return self.evaluate_reference(x0, controls).states
-
-    def evaluate_reference(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
-        """The torch path: any device, vectorised over samples, a loop over the horizon."""
-        m, n, _ = controls.shape
-        kw = {"device": controls.device, "dtype": controls.dtype}
-        comps = tuple(torch.empty((m, n + 1), **kw) for _ in range(4))
-        for c, value in zip(comps, x0, strict=True):
-            c[:, 0] = value
-        s = [c[:, 0] for c in comps]
-        force = controls[..., 0]
-        cost = torch.zeros(m, **kw)
-        for k in range(n):
-            s = cartpole.step(*s, force[:, k], self.params, torch)
-            for c, value in zip(comps, s, strict=True):
-                c[:, k + 1] = value
-            cost += self.cost(*s, xp=torch)
-        return Rollouts(cost=cost.mul_(self.dt), components=comps)
-
-
-class _CartPoleViewer:
-    """Track, cart, pole and a force arrow."""
-
-    def __init__(self, params: CartPoleParams) -> None:
-        self.params = params
-        self.canvas = Canvas(600, 400)
-        ax = self.canvas.figure.add_axes((0, 0, 1, 1))
-        ax.set_xlim(-3.0, 3.0)
-        ax.set_ylim(-1.6, 1.6)
-        ax.set_aspect("equal")
-        ax.set_axis_off()
-        ax.axhline(0.0, color="0.4", lw=2, zorder=0)
-        self.ax = ax
-        self.cart = ax.add_patch(Rectangle((-0.25, -0.12), 0.5, 0.24, color="tab:blue", zorder=2))
-        (self.pole,) = ax.plot([0, 0], [0, -params.pole_length], color="tab:brown", lw=4, zorder=3)
-        (self.tip,) = ax.plot([0], [-params.pole_length], "o", color="tab:red", ms=10, zorder=4)
-        self.arrow = ax.annotate(
-            "",
-            xy=(0, 0),
-            xytext=(0, 0),
-            arrowprops={"arrowstyle": "->", "color": "tab:green", "lw": 2},
-        )
-        self.label = ax.text(-2.9, 1.4, "", fontsize=10, family="monospace")
-
-    def update(self, state: np.ndarray, force: float) -> None:
-        x, _, theta, _ = (float(v) for v in state)
-        # Keep the cart in view by wrapping the drawing position on a 6 m wide window.
-        shown = (x + 3.0) % 6.0 - 3.0
-        length = self.params.pole_length
-        tip = (shown + length * math.sin(theta), -length * math.cos(theta))
-        self.cart.set_xy((shown - 0.25, -0.12))
-        self.pole.set_data([shown, tip[0]], [0.0, tip[1]])
-        self.tip.set_data([tip[0]], [tip[1]])
-        arrow = 0.8 * force / self.params.max_force
-        self.arrow.xy = (shown + arrow, -0.3)
-        self.arrow.set_position((shown, -0.3))
-        self.label.set_text(f"x={x:+.2f} m  theta={theta:+.2f} rad  F={force:+.1f} N")
 
 
 def _state_bound(options: dict[str, Any], key: str, kind: str = "reset options") -> np.ndarray:

@@ -14,7 +14,7 @@ import types
 import numba
 import numpy as np
 
-from logmppi_gym.envs.cartpole_swingup import build_swing_up_cost
+from logmppi_gym.envs.cartpole.cost import build_swing_up_cost
 from logmppi_gym.models.cartpole import build
 from logmppi_gym.planning import BlockUpdates, Perturbations
 from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
@@ -86,7 +86,7 @@ PolynomialMath.cos = _cos
 
 
 # numba's cache of this module is keyed on this file alone: after editing the model or the cost,
-# remove this module's cache files (__pycache__/cartpole_kernels.*.nbi, .nbc) in a checkout.
+# remove this module's cache files (__pycache__/kernels.*.nbi, .nbc) in a checkout.
 _, _step = build(PolynomialMath, _inline)
 _q = build_swing_up_cost(PolynomialMath, _inline)
 
@@ -119,7 +119,7 @@ def swing_up_cost(
         x0: ``(x, x_dot, theta, theta_dot)`` start state.
         controls: ``(N, M)`` forces [N], samples last.
         constants: :attr:`~logmppi_gym.models.cartpole.CartPoleParams.constants`.
-        weights: :attr:`~logmppi_gym.envs.cartpole_swingup.SwingUpCost.weights`.
+        weights: :attr:`~logmppi_gym.envs.cartpole.cost.SwingUpCost.weights`.
         block: samples per parallel task.
         out: ``(M,)`` costs.
     """
