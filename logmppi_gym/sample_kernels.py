@@ -21,9 +21,8 @@ normals about 4x faster than ``torch.randn`` on two cores here.
 
 This module depends on neither ``envs`` nor ``agents``: both import it.
 
-numba caches each kernel keyed on its own file only: after editing this module in a checkout,
-remove the cache files of the kernels that use it (``__pycache__/kernels.*.nbi`` and ``.nbc``
-in ``agents/`` and ``envs/navigation/``), or they keep the old building blocks.
+The kernels that use these building blocks recompile after an edit here by themselves
+(:mod:`logmppi_gym.numba_cache`).
 """
 
 from __future__ import annotations
@@ -33,6 +32,8 @@ from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
+
+from logmppi_gym.numba_cache import follow_sources
 
 if TYPE_CHECKING:
     from logmppi_gym.planning import Perturbations
@@ -345,3 +346,6 @@ def sample_controls(p: Perturbations, num_samples: int, samples: np.ndarray,
         for b in range(run):
             v_out[start + b] = v[:, b]
         start = stop
+
+
+follow_sources(__name__)

@@ -12,6 +12,7 @@ import math
 import numba
 import numpy as np
 
+from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import Perturbations
 from logmppi_gym.sample_kernels import WEIGHT_FLOOR, perturb_block, scratch_buffers
 
@@ -135,3 +136,6 @@ def combine_block_updates(shifts: np.ndarray, norms: np.ndarray, sums: np.ndarra
         for j in range(shifts.shape[0]):
             acc += scales[j] * sums[j, r]
         out[r] = acc / total
+
+
+follow_sources(__name__)

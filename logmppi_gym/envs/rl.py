@@ -38,6 +38,7 @@ import numpy as np
 from gymnasium import spaces
 
 from logmppi_gym.checks import check_positive, is_int
+from logmppi_gym.numba_cache import follow_sources
 
 CARTPOLE_TASK = "cartpole-swingup"
 
@@ -238,3 +239,6 @@ def make_rl_env(env_id: str, rl: RLConfig | None = None, **kwargs: Any) -> RLWra
     import logmppi_gym  # noqa: F401  (registers the ids)
 
     return RLWrapper(gym.make(env_id, **kwargs), **(rl or RLConfig()).to_dict())
+
+
+follow_sources(__name__)

@@ -16,6 +16,7 @@ import numpy as np
 
 from logmppi_gym.envs.cartpole.cost import build_swing_up_cost
 from logmppi_gym.models.cartpole import build
+from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import BlockUpdates, Perturbations
 from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
 
@@ -85,8 +86,6 @@ PolynomialMath.sin = _sin
 PolynomialMath.cos = _cos
 
 
-# numba's cache of this module is keyed on this file alone: after editing the model or the cost,
-# remove this module's cache files (__pycache__/kernels.*.nbi, .nbc) in a checkout.
 _, _step = build(PolynomialMath, _inline)
 _q = build_swing_up_cost(PolynomialMath, _inline)
 
@@ -179,3 +178,6 @@ def swing_up_sampled_cost(
         for b in range(count):
             costs[b] = (total[b] + acc[b] + control_constant) * dt
         block_update(costs, e_block, count, lambda_, index, shifts, norms, sums)
+
+
+follow_sources(__name__)

@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from logmppi_gym.checks import check_positive
+from logmppi_gym.numba_cache import follow_sources
 
 FREE = 0
 INSCRIBED = 253
@@ -270,3 +271,6 @@ def rasterize_boxes(
         across = -dx[None, :] * s + dy[:, None] * c
         mask[rows, cols] |= (np.abs(along) <= hl) & (np.abs(across) <= hw)
     return mask
+
+
+follow_sources(__name__)

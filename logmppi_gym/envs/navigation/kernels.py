@@ -20,6 +20,7 @@ import math
 import numba
 import numpy as np
 
+from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import BlockUpdates, Perturbations
 from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
 
@@ -285,3 +286,6 @@ def navigation_sampled_cost(
             state = lanes[_TOTAL, b] + collision * lanes[_CRASHES, b]
             costs[b] = (state + acc[b] + control_constant) * dt
         block_update(costs, e_block, count, lambda_, index, shifts, norms, sums)
+
+
+follow_sources(__name__)

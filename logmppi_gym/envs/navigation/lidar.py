@@ -18,6 +18,7 @@ import numpy as np
 
 from logmppi_gym.checks import check_non_negative, check_positive, is_int
 from logmppi_gym.envs.navigation.worlds import World
+from logmppi_gym.numba_cache import follow_sources
 
 # The authors' simulated VLP-16 (velodyne_description VLP-16.urdf.xacro as their Jackal mounts it):
 # Gaussian range noise of 0.008 m; 1875 samples per turn, 0.4-20 m, 20 Hz.
@@ -299,3 +300,6 @@ def _cast(px, py, heading, angles, full, min_range, max_range, centers, radii, b
     for b in range(beams):
         if not (min_range <= out[b] < max_range):
             out[b] = max_range
+
+
+follow_sources(__name__)

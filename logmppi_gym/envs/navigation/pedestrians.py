@@ -28,6 +28,7 @@ import numba
 import numpy as np
 
 from logmppi_gym.checks import check_non_negative, check_positive
+from logmppi_gym.numba_cache import follow_sources
 
 
 @dataclass(frozen=True)
@@ -248,3 +249,6 @@ def _step(pos, vel, waypoints, target, speeds, max_speed, bounds, others, params
         gy = waypoints[i, target[i], 1] - y
         if gx * gx + gy * gy <= goal_tol * goal_tol:
             target[i] = 1 - target[i]
+
+
+follow_sources(__name__)

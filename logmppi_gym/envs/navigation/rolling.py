@@ -27,6 +27,7 @@ from logmppi_gym.envs.navigation.costmap import (
     Inflation,
     inflate_layer,
 )
+from logmppi_gym.numba_cache import follow_sources
 
 
 class RollingCostmap:
@@ -215,3 +216,6 @@ def _raytrace_line(grid, x0, y0, x1, y1, max_length):
             x += sx * carry
             err -= ady * carry
     grid[y, x] = FREE
+
+
+follow_sources(__name__)

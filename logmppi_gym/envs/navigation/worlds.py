@@ -9,6 +9,7 @@ import numba
 import numpy as np
 
 from logmppi_gym.checks import check_positive
+from logmppi_gym.numba_cache import follow_sources
 
 
 @dataclass
@@ -337,3 +338,6 @@ class IndoorRoomGenerator:
         bounds = (x0 - m, y0 - m, x1 + m, y1 + m)
         return World(np.zeros((0, 2)), np.zeros(0), bounds, {"box_spacing": self.box_spacing},
                      boxes=np.vstack([self.walls(), boxes]))  # fmt: skip
+
+
+follow_sources(__name__)

@@ -1,0 +1,99 @@
+"""numba's on-disk cache, keyed on every source a module's kernels compile in.
+
+numba keys a cached kernel on its own file's time stamp only, so a kernel that inlines or calls
+a jitted function of another file (the lanes of ``sample_kernels``, the model of
+``models/cartpole.py``) would load stale machine code after that other file changes. Each
+module with ``cache=True`` kernels calls :func:`follow_sources` at its end: it finds the files
+whose code its kernels reach (through their globals and closures, across modules), hashes them,
+and drops the module's cache files when the hash differs from the one recorded beside them, so
+the kernels compile afresh on their next call.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import types
+from pathlib import Path
+from typing import Any
+
+from numba.core.dispatcher import Dispatcher
+
+_STAMP = ".sources-"
+
+
+def kernel_sources(module: types.ModuleType) -> list[Path]:
+    """The source files whose code the module's jitted functions reach, its own first."""
+    own = Path(module.__file__).resolve()
+    files = {own}
+    stack: list[Any] = list(vars(module).values())
+    seen: set[int] = set()
+    while stack:
+        obj = stack.pop()
+        if id(obj) in seen:
+            continue
+        seen.add(id(obj))
+        if isinstance(obj, Dispatcher):
+            fn = obj.py_func
+            files.add(Path(fn.__code__.co_filename).resolve())
+            stack.extend(_referenced(fn))
+        elif isinstance(obj, types.ModuleType):
+            # A kernel may read any attribute of a module it holds (numba resolves them when it
+            # compiles): every jitted function there counts.
+            stack.extend(v for v in vars(obj).values() if isinstance(v, Dispatcher))
+    package = own.parents[len(module.__name__.split(".")) - 2]
+    return [own, *sorted(f for f in files - {own} if package in f.parents)]
+
+
+def _referenced(fn: types.FunctionType) -> list[Any]:
+    """The globals a function's code names (its nested functions' too) and its closure's
+    contents."""
+    names: set[str] = set()
+    codes = [fn.__code__]
+    while codes:
+        code = codes.pop()
+        names.update(code.co_names)
+        codes.extend(c for c in code.co_consts if isinstance(c, types.CodeType))
+    out = [fn.__globals__[n] for n in names if n in fn.__globals__]
+    for cell in fn.__closure__ or ():
+        try:
+            out.append(cell.cell_contents)
+        except ValueError:  # an empty cell
+            pass
+    return out
+
+
+def sources_digest(files: list[Path]) -> str:
+    """A short hash of the files' contents."""
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def follow_sources(module_name: str) -> bool:
+    """Drop the cache files of ``module_name``'s kernels when a source they reach changed since
+    the cache was written; True when it dropped them. Only numba's in-tree cache
+    (``__pycache__`` beside the module) is looked after; with ``NUMBA_CACHE_DIR`` set, that
+    folder is the user's to manage."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return False
+    module = sys.modules[module_name]
+    own = Path(module.__file__)
+    cache = own.parent / "__pycache__"
+    digest = sources_digest(kernel_sources(module))
+    stamp = cache / f"{own.stem}{_STAMP}{digest}"
+    if stamp.exists():
+        return False
+    dropped = False
+    try:
+        cache.mkdir(exist_ok=True)
+        for old in cache.glob(f"{own.stem}.*"):
+            if old.suffix in (".nbi", ".nbc") or old.name.startswith(f"{own.stem}{_STAMP}"):
+                dropped |= old.suffix in (".nbi", ".nbc")
+                old.unlink(missing_ok=True)
+        stamp.touch()
+    except OSError:  # a read-only install: numba then caches elsewhere, or not at all
+        return False
+    return dropped
