@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 from conftest import DEVICES, point_mass_problem
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from logmppi_gym.agents import MPPIConfig, MPPIController, importance_weights
@@ -115,14 +115,17 @@ def test_weights_never_overflow_or_nan(costs, lam):
 
 @settings(max_examples=60, deadline=None)
 @given(costs=ANY_COSTS, lam=st.floats(1e-6, 1e6))
+@example(costs=[0.0, 650.0], lam=1.0)  # a weight of e^-650: under the kernels' floor
 def test_numba_weights_match_the_torch_weights(costs, lam):
     from logmppi_gym.agents.kernels import importance_weights_into
+    from logmppi_gym.sample_kernels import WEIGHT_FLOOR
 
     c = np.array(costs, np.float32)
     out = np.empty(c.size)
     ess, best = importance_weights_into(c, lam, out)
     ref = importance_weights(torch.from_numpy(c), lam).numpy()
-    np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-300)
+    # The kernels set weights under exp(WEIGHT_FLOOR) to 0; torch keeps them.
+    np.testing.assert_allclose(out, ref, rtol=1e-12, atol=np.exp(WEIGHT_FLOOR))
     assert ref[best] == ref.max()  # the best sample (one of them, on ties)
     assert ess == pytest.approx(1.0 / np.sum(ref**2), rel=1e-12)
 

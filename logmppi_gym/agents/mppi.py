@@ -229,10 +229,11 @@ class Plan:
 
 
 def importance_weights(costs: torch.Tensor, lambda_: float) -> torch.Tensor:
-    """Normalised weights ``exp(-(S - min S) / lambda)`` ``(M,)`` in float64.
+    """Normalised weights ``exp(-(S - min S) / lambda)`` ``(M,)`` in float64 (Eq. 4).
 
     Never overflows and never returns NaN: NaN and +inf costs count as the largest finite cost,
-    so every weight is in [0, 1] and at least one (the best sample's) is positive.
+    so every weight is in [0, 1] and at least one (the best sample's) is positive. The numba
+    kernels compute the same weights but set those under ``exp(WEIGHT_FLOOR)`` (e^-600) to 0.
     """
     big = torch.finfo(torch.float64).max
     s = torch.nan_to_num(costs.double(), nan=big, posinf=big, neginf=-big)
