@@ -1,3 +1,5 @@
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -24,7 +26,10 @@ def test_make_agent_uses_the_preset(name):
     assert agent.config.num_samples == preset["num_samples"] == 1000
     assert agent.config.horizon == 100
     assert agent.controller.noise_covariance[0, 0] == pytest.approx(0.283, abs=5e-4)
-    assert agent.controller.R[0, 0] == pytest.approx(0.2333, abs=1e-4)
+    # R = lambda/2 Sigma^(-1/2) with each scheme's own Sigma: Sigma_n = 0.0225 for log-MPPI
+    # (0.233, the Fig. 5 footnote's value), Sigma_u = 0.283 for MPPI.
+    sigma = {"log-mppi": 0.0225, "mppi": 0.283}[name]
+    assert agent.controller.R[0, 0] == pytest.approx(0.07 / 2 / math.sqrt(sigma), rel=1e-6)
 
 
 def test_make_agent_overrides_and_errors():

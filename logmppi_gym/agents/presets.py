@@ -8,7 +8,6 @@ Keys are :attr:`PlanningProblem.name` and the scheme (``"mppi"`` or ``"log-mppi"
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 SCHEMES = ("mppi", "log-mppi")
@@ -53,8 +52,10 @@ PRESETS: dict[tuple[str, str], dict[str, Any]] = {
         **_CARTPOLE_COMMON,
         "sampler": "gaussian",
         "noise_sigma": CARTPOLE_SIGMA_U,  # the same Sigma_u as log-MPPI, Fig. 5a
-        # "the same R" as log-MPPI (Fig. 5 footnote: R = 0.233)
-        "control_cost_R": _CARTPOLE_LAMBDA / 2 / math.sqrt(_CARTPOLE_SIGMA_N),
+        # R = lambda/2 Sigma_u^(-1/2) ~ 0.066, the rule with MPPI's own variance, as navigation
+        # does ("Sigma_u = Sigma_n"). The Fig. 5 footnote says MPPI does slightly worse with
+        # log-MPPI's higher R = 0.233, so the paper's MPPI ran with a lower one.
+        "control_cost_scale": 0.5,
     },
     ("navigation", "mppi"): {
         **_NAV_COMMON,
