@@ -140,6 +140,19 @@ def test_the_corridor_env_reports_the_crowd():
     assert not np.array_equal(before, info["pedestrians"][:, :2])
 
 
+def test_observed_pedestrians_are_the_crowds_states_and_pass_the_checkers():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(CORRIDOR, observe_pedestrians=True, num_pedestrians=3)
+    obs, info = env.reset(seed=2)
+    assert env.observation_space["pedestrians"].contains(obs["pedestrians"])
+    for _ in range(3):
+        np.testing.assert_allclose(obs["pedestrians"], info["pedestrians"], rtol=1e-6)
+        obs, _, _, _, info = env.step(np.array([0.5, 0.0], np.float32))
+    assert "pedestrians" not in gym.make(CORRIDOR).reset(seed=2)[0]
+    check_env(env.unwrapped, skip_render_check=True)
+
+
 def test_same_seed_same_crowd():
     a, b, c = (gym.make(CORRIDOR) for _ in range(3))
     pa, pb, pc = (e.reset(seed=s)[1]["pedestrians"] for e, s in ((a, 5), (b, 5), (c, 6)))
@@ -192,6 +205,7 @@ def test_both_agents_drive_down_the_corridor(scheme):
         ({"num_pedestrians": 2.5}, "num_pedestrians must be an integer >= 0"),
         ({"corridor_size": (4.0, 6.0)}, "corridor_size must be"),
         ({"pedestrians_see_robot": 1}, "pedestrians_see_robot must be a bool"),
+        ({"observe_pedestrians": "yes"}, "observe_pedestrians must be a bool"),
         (
             {"social_force": lambda: SocialForceParams(radius=0.0)},
             "radius must be a finite number > 0",

@@ -72,6 +72,28 @@ def test_navigation_rl_observation_by_hand():
     np.testing.assert_allclose(x[6:], 1.0)
 
 
+def test_the_nearest_pedestrians_in_the_robot_frame_by_hand():
+    data = np.zeros((40, 40), np.uint8)
+    obs = {"pose": np.array([1.0, 1.0, math.pi / 2]), "goal": np.array([1.0, 5.0, 0.0]),
+           "velocity": np.zeros(2), "costmap": data[None], "costmap_origin": np.zeros(2),
+           "costmap_resolution": np.array([0.05]),
+           # far, near (1 m ahead, walking to the robot's right), middle (2 m to its left)
+           "pedestrians": np.array([[1.0, 7.0, 0.0, 0.0], [1.0, 2.0, 0.3, 0.0],
+                                    [-1.0, 1.0, 0.0, -0.2]])}  # fmt: skip
+    x = rl_observation(obs, "navigation", RLConfig(beams=4, max_range=2.0, pedestrians=4))
+    people = x[5 + 4 :].reshape(4, 5)
+    np.testing.assert_allclose(people[0], [0.5, 0.0, 0.0, -0.3, 1.0], atol=1e-6)
+    np.testing.assert_allclose(people[1], [0.0, 1.0, -0.2, 0.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(people[2], [3.0, 0.0, 0.0, 0.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(people[3], 0.0)  # an empty slot
+    env = make_rl_env("logmppi_gym/PedestrianCorridor-v0", RLConfig(pedestrians=2),
+                      observe_pedestrians=True)  # fmt: skip
+    assert env.observation_space.shape == (5 + 64 + 10,)
+    sb3_check_env(env)
+    with pytest.raises(ValueError, match="pedestrians must be an integer >= 0"):
+        RLConfig(pedestrians=-1)
+
+
 def test_train_save_load_act_and_compare(tmp_path, capsys):
     run = tmp_path / "sac"
     starts = '{"start_low": -0.2, "start_high": 0.2}'

@@ -160,7 +160,7 @@ class SB3Agent:
         self.observation_space = env.observation_space
         self.action_space = env.action_space
         self.deterministic = deterministic
-        expected = observation_space(self.task, rl)
+        expected = observation_space(self.task, rl, env.observation_space)
         if model.observation_space != expected:
             raise ValueError(
                 f"the model observes {model.observation_space}, but {env.unwrapped!r} with "

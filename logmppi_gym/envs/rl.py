@@ -16,7 +16,11 @@ observed costmap, cast by marching through the grid. The same rule serves the kn
 lidar-built costmap (what the robot has seen; unknown cells are free, as for the controller).
 With ``costmap_image=True`` the observation is a ``Dict`` of that vector (``"state"``) and the
 costmap window resampled to ``image_size`` x ``image_size`` (``"costmap"``, ``(1, S, S)`` uint8,
-costmap_2d values), for a CNN policy (SB3's ``MultiInputPolicy``).
+costmap_2d values), for a CNN policy (SB3's ``MultiInputPolicy``). Where the env reports
+pedestrians in its observation (PedestrianCorridor-v0 with ``observe_pedestrians=True``), the
+vector ends with the ``pedestrians`` nearest ones, nearest first, 5 numbers each: position
+relative to the robot in its frame as fractions of ``max_range``, velocity in the robot's frame
+[m/s], and 1 (0 for an empty slot, all five then 0).
 
 Actions: the policy acts in ``[-1, 1]`` per channel, mapped linearly onto the env's action box.
 Rewards are the env's own, documented with each env; ``success_bonus > 0`` is the one shaped
@@ -57,6 +61,8 @@ class RLConfig:
         image_size: its side [cells].
         success_bonus: added to the reward on every step with ``info["is_success"]`` (0: the
             env's reward unchanged).
+        pedestrians: how many of the nearest pedestrians a navigation policy observes, where
+            the env's observation has them.
     """
 
     beams: int = 64
@@ -65,8 +71,11 @@ class RLConfig:
     costmap_image: bool = False
     image_size: int = 64
     success_bonus: float = 0.0
+    pedestrians: int = 4
 
     def __post_init__(self) -> None:
+        if not is_int(self.pedestrians) or self.pedestrians < 0:
+            raise ValueError(f"pedestrians must be an integer >= 0, got {self.pedestrians!r}")
         for name in ("beams", "image_size"):
             value = getattr(self, name)
             if not is_int(value) or value < 1:
@@ -122,11 +131,16 @@ def task_of(env: gym.Env) -> str:
     return str(name)
 
 
-def observation_space(task: str, config: RLConfig) -> spaces.Space:
-    """The RL observation space of ``task``."""
+def observation_space(
+    task: str, config: RLConfig, env_space: spaces.Space | None = None
+) -> spaces.Space:
+    """The RL observation space of ``task`` for an env observing ``env_space`` (which says
+    whether pedestrians are part of it)."""
     if task == CARTPOLE_TASK:
         return spaces.Box(-np.inf, np.inf, (5,), np.float32)
-    state = spaces.Box(-np.inf, np.inf, (5 + config.beams,), np.float32)
+    sees_people = isinstance(env_space, spaces.Dict) and "pedestrians" in env_space.spaces
+    size = 5 + config.beams + (5 * config.pedestrians if sees_people else 0)
+    state = spaces.Box(-np.inf, np.inf, (size,), np.float32)
     if not config.costmap_image:
         return state
     s = config.image_size
@@ -150,10 +164,28 @@ def rl_observation(obs: Any, task: str, config: RLConfig) -> Any:
                  th, config.max_range, config.hit_cost, ranges)  # fmt: skip
     v, w = (float(a) for a in np.asarray(obs["velocity"]).reshape(2))
     head = [c * dx + s * dy, -s * dx + c * dy, math.hypot(dx, dy), v, w]
-    state = np.concatenate([head, ranges / config.max_range]).astype(np.float32)
+    parts = [head, ranges / config.max_range]
+    if "pedestrians" in obs:
+        parts.append(_nearest_pedestrians(obs["pedestrians"], x, y, c, s, config))
+    state = np.concatenate(parts).astype(np.float32)
     if not config.costmap_image:
         return state
     return {"state": state, "costmap": _resample(data, config.image_size)[None]}
+
+
+def _nearest_pedestrians(people: Any, x: float, y: float, c: float, s: float,
+                         config: RLConfig) -> np.ndarray:  # fmt: skip
+    """``(5 P,)``: the ``P = config.pedestrians`` nearest of ``people`` ``(K, 4)`` (world
+    ``[x, y, vx, vy]``) seen from the robot at ``(x, y)`` heading ``(cos, sin) = (c, s)``."""
+    out = np.zeros((config.pedestrians, 5))
+    people = np.asarray(people, dtype=np.float64).reshape(-1, 4)
+    rel = people[:, :2] - (x, y)
+    order = np.argsort(np.hypot(rel[:, 0], rel[:, 1]), kind="stable")[: config.pedestrians]
+    for slot, k in enumerate(order):
+        (px, py), (vx, vy) = rel[k], people[k, 2:]
+        out[slot] = ((c * px + s * py) / config.max_range, (-s * px + c * py) / config.max_range,
+                     c * vx + s * vy, -s * vx + c * vy, 1.0)  # fmt: skip
+    return out.reshape(-1)
 
 
 @numba.njit(cache=True)
@@ -200,7 +232,7 @@ class RLWrapper(gym.Wrapper):
 
     Args:
         env: a logmppi_gym env (or a wrapper of one).
-        beams, max_range, hit_cost, costmap_image, image_size, success_bonus:
+        beams, max_range, hit_cost, costmap_image, image_size, success_bonus, pedestrians:
             :class:`RLConfig` fields (plain keyword arguments, as rl-zoo3's ``env_wrapper``
             passes them).
     """
@@ -209,7 +241,7 @@ class RLWrapper(gym.Wrapper):
         super().__init__(env)
         self.config = RLConfig(**config)
         self.task = task_of(env)
-        self.observation_space = observation_space(self.task, self.config)
+        self.observation_space = observation_space(self.task, self.config, env.observation_space)
         box = env.action_space
         if not isinstance(box, spaces.Box):
             raise ValueError(f"RLWrapper needs a Box action space, got {box}")

@@ -7,6 +7,7 @@ import math
 from collections import deque
 
 import numpy as np
+from gymnasium import spaces
 
 from logmppi_gym.checks import check_positive, is_int
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
@@ -47,6 +48,10 @@ class PedestrianCorridorEnv(NavigationEnv):
     beams pass where they were), ``costmap_origin``, ``costmap_resolution``, ``scan``
     ``(1800,)`` float32. With ``costmap="known"`` the costmap shows the walls and every
     pedestrian's current disc (perfect perception, for comparison) and there is no ``scan``.
+    With ``observe_pedestrians=True`` the observation also has ``pedestrians``
+    ``(num_pedestrians, 4)`` float32: each one's position and velocity ``[x, y, vx, vy]``
+    [m, m/s] in the world frame (perfect tracking, for learned policies; the paper's
+    controller sees people only in the costmap).
 
     ## Dynamics
     Robot: unicycle, explicit Euler at dt = 0.02 s. Pedestrians: discs of radius 0.3 m, desired
@@ -70,9 +75,9 @@ class PedestrianCorridorEnv(NavigationEnv):
 
     ## Arguments
     ``gym.make("logmppi_gym/PedestrianCorridor-v0", num_pedestrians=8, max_speed=0.3,
-    corridor_size=(20, 6), pedestrians_see_robot=True, costmap="lidar", lidar=None,
-    time_limit=60.0, render_mode=None, cost=None, ...)``; ``reset(seed=s)`` draws the crowd
-    (and seeds the sensor noise).
+    corridor_size=(20, 6), pedestrians_see_robot=True, observe_pedestrians=False,
+    costmap="lidar", lidar=None, time_limit=60.0, render_mode=None, cost=None, ...)``;
+    ``reset(seed=s)`` draws the crowd (and seeds the sensor noise).
     """
 
     default_lidar = LidarConfig(range_noise_std=VLP16_RANGE_NOISE)
@@ -83,6 +88,7 @@ class PedestrianCorridorEnv(NavigationEnv):
         max_speed: float = PEDESTRIAN_MAX_SPEED,
         corridor_size: tuple[float, float] = CORRIDOR_SIZE,
         pedestrians_see_robot: bool = True,
+        observe_pedestrians: bool = False,
         v_des: float = 1.5,
         costmap: str = "lidar",
         costmap_config: CostmapConfig | None = None,
@@ -101,8 +107,10 @@ class PedestrianCorridorEnv(NavigationEnv):
         if not (length > 2 * LANE_END_OFFSET + 1.0 and width > 1.5):
             raise ValueError(f"corridor_size must be (length > {2 * LANE_END_OFFSET + 1}, width > "
                              f"1.5) m, got {corridor_size}")  # fmt: skip
-        if not isinstance(pedestrians_see_robot, bool):
-            raise ValueError(f"pedestrians_see_robot must be a bool, got {pedestrians_see_robot!r}")
+        for name, flag in (("pedestrians_see_robot", pedestrians_see_robot),
+                           ("observe_pedestrians", observe_pedestrians)):  # fmt: skip
+            if not isinstance(flag, bool):
+                raise ValueError(f"{name} must be a bool, got {flag!r}")
         self.num_pedestrians = int(num_pedestrians)
         self.max_speed = float(max_speed)
         self.corridor_size = (length, width)
@@ -117,6 +125,13 @@ class PedestrianCorridorEnv(NavigationEnv):
         )  # fmt: skip
         self._check_capacity()
         self.crowd: Crowd | None = None
+        self.observe_pedestrians = observe_pedestrians
+        if observe_pedestrians:
+            shape = (self.num_pedestrians, 4)
+            self.observation_space = spaces.Dict({
+                **self.observation_space.spaces,
+                "pedestrians": spaces.Box(-np.inf, np.inf, shape, np.float32),
+            })  # fmt: skip
 
     # -- the world ---------------------------------------------------------------------------
     @property
@@ -207,6 +222,18 @@ class PedestrianCorridorEnv(NavigationEnv):
             self._tracks.append(self.crowd.positions.copy())
 
     # -- what the env reports ----------------------------------------------------------------
+    def pedestrian_states(self) -> np.ndarray:
+        """``(K, 4)`` positions and velocities ``[x, y, vx, vy]`` [m, m/s] of the pedestrians."""
+        if self.crowd is None or self.crowd.size == 0:
+            return np.zeros((0, 4))
+        return np.hstack([self.crowd.positions, self.crowd.velocities])
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        obs = super()._observation()
+        if self.observe_pedestrians:
+            obs["pedestrians"] = self.pedestrian_states().astype(np.float32)
+        return obs
+
     def pedestrian_tracks(self) -> np.ndarray:
         """``(T, K, 2)`` recent pedestrian positions [m], every 5 steps over the last 2 s."""
         return np.array(self._tracks)
@@ -223,10 +250,9 @@ class PedestrianCorridorEnv(NavigationEnv):
             gaps = (np.hypot(*(self.crowd.positions - self.pose[:2]).T) - self.crowd.radii
                     - self.robot.footprint_radius)  # fmt: skip
             info["nearest_pedestrian_m"] = float(gaps.min())
-            info["pedestrians"] = np.hstack([self.crowd.positions, self.crowd.velocities])
         else:
             info["nearest_pedestrian_m"] = math.inf
-            info["pedestrians"] = np.zeros((0, 4))
+        info["pedestrians"] = self.pedestrian_states()
         return info
 
     def __repr__(self) -> str:
