@@ -12,7 +12,7 @@ import numpy as np
 
 import logmppi_gym  # noqa: F401
 from logmppi_gym.envs.navigation.costmap import LETHAL
-from logmppi_gym.evaluation.bench import _stats, time_call
+from logmppi_gym.bench.cases import _stats, time_call
 from logmppi_gym.evaluation.runner import kernel_threads
 
 

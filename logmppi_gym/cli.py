@@ -5,14 +5,13 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.task == "cartpole":
-        from logmppi_gym.evaluation import cartpole_experiment as ce
+        from logmppi_gym.evaluation.experiments import cartpole as ce
         from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
 
         configs = [c for c in ce.paper_configs() if c.num_samples == 1000 and c.sigma_u is None]
@@ -40,7 +39,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from logmppi_gym.evaluation import bench
+    from logmppi_gym.bench import cases as bench
 
     schemes = args.schemes.split(",")
     if args.scaling:
@@ -59,7 +58,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _check_variants(names: list[str], option: str) -> None:
-    from logmppi_gym.evaluation.ablation import VARIANTS
+    from logmppi_gym.evaluation.experiments.ablation import VARIANTS
 
     for name in names:
         if name not in VARIANTS:
@@ -69,202 +68,57 @@ def _check_variants(names: list[str], option: str) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.variant is not None:
         _check_variants([args.variant], "--variant")
-    if args.experiment == "cartpole" and args.sensitivity:
-        return _reproduce_cartpole_sensitivity(args)
-    if args.experiment == "cartpole":
-        from logmppi_gym.evaluation import cartpole_experiment as ce
-        from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
+    common = {"command": _command(), "progress": not args.quiet, **_executor(args)}
+    overrides = {
+        "env_kwargs": _json_kwargs(args.env_kwargs, "--env-kwargs"),
+        "agent_kwargs": _json_kwargs(args.agent_kwargs, "--agent-kwargs"),
+    }
+    name = args.experiment
+    if name == "cartpole":
+        from logmppi_gym.evaluation.experiments import cartpole
 
-        out = Path(args.out or "docs/results/cartpole")
-        records = ce.run(out, seeds=range(args.seeds or 20), progress=not args.quiet,
-                         **_executor(args))  # fmt: skip
-        command = _command()
-        table = cartpole_table(records)
-        (out / "table.md").write_text(
-            f"# Cartpole swing-up (paper Sec. IV-A, Fig. 5)\n\nMade by `{command}`.\n"
-            f"Converged: |x| < {ce.SwingUpTolerance().x} m and |theta - pi| < "
-            f"{ce.SwingUpTolerance().theta} rad from that time to the end of the 12 s episode.\n\n"
-            + table
-        )
-        cartpole_figure(records, out / "fig5.png")
-        print(table)
-        print(f"wrote {out / 'table.md'}, {out / 'fig5.png'}, {out / 'episodes.jsonl'}")
-        return 0
-    if args.experiment == "table1":
-        from logmppi_gym.evaluation import table1
-        from logmppi_gym.evaluation.paper import TABLE1_PAPER
-        from logmppi_gym.evaluation.report import (
-            navigation_paths_figure,
-            navigation_success_figure,
-            navigation_table,
-        )
+        if args.sensitivity:
+            out = args.out or "docs/results/cartpole_sensitivity"
+            done = cartpole.reproduce_sensitivity(out, args.seeds or 10, **common)
+        else:
+            done = cartpole.reproduce(args.out or "docs/results/cartpole", args.seeds or 20,
+                                      **common)  # fmt: skip
+    elif name == "table1":
+        from logmppi_gym.evaluation.experiments import table1
 
-        out = Path(args.out or "docs/results/table1")
         scenarios = ["scenario1"] if args.scenario1 else ["scenario2", "scenario3", "scenario4"]
         if args.scenarios:
             scenarios = args.scenarios.split(",")
-        overrides = {
-            "env_kwargs": _json_kwargs(args.env_kwargs, "--env-kwargs"),
-            "agent_kwargs": _json_kwargs(args.agent_kwargs, "--agent-kwargs"),
-        }
-        records = table1.run(out, scenarios, args.tasks or 50, progress=not args.quiet,
-                             **_executor(args), variant=args.variant, **overrides)  # fmt: skip
-        table = navigation_table(records)
-        paper = "\n".join(
-            f"| {name} | {p['tasks']} | {p['mppi']} | {p['log-mppi']} |"
-            for name, p in TABLE1_PAPER.items()
-            if name in scenarios
-        )
-        (out / "table.md").write_text(
-            f"# Table I: known-map cluttered worlds\n\nMade by `{_command()}`.\n\n{table}\n"
-            "The paper's (Table I):\n\n| scenario | tasks | MPPI | log-MPPI |\n|---|---|---|---|\n"
-            f"{paper}\n"
-        )
-        made = [out / "table.md", out / "episodes.jsonl", out / "success_rates.png"]
-        navigation_success_figure(records, TABLE1_PAPER, made[-1])
-        if "scenario1" in scenarios:
-            made += _scenario1_heat_map(records, out)
-        for name in ("scenario2", "scenario3"):
-            if name in scenarios:
-                made.append(out / f"paths_{name}.png")
-                navigation_paths_figure(records, made[-1], name, seeds=(0, 1, 2))
-        print(table)
-        print("wrote " + ", ".join(str(p) for p in made))
-        return 0
-    if args.experiment == "table1-ablation":
-        return _reproduce_ablation(args)
-    if args.experiment in ("table2", "table3"):
-        return _reproduce_unknown_worlds(args)
-    if args.experiment == "corridor":
-        return _reproduce_corridor(args)
-    raise AssertionError(args.experiment)
+        done = table1.reproduce(args.out or "docs/results/table1", scenarios, args.tasks or 50,
+                                args.variant, **overrides, **common)  # fmt: skip
+    elif name == "table1-ablation":
+        from logmppi_gym.evaluation.experiments import ablation
 
+        variants = args.variants.split(",") if args.variants else list(ablation.VARIANTS)
+        _check_variants(variants, "--variants")
+        done = ablation.reproduce(args.out or "docs/results/table1_ablation", args.tasks or 25,
+                                  variants, **common)  # fmt: skip
+    elif name in ("table2", "table3"):
+        from logmppi_gym.evaluation.experiments import unknown_worlds
 
-def _scenario1_heat_map(records: list[dict], out: Path) -> list[Path]:
-    """Scenario 1 as a sweep: its random (lambda, Sigma) pooled into bins, a table and heat maps."""
-    from logmppi_gym.evaluation import sweep
-    from logmppi_gym.evaluation.table1 import SCENARIO1_AXES
+        worlds = args.forests if name == "table2" else args.rooms
+        done = unknown_worlds.reproduce(name, args.out or f"docs/results/{name}", args.trials,
+                                        worlds, **overrides, **common)  # fmt: skip
+    elif name == "corridor":
+        from logmppi_gym.evaluation.experiments import corridor
 
-    s1 = [r for r in records if r["group"] == "scenario1"]
-    made = [out / "scenario1_bins.md", out / "heat_maps.png"]
-    made[0].write_text(
-        f"# Scenario 1 by (lambda, Sigma) bin\n\nMade by `{_command()}`; each task has its own "
-        "world and its own point, pooled here into bins equal in log scale.\n\n"
-        + sweep.table(s1, SCENARIO1_AXES, binned=True)
-    )
-    sweep.heat_maps(s1, SCENARIO1_AXES, made[1], binned=True)
-    return made
-
-
-def _reproduce_cartpole_sensitivity(args: argparse.Namespace) -> int:
-    from logmppi_gym.evaluation import cartpole_experiment as ce
-    from logmppi_gym.evaluation.report import sensitivity_figure, sensitivity_table
-
-    out = Path(args.out or "docs/results/cartpole_sensitivity")
-    records = ce.run(out, seeds=range(args.seeds or 10), configs=ce.sensitivity_configs(),
-                     progress=not args.quiet, **_executor(args))  # fmt: skip
-    table = sensitivity_table(records)
-    tol = ce.SwingUpTolerance()
-    (out / "table.md").write_text(
-        "# Cartpole swing-up: sensitivity to the model the paper does not give\n\n"
-        f"Made by `{_command()}`. Both schemes at the paper's settings (M = 1000, Sigma_u = "
-        f"{ce.SIGMA_U}); converged: |x| < {tol.x} m and |theta - pi| < {tol.theta} rad from "
-        "that time to the end of the 12 s episode. Ours: m_c = m_p = 1 kg, F_max = 10 N.\n\n"
-        + table
-    )
-    sensitivity_figure(records, out / "sensitivity.png")
-    print(table)
-    print(f"wrote {out / 'table.md'}, {out / 'sensitivity.png'}, {out / 'episodes.jsonl'}")
-    return 0
-
-
-def _reproduce_ablation(args: argparse.Namespace) -> int:
-    from logmppi_gym.evaluation import ablation
-
-    out = Path(args.out or "docs/results/table1_ablation")
-    variants = args.variants.split(",") if args.variants else list(ablation.VARIANTS)
-    _check_variants(variants, "--variants")
-    records = ablation.run(out, args.tasks or 25, variants=variants, progress=not args.quiet,
-                           **_executor(args))  # fmt: skip
-    table = ablation.table(records)
-    sources = "\n".join(f"- `{n}`: {ablation.VARIANTS[n].source}" for n in variants)
-    (out / "table.md").write_text(
-        f"# Table I as the authors ran it: an ablation\n\nMade by `{_command()}`.\n\n"
-        f"Variants (each changes ours in one place, `authors` in the four its code "
-        f"shows):\n\n{sources}\n\n"
-        "Every episode ends early once the robot has moved less than 0.25 m in 10 s "
-        "(`stall_timeout`), counted with the timeouts as *stopped*.\n\n" + table
-    )
-    ablation.figure(records, out / "success_rates.png")
-    print(table)
-    print(f"wrote {out / 'table.md'}, {out / 'success_rates.png'}, {out / 'episodes.jsonl'}")
-    return 0
-
-
-def _reproduce_unknown_worlds(args: argparse.Namespace) -> int:
-    from logmppi_gym.evaluation import unknown_worlds as uw
-    from logmppi_gym.evaluation.paper import TABLE2_PAPER, TABLE3_PAPER
-    from logmppi_gym.evaluation.report import route_paths_figure, route_table
-    from logmppi_gym.evaluation.runner import run_specs
-
-    if args.experiment == "table2":
-        specs = uw.table2_specs(args.trials, args.forests)
-        title, paper = "Table II: unknown forests, lidar costmap", TABLE2_PAPER
+        done = corridor.reproduce(args.out or "docs/results/corridor", args.seeds_corridor,
+                                  args.sweep_seeds, args.gif_every, **overrides,
+                                  **common)  # fmt: skip
     else:
-        specs = uw.table3_specs(args.trials, args.rooms)
-        title, paper = "Table III: indoor cluttered room (simulated), lidar costmap", TABLE3_PAPER
-    env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
-    agent_kwargs = _json_kwargs(args.agent_kwargs, "--agent-kwargs")
-    specs = [replace(s, env_kwargs={**s.env_kwargs, **env_kwargs},
-                     agent_kwargs={**s.agent_kwargs, **agent_kwargs}) for s in specs]  # fmt: skip
-    out = Path(args.out or f"docs/results/{args.experiment}")
-    records = run_specs(specs, out / "episodes.jsonl", **_executor(args),
-                        progress=not args.quiet)  # fmt: skip
-    table = route_table(records)
-    (out / "table.md").write_text(
-        f"# {title}\n\nMade by `{_command()}`.\n\n{table}\nThe paper's:\n\n{paper}"
-    )
-    route_paths_figure(records, out / "paths.png")
-    print(table)
-    print(f"wrote {out / 'table.md'}, {out / 'paths.png'}, {out / 'episodes.jsonl'}")
-    return 0
-
-
-def _reproduce_corridor(args: argparse.Namespace) -> int:
-    from logmppi_gym.evaluation import corridor
-    from logmppi_gym.evaluation.report import corridor_figure, corridor_table
-    from logmppi_gym.evaluation.runner import run_specs
-
-    env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
-    agent_kwargs = _json_kwargs(args.agent_kwargs, "--agent-kwargs")
-    specs = [replace(s, env_kwargs={**s.env_kwargs, **env_kwargs},
-                     agent_kwargs={**s.agent_kwargs, **agent_kwargs})
-             for s in corridor.specs(args.seeds_corridor, args.sweep_seeds)]  # fmt: skip
-    out = Path(args.out or "docs/results/corridor")
-    records = run_specs(specs, out / "episodes.jsonl", **_executor(args),
-                        progress=not args.quiet)  # fmt: skip
-    table = corridor_table(records)
-    (out / "table.md").write_text(
-        "# Pedestrian corridor (the paper's Corridor #1, Sec. IV-C, and a sweep beyond it)\n\n"
-        f"Made by `{_command()}`. The paper gives no table for this scenario.\n\n{table}"
-    )
-    corridor_figure(records, out / "rates.png")
-    made = [out / "table.md", out / "rates.png", out / "episodes.jsonl"]
-    if args.gif_every:
-        from logmppi_gym.evaluation.demo import run_scheme, save_gif
-
-        for scheme in corridor.AGENTS:  # seed 0 of the paper's crowd, in real time
-            run = run_scheme(scheme, 0, env_kwargs, args.gif_every, corridor.ENV_ID,
-                             **agent_kwargs)  # fmt: skip
-            made.append(out / f"{scheme}.gif")
-            save_gif(run["frames"], made[-1], fps=max(round(1 / (run["dt"] * args.gif_every)), 1))
-    print(table)
-    print("wrote " + ", ".join(str(p) for p in made))
+        raise AssertionError(name)
+    print(done.table)
+    print("wrote " + ", ".join(str(p) for p in done.files))
     return 0
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
-    from logmppi_gym.evaluation import cartpole_experiment
+    from logmppi_gym.evaluation.experiments import cartpole as cartpole_experiment
     from logmppi_gym.evaluation.figures import figure3, figure4, figure7
     from logmppi_gym.evaluation.records import read_records
     from logmppi_gym.evaluation.report import cartpole_figure
@@ -347,38 +201,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_stops(args: argparse.Namespace) -> int:
     from logmppi_gym.evaluation import stops
-    from logmppi_gym.evaluation.records import read_records
 
-    path = Path(args.records)
-    if not path.is_file():
-        raise SystemExit(f"--records must be an episodes.jsonl file, got {args.records!r}")
-    records = [r for r in read_records(path) if r["outcome"] in ("timeout", "stalled")]
-    if args.groups:
-        wanted = set(args.groups.split(","))
-        records = [r for r in records if r["group"] in wanted]
-    if not records:
-        raise SystemExit(f"no stopped runs (timeout or stalled) in {path} for these groups")
-    out = Path(args.out or path.parent / "stops")
-    out.mkdir(parents=True, exist_ok=True)
-    cells: dict[tuple[str, str], list[dict]] = {}
-    for r in records:
-        cells.setdefault((r["group"], r["agent"]), []).append(r)
-    rows, figures = [], []
-    for (grp, agent), rs in cells.items():
-        chosen = sorted(rs, key=lambda r: r["seed"])[: args.limit]
-        rows += [stops.diagnose(r) for r in chosen]
-        name = f"stop_{grp.replace('/', '_')}_{agent}_seed{chosen[0]['seed']}.png"
-        stops.stop_figure(chosen[0], out / name)
-        figures.append(out / name)
-    table = stops.stops_table(rows)
-    summary = stops.summary_table(rows)
-    (out / "stops.md").write_text(
-        f"# Why robots stop\n\nMade by `{_command()}`, from `{path}`: each stopped run "
-        "replayed to its last step, where its controller's last iteration is read with every "
-        f"rollout kept.\n\n{summary}\n{table}"
-    )
-    print(summary)
-    print("wrote " + ", ".join(str(p) for p in [out / "stops.md", *figures]))
+    groups = args.groups.split(",") if args.groups else None
+    try:
+        done = stops.report(args.records, groups, args.limit, args.out, command=_command())
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
+    print(done.table)
+    print("wrote " + ", ".join(str(p) for p in done.files))
     return 0
 
 

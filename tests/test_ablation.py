@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from logmppi_gym.envs.navigation.costmap import Costmap
-from logmppi_gym.evaluation import ablation
-from logmppi_gym.evaluation import cartpole_experiment as ce
+from logmppi_gym.evaluation.experiments import ablation
+from logmppi_gym.evaluation.experiments import cartpole as ce
 from logmppi_gym.evaluation.report import sensitivity_table, wilson_interval
 from logmppi_gym.evaluation.runner import EpisodeSpec, run_episode
 from logmppi_gym.evaluation.stops import _free_run, diagnose, replay

@@ -7,7 +7,7 @@ import pytest
 
 from logmppi_gym.cli import main
 from logmppi_gym.evaluation.records import read_records
-from logmppi_gym.evaluation.table1 import SCENARIO1_AXES
+from logmppi_gym.evaluation.experiments.table1 import SCENARIO1_AXES
 
 SMALL_NAV = '{"world_size": 10.0, "obstacle_spacing": 3.0, "time_limit": 0.2}'
 

@@ -6,7 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from logmppi_gym.evaluation import cartpole_experiment, runner
+from logmppi_gym.evaluation import runner
+from logmppi_gym.evaluation.experiments import cartpole as cartpole_experiment
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import RecordWriter, read_records
 from logmppi_gym.evaluation.report import cartpole_table

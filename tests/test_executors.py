@@ -91,7 +91,7 @@ def test_sigkill_mid_run_then_the_same_command_gives_an_uninterrupted_runs_recor
 
 
 def test_the_cartpole_experiment_runs_on_a_process_pool_with_the_serial_records(tmp_path):
-    from logmppi_gym.evaluation import cartpole_experiment as ce
+    from logmppi_gym.evaluation.experiments import cartpole as ce
 
     configs = [ce.CartPoleConfig("MPPI M=5", "mppi", 5, None, "b"),
                ce.CartPoleConfig("log-MPPI M=5", "log-mppi", 5, None, "b")]  # fmt: skip

@@ -19,9 +19,9 @@ from logmppi_gym.agents.sampling import CounterNoise
 from logmppi_gym.envs.cartpole import CartPoleProblem
 from logmppi_gym.envs.cartpole.kernels import PolynomialMath
 from logmppi_gym.envs.navigation import NavigationProblem
-from logmppi_gym.evaluation import bench
-from logmppi_gym.evaluation.bench import paper_costmap
-from logmppi_gym.evaluation.peers import generic_problem
+from logmppi_gym.bench import cases as bench
+from logmppi_gym.bench.cases import paper_costmap
+from logmppi_gym.bench.peers import generic_problem
 from logmppi_gym.planning import Perturbations
 from logmppi_gym.sample_kernels import iteration_key
 

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from logmppi_gym import make_agent
 from logmppi_gym.envs.navigation.costmap import LETHAL
 from logmppi_gym.envs.navigation.pedestrians import Crowd, SocialForceParams
-from logmppi_gym.evaluation.corridor import specs as corridor_specs
+from logmppi_gym.evaluation.experiments.corridor import specs as corridor_specs
 
 CORRIDOR = "logmppi_gym/PedestrianCorridor-v0"
 BOUNDS = (0.0, 0.0, 20.0, 6.0)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from logmppi_gym.evaluation.paper import TABLE1_PAPER
+from logmppi_gym.evaluation.experiments.paper import TABLE1_PAPER
 from logmppi_gym.evaluation.report import (
     navigation_success_figure,
     navigation_table,

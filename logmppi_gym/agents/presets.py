@@ -31,7 +31,7 @@ _CARTPOLE_COMMON: dict[str, Any] = {
 # Navigation, Sec. IV-B1: t_p = 5 s at 50 Hz, M = 2500, nu = 1200, R = lambda * Sigma_n^(-1/2),
 # SG order 3, window 51. Sigma_u of MPPI plays the role of Sigma_n ("herein Sigma_u = Sigma_n").
 # The authors' simulation settings (mppi_params_sim.yaml) have time_horizon: 6 and 2496 samples;
-# the Table I ablation (evaluation/ablation.py) measures the horizon.
+# the Table I ablation (evaluation/experiments/ablation.py) measures the horizon.
 _NAV_COMMON: dict[str, Any] = {
     "num_samples": 2500,
     "horizon": 250,

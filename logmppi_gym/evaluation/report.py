@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,14 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 AGENT_COLORS = {"mppi": "tab:orange", "log-mppi": "tab:blue"}
+
+
+@dataclass
+class Report:
+    """What a command wrote: the Markdown table it shows and its files."""
+
+    table: str
+    files: list[Path] = field(default_factory=list)
 
 
 def _fmt(values: Sequence[float | None], digits: int = 2) -> str:

@@ -21,6 +21,7 @@ from logmppi_gym.agents import make_agent
 from logmppi_gym.agents.mppi import MPPIConfig
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.envs.rl import task_of
+from logmppi_gym.evaluation.report import Report
 
 
 def replay(record: dict[str, Any], render: bool = False) -> tuple[gym.Env, Any, dict[str, Any]]:
@@ -167,3 +168,47 @@ def summary_table(rows: Sequence[dict[str, Any]]) -> str:
             f"{sum(r['moving_free_share'] == 0 for r in rs)}/{n} |"
         )
     return "\n".join(lines) + "\n"
+
+
+def report(
+    records_path: str | Path,
+    groups: Sequence[str] | None = None,
+    limit: int = 5,
+    out_dir: str | Path | None = None,
+    command: str = "",
+) -> Report:
+    """Diagnose the first ``limit`` stopped runs (timeout or stalled, by seed) of each group and
+    agent in ``records_path`` (only ``groups`` when given): ``stops.md`` (a summary and a row
+    per stop) and a picture of the first stop of each, in ``out_dir`` (default: beside the
+    records, ``stops/``). ``ValueError`` when there is no such file or no stopped run."""
+    from logmppi_gym.evaluation.records import read_records
+
+    path = Path(records_path)
+    if not path.is_file():
+        raise ValueError(f"--records must be an episodes.jsonl file, got {str(records_path)!r}")
+    records = [r for r in read_records(path) if r["outcome"] in ("timeout", "stalled")]
+    if groups:
+        wanted = set(groups)
+        records = [r for r in records if r["group"] in wanted]
+    if not records:
+        raise ValueError(f"no stopped runs (timeout or stalled) in {path} for these groups")
+    out = Path(out_dir or path.parent / "stops")
+    out.mkdir(parents=True, exist_ok=True)
+    cells: dict[tuple[str, str], list[dict]] = {}
+    for r in records:
+        cells.setdefault((r["group"], r["agent"]), []).append(r)
+    rows, figures = [], []
+    for (grp, agent), rs in cells.items():
+        chosen = sorted(rs, key=lambda r: r["seed"])[:limit]
+        rows += [diagnose(r) for r in chosen]
+        name = f"stop_{grp.replace('/', '_')}_{agent}_seed{chosen[0]['seed']}.png"
+        stop_figure(chosen[0], out / name)
+        figures.append(out / name)
+    table = stops_table(rows)
+    summary = summary_table(rows)
+    (out / "stops.md").write_text(
+        f"# Why robots stop\n\nMade by `{command}`, from `{path}`: each stopped run "
+        "replayed to its last step, where its controller's last iteration is read with every "
+        f"rollout kept.\n\n{summary}\n{table}"
+    )
+    return Report(summary, [out / "stops.md", *figures])

@@ -75,7 +75,7 @@ class Case:
     """One benchmark problem: the task, its observation, and the controllers to time on it.
 
     ``path="fast"`` is the built-in task (fused kernels on the CPU); ``"generic"`` is the same
-    task given only as torch step functions (:func:`~logmppi_gym.evaluation.peers.
+    task given only as torch step functions (:func:`~logmppi_gym.bench.peers.
     generic_problem`), which is what pytorch-mppi gets too; ``"lidar"`` is the fast path on an
     observation of ForestNav-v0 (forest2, 0.2 trees/m^2) after 100 steps: the lidar-built
     rolling costmap instead of a drawn one.
@@ -93,7 +93,7 @@ class Case:
         self.state = self.problem.update(self.obs).float()
 
     def controller(self, scheme: str, device: str) -> MPPIController:
-        from logmppi_gym.evaluation.peers import generic_problem
+        from logmppi_gym.bench.peers import generic_problem
 
         problem = self.problem if self.path != "generic" else generic_problem(self.problem)
         cfg = _config(self.task, scheme, self.samples, self.horizon, device)
@@ -104,7 +104,7 @@ class Case:
         for the same device, which binds the problem there), or ``None`` without the
         ``bench`` extra."""
         from logmppi_gym.agents.sampling import GaussianSampler
-        from logmppi_gym.evaluation.peers import pytorch_mppi_controller
+        from logmppi_gym.bench.peers import pytorch_mppi_controller
 
         cfg = _config(self.task, "mppi", self.samples, self.horizon, device)
         covariance = GaussianSampler(cfg.noise_sigma, self.problem.control_dim).covariance

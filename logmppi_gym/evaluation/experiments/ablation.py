@@ -24,9 +24,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from logmppi_gym.envs.navigation.scenarios import TABLE1
-from logmppi_gym.evaluation.report import AGENT_COLORS, group, pooled_speed, wilson_interval
+from logmppi_gym.evaluation.experiments.table1 import AGENTS, ENV_ID
+from logmppi_gym.evaluation.report import AGENT_COLORS, Report, group, pooled_speed, wilson_interval
 from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs
-from logmppi_gym.evaluation.table1 import AGENTS, ENV_ID
 
 # End a stuck episode: less than 0.25 m moved in the last 10 s (see the module docstring).
 STALL: dict[str, float] = {"stall_timeout": 10.0, "stall_distance": 0.25}
@@ -200,3 +200,28 @@ def figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
+
+
+def reproduce(
+    out_dir: str | Path,
+    tasks: int = 25,
+    variants: Sequence[str] | None = None,
+    command: str = "",
+    progress: bool = True,
+    **executor: Any,
+) -> Report:
+    """:func:`run`, then ``table.md`` (with each variant's source) and ``success_rates.png``."""
+    out = Path(out_dir)
+    names = list(variants or VARIANTS)
+    records = run(out, tasks, variants=names, progress=progress, **executor)
+    text = table(records)
+    sources = "\n".join(f"- `{n}`: {VARIANTS[n].source}" for n in names)
+    (out / "table.md").write_text(
+        f"# Table I as the authors ran it: an ablation\n\nMade by `{command}`.\n\n"
+        f"Variants (each changes ours in one place, `authors` in the four its code "
+        f"shows):\n\n{sources}\n\n"
+        "Every episode ends early once the robot has moved less than 0.25 m in 10 s "
+        "(`stall_timeout`), counted with the timeouts as *stopped*.\n\n" + text
+    )
+    figure(records, out / "success_rates.png")
+    return Report(text, [out / "table.md", out / "success_rates.png", out / "episodes.jsonl"])

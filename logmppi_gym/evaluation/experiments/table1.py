@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from logmppi_gym.envs.navigation.scenarios import TABLE1
+from logmppi_gym.evaluation.report import Report
 from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs
 from logmppi_gym.evaluation.sweep import Axis
 
@@ -68,15 +69,16 @@ def run(
     address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run (or resume) the scenarios; records go to ``out_dir/episodes.jsonl``. ``variant``
-    names a setup of :data:`logmppi_gym.evaluation.ablation.VARIANTS` (e.g. ``"authors"``),
-    run with the ablation's early end of stuck episodes; ``None``: ours, to the time limit.
-    ``env_kwargs`` and ``agent_kwargs`` override the scenario's and the variant's settings."""
+    names a setup of :data:`~logmppi_gym.evaluation.experiments.ablation.VARIANTS` (e.g.
+    ``"authors"``), run with the ablation's early end of stuck episodes; ``None``: ours, to the
+    time limit. ``env_kwargs`` and ``agent_kwargs`` override the scenario's and the variant's
+    settings."""
     todo = specs(scenarios, tasks)
     env_kwargs = dict(env_kwargs or {})
     agent_kwargs = dict(agent_kwargs or {})
     if variant is not None:
-        from logmppi_gym.evaluation.ablation import STALL
-        from logmppi_gym.evaluation.ablation import variant as named
+        from logmppi_gym.evaluation.experiments.ablation import STALL
+        from logmppi_gym.evaluation.experiments.ablation import variant as named
 
         v = named(variant)
         env_kwargs = {**v.env_kwargs, **STALL, **env_kwargs}
@@ -86,3 +88,65 @@ def run(
                             {**s.agent_kwargs, **agent_kwargs}, s.group) for s in todo]  # fmt: skip
     return run_specs(todo, Path(out_dir) / "episodes.jsonl", workers=workers, progress=progress,
                      backend=backend, address=address)  # fmt: skip
+
+
+def reproduce(
+    out_dir: str | Path,
+    scenarios: Sequence[str] = ("scenario2", "scenario3", "scenario4"),
+    tasks: int = 50,
+    variant: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    agent_kwargs: dict[str, Any] | None = None,
+    command: str = "",
+    progress: bool = True,
+    **executor: Any,
+) -> Report:
+    """:func:`run`, then ``table.md`` (ours beside the paper's), ``success_rates.png``, the
+    paths of three worlds of scenarios 2 and 3, and Scenario 1 as a sweep (``scenario1_bins.md``,
+    ``heat_maps.png``). ``command`` is named in the table as what made it; ``executor``:
+    ``workers``, ``backend``, ``address`` of :func:`~logmppi_gym.evaluation.runner.run_specs`."""
+    from logmppi_gym.evaluation.experiments.paper import TABLE1_PAPER
+    from logmppi_gym.evaluation.report import (
+        navigation_paths_figure,
+        navigation_success_figure,
+        navigation_table,
+    )
+
+    out = Path(out_dir)
+    records = run(out, scenarios, tasks, progress=progress, agent_kwargs=agent_kwargs,
+                  variant=variant, env_kwargs=env_kwargs, **executor)  # fmt: skip
+    table = navigation_table(records)
+    paper = "\n".join(
+        f"| {name} | {p['tasks']} | {p['mppi']} | {p['log-mppi']} |"
+        for name, p in TABLE1_PAPER.items()
+        if name in scenarios
+    )
+    (out / "table.md").write_text(
+        f"# Table I: known-map cluttered worlds\n\nMade by `{command}`.\n\n{table}\n"
+        "The paper's (Table I):\n\n| scenario | tasks | MPPI | log-MPPI |\n|---|---|---|---|\n"
+        f"{paper}\n"
+    )
+    made = [out / "table.md", out / "episodes.jsonl", out / "success_rates.png"]
+    navigation_success_figure(records, TABLE1_PAPER, made[-1])
+    if "scenario1" in scenarios:
+        made += _scenario1_sweep(records, out, command)
+    for name in ("scenario2", "scenario3"):
+        if name in scenarios:
+            made.append(out / f"paths_{name}.png")
+            navigation_paths_figure(records, made[-1], name, seeds=(0, 1, 2))
+    return Report(table, made)
+
+
+def _scenario1_sweep(records: list[dict], out: Path, command: str) -> list[Path]:
+    """Scenario 1 as a sweep: its random (lambda, Sigma) pooled into bins, a table and heat maps."""
+    from logmppi_gym.evaluation import sweep
+
+    s1 = [r for r in records if r["group"] == "scenario1"]
+    made = [out / "scenario1_bins.md", out / "heat_maps.png"]
+    made[0].write_text(
+        f"# Scenario 1 by (lambda, Sigma) bin\n\nMade by `{command}`; each task has its own "
+        "world and its own point, pooled here into bins equal in log scale.\n\n"
+        + sweep.table(s1, SCENARIO1_AXES, binned=True)
+    )
+    sweep.heat_maps(s1, SCENARIO1_AXES, made[1], binned=True)
+    return made

@@ -10,9 +10,13 @@ which the paper did not do: 10 trials in one world say little about a scheme.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
 
 from logmppi_gym.envs.navigation.forest import ROUTES
-from logmppi_gym.evaluation.runner import EpisodeSpec
+from logmppi_gym.evaluation.report import Report
+from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs
 
 AGENTS = ("mppi", "log-mppi")
 FOREST_ID = "logmppi_gym/ForestNav-v0"
@@ -52,3 +56,41 @@ def _check_counts(**counts: int) -> None:
     for name, value in counts.items():
         if value < 1:
             raise ValueError(f"{name} must be >= 1, got {value}")
+
+
+def reproduce(
+    table: str,
+    out_dir: str | Path,
+    trials: int = 10,
+    worlds: int = 1,
+    env_kwargs: dict[str, Any] | None = None,
+    agent_kwargs: dict[str, Any] | None = None,
+    command: str = "",
+    progress: bool = True,
+    **executor: Any,
+) -> Report:
+    """Table II (``table="table2"``: both routes in forests ``0..worlds-1``) or III
+    (``"table3"``: rooms ``0..worlds-1``), ``trials`` per scheme, with overrides of every
+    episode's settings; writes ``table.md`` beside the paper's and ``paths.png``."""
+    from logmppi_gym.evaluation.experiments.paper import TABLE2_PAPER, TABLE3_PAPER
+    from logmppi_gym.evaluation.report import route_paths_figure, route_table
+
+    if table == "table2":
+        specs = table2_specs(trials, worlds)
+        title, paper = "Table II: unknown forests, lidar costmap", TABLE2_PAPER
+    elif table == "table3":
+        specs = table3_specs(trials, worlds)
+        title, paper = "Table III: indoor cluttered room (simulated), lidar costmap", TABLE3_PAPER
+    else:
+        raise ValueError(f"table must be 'table2' or 'table3', got {table!r}")
+    env_kwargs, agent_kwargs = dict(env_kwargs or {}), dict(agent_kwargs or {})
+    specs = [replace(s, env_kwargs={**s.env_kwargs, **env_kwargs},
+                     agent_kwargs={**s.agent_kwargs, **agent_kwargs}) for s in specs]  # fmt: skip
+    out = Path(out_dir)
+    records = run_specs(specs, out / "episodes.jsonl", progress=progress, **executor)
+    text = route_table(records)
+    (out / "table.md").write_text(
+        f"# {title}\n\nMade by `{command}`.\n\n{text}\nThe paper's:\n\n{paper}"
+    )
+    route_paths_figure(records, out / "paths.png")
+    return Report(text, [out / "table.md", out / "paths.png", out / "episodes.jsonl"])

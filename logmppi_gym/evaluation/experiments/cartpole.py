@@ -16,6 +16,7 @@ from logmppi_gym.agents.presets import CARTPOLE_SIGMA_U
 from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import canonical_json
+from logmppi_gym.evaluation.report import Report
 from logmppi_gym.evaluation.runner import code_version, run_specs
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
 
@@ -196,3 +197,53 @@ def select(
     """The records of ``configs`` (default: the paper's) with tolerance ``tol``, any seed."""
     wanted = {_episode_key(c, r["seed"], tol) for c in configs or paper_configs() for r in records}
     return [r for r in records if _record_key(r) in wanted]
+
+
+def reproduce(
+    out_dir: str | Path,
+    seeds: int = 20,
+    command: str = "",
+    progress: bool = True,
+    **executor: Any,
+) -> Report:
+    """Fig. 5: :func:`paper_configs` on seeds ``0..seeds-1``; writes ``table.md`` and
+    ``fig5.png``."""
+    from logmppi_gym.evaluation.report import cartpole_figure, cartpole_table
+
+    out = Path(out_dir)
+    records = run(out, seeds=range(seeds), progress=progress, **executor)
+    text = cartpole_table(records)
+    tol = DEFAULT_TOLERANCE
+    (out / "table.md").write_text(
+        f"# Cartpole swing-up (paper Sec. IV-A, Fig. 5)\n\nMade by `{command}`.\n"
+        f"Converged: |x| < {tol.x} m and |theta - pi| < {tol.theta} rad from that time to the "
+        "end of the 12 s episode.\n\n" + text
+    )
+    cartpole_figure(records, out / "fig5.png")
+    return Report(text, [out / "table.md", out / "fig5.png", out / "episodes.jsonl"])
+
+
+def reproduce_sensitivity(
+    out_dir: str | Path,
+    seeds: int = 10,
+    command: str = "",
+    progress: bool = True,
+    **executor: Any,
+) -> Report:
+    """Both schemes over :func:`sensitivity_configs` on seeds ``0..seeds-1``; writes
+    ``table.md`` and ``sensitivity.png``."""
+    from logmppi_gym.evaluation.report import sensitivity_figure, sensitivity_table
+
+    out = Path(out_dir)
+    records = run(out, seeds=range(seeds), configs=sensitivity_configs(), progress=progress,
+                  **executor)  # fmt: skip
+    text = sensitivity_table(records)
+    tol = DEFAULT_TOLERANCE
+    (out / "table.md").write_text(
+        "# Cartpole swing-up: sensitivity to the model the paper does not give\n\n"
+        f"Made by `{command}`. Both schemes at the paper's settings (M = 1000, Sigma_u = "
+        f"{SIGMA_U}); converged: |x| < {tol.x} m and |theta - pi| < {tol.theta} rad from "
+        "that time to the end of the 12 s episode. Ours: m_c = m_p = 1 kg, F_max = 10 N.\n\n" + text
+    )
+    sensitivity_figure(records, out / "sensitivity.png")
+    return Report(text, [out / "table.md", out / "sensitivity.png", out / "episodes.jsonl"])
