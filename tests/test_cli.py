@@ -6,8 +6,8 @@ import json
 import pytest
 
 from logmppi_gym.cli import main
-from logmppi_gym.evaluation.records import read_records
 from logmppi_gym.evaluation.experiments.table1 import SCENARIO1_AXES
+from logmppi_gym.evaluation.records import read_records
 
 SMALL_NAV = '{"world_size": 10.0, "obstacle_spacing": 3.0, "time_limit": 0.2}'
 

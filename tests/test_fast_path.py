@@ -16,12 +16,12 @@ from logmppi_gym.agents.kernels import sample_perturbations, standard_noise
 from logmppi_gym.agents.mppi import MPPIConfig, MPPIController
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.agents.sampling import CounterNoise
-from logmppi_gym.envs.cartpole import CartPoleProblem
-from logmppi_gym.envs.cartpole.kernels import PolynomialMath
-from logmppi_gym.envs.navigation import NavigationProblem
 from logmppi_gym.bench import cases as bench
 from logmppi_gym.bench.cases import paper_costmap
 from logmppi_gym.bench.peers import generic_problem
+from logmppi_gym.envs.cartpole import CartPoleProblem
+from logmppi_gym.envs.cartpole.kernels import PolynomialMath
+from logmppi_gym.envs.navigation import NavigationProblem
 from logmppi_gym.planning import Perturbations
 from logmppi_gym.sample_kernels import iteration_key
 

@@ -95,11 +95,16 @@ def test_nln_pdf_is_a_density_matching_the_sampler():
 
     std = np.sqrt(0.002)
     mu, s2, var = (float(v[0]) for v in nln_parameters(std))
-    total = scipy.integrate.quad(lambda z: nln_pdf(np.array([z]), std, mu, np.sqrt(s2))[0], -2, 2)[
-        0
-    ]
-    second = scipy.integrate.quad(
-        lambda z: z * z * nln_pdf(np.array([z]), std, mu, np.sqrt(s2))[0], -2, 2
-    )[0]
-    assert total == pytest.approx(1.0, abs=1e-4)
-    assert second == pytest.approx(var, rel=1e-3)
+    # Simpson's rule on a grid 50x finer than the NLN's standard deviation (0.13), out to 11 of
+    # them; the pdf at each point is one quadrature over w.
+    z = np.linspace(-1.5, 1.5, 1201)
+    pdf = nln_pdf(z, std, mu, np.sqrt(s2))
+    assert scipy.integrate.simpson(pdf, x=z) == pytest.approx(1.0, abs=1e-4)
+    assert scipy.integrate.simpson(z * z * pdf, x=z) == pytest.approx(var, rel=1e-3)
+    # Against draws of the product itself: the share of 4e6 draws per 0.02 wide bin.
+    rng = np.random.default_rng(0)
+    draws = rng.normal(0.0, std, 4_000_000) * np.exp(rng.normal(mu, np.sqrt(s2), 4_000_000))
+    for centre in (0.0, 0.05, -0.1):
+        share = np.mean(np.abs(draws - centre) < 0.01) / 0.02
+        density = nln_pdf(np.array([centre]), std, mu, np.sqrt(s2))[0]
+        assert density == pytest.approx(share, rel=0.02)

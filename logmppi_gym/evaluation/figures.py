@@ -4,6 +4,7 @@ robot's lidar costmap in an unknown forest)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -24,21 +25,19 @@ SAMPLES = 2500
 
 def nln_pdf(z: np.ndarray, std_n: float, mu_ln: float, sigma_ln: float) -> np.ndarray:
     """Density of ``X exp(W)``, ``X ~ N(0, std_n^2)``, ``W ~ N(mu_ln, sigma_ln^2)``, by
-    integrating over ``W`` (Eq. 9 of the paper)."""
+    integrating over ``W`` (Eq. 9 of the paper, with ``x = e^w``): at each ``z``,
+    ``int N(z; 0, (std_n e^w)^2) N(w; mu_ln, sigma_ln^2) dw``."""
+    norm = 1.0 / (2.0 * math.pi * std_n * sigma_ln)
 
     def one(value: float) -> float:
         def integrand(w: float) -> float:
-            scale = std_n * np.exp(w)
-            return (
-                scipy.stats.norm.pdf(value / scale)
-                / scale
-                * scipy.stats.norm.pdf(w, mu_ln, sigma_ln)
-            )
+            u, v = value / (std_n * math.exp(w)), (w - mu_ln) / sigma_ln
+            return norm * math.exp(-w - 0.5 * (u * u + v * v))
 
         lo, hi = mu_ln - 10 * sigma_ln, mu_ln + 10 * sigma_ln
         return scipy.integrate.quad(integrand, lo, hi)[0]
 
-    return np.array([one(v) for v in np.atleast_1d(z)])
+    return np.array([one(float(v)) for v in np.atleast_1d(z)])
 
 
 def figure3(path: str | Path, seed: int = 0) -> None:
