@@ -214,3 +214,36 @@ def test_a_serial_run_leaves_the_callers_thread_counts_alone(tmp_path):
     runner.run_specs(specs, tmp_path / "e.jsonl", threads_per_worker=other, progress=False,
                      episode_fn=_fake_episode([]))  # fmt: skip
     assert (torch.get_num_threads(), numba.get_num_threads()) == before
+
+
+def test_a_preset_changed_since_the_records_stops_the_resume(tmp_path, monkeypatch):
+    from logmppi_gym.agents import presets
+
+    spec = runner.EpisodeSpec(CARTPOLE, 0, "mppi", {}, FAST, "g")
+    path = tmp_path / "e.jsonl"
+    (record,) = runner.run_specs([spec], path, progress=False)
+    assert record["settings"]["num_samples"] == 64 and record["settings"]["lambda_"] == 0.07
+    assert runner.run_specs([spec], path, progress=False) == [record]  # resumes: nothing new
+    changed = {**presets.PRESETS[("cartpole-swingup", "mppi")], "lambda_": 0.5}
+    monkeypatch.setitem(presets.PRESETS, ("cartpole-swingup", "mppi"), changed)
+    runner._settings_of.cache_clear()
+    with pytest.raises(ValueError, match=r"other controller settings .*lambda_: 0.07 -> 0.5"):
+        runner.run_specs([spec], path, progress=False)
+    # Records made before settings were recorded are not checked.
+    path.write_text(json.dumps({k: v for k, v in record.items() if k != "settings"}) + "\n")
+    assert len(runner.run_specs([spec], path, progress=False)) == 1
+    runner._settings_of.cache_clear()
+
+
+def test_the_cartpole_experiment_records_its_settings_and_checks_them(tmp_path, monkeypatch):
+    from logmppi_gym.agents import presets
+
+    config = cartpole_experiment.CartPoleConfig("MPPI M=5", "mppi", 5, None, "b")
+    (first,) = cartpole_experiment.run(tmp_path, seeds=[0], configs=[config], progress=False)
+    assert first["settings"]["num_samples"] == 5
+    changed = {**presets.PRESETS[("cartpole-swingup", "mppi")], "nu": 2.0}
+    monkeypatch.setitem(presets.PRESETS, ("cartpole-swingup", "mppi"), changed)
+    cartpole_experiment._settings_of.cache_clear()
+    with pytest.raises(ValueError, match=r"nu: 1000.0 -> 2.0"):
+        cartpole_experiment.run(tmp_path, seeds=[0], configs=[config], progress=False)
+    cartpole_experiment._settings_of.cache_clear()

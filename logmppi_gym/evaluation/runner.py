@@ -50,6 +50,44 @@ class EpisodeSpec:
         """The episode in a few words, for messages."""
         return f"{self.agent} seed {self.seed} ({self.group or self.env_id})"
 
+    def settings(self) -> dict[str, Any] | None:
+        """The controller's full settings for this episode (:func:`controller_settings`)."""
+        return _settings_of(self.env_id, canonical_json(self.env_kwargs), self.agent,
+                            canonical_json(self.agent_kwargs))  # fmt: skip
+
+
+@functools.lru_cache(maxsize=256)
+def _settings_of(env_id: str, env_kwargs: str, agent: str, agent_kwargs: str) -> Any:
+    import json
+
+    import gymnasium as gym
+
+    import logmppi_gym  # noqa: F401  (registers the env ids)
+
+    env = gym.make(env_id, **json.loads(env_kwargs))
+    try:
+        return controller_settings(env, agent, json.loads(agent_kwargs))
+    finally:
+        env.close()
+
+
+def controller_settings(env: Any, agent: str, overrides: dict[str, Any]) -> dict[str, Any] | None:
+    """Every :class:`~logmppi_gym.agents.MPPIConfig` field that ``make_agent(agent, env,
+    **overrides)`` gives an MPPI agent (the task's preset and the overrides), as plain JSON
+    values; ``None`` for a trained model. Records keep it, so that a run resumed after a preset
+    changed does not take the old episodes for its own (:func:`run_specs` refuses)."""
+    import dataclasses
+    import json
+
+    from logmppi_gym.agents.mppi import MPPIConfig
+    from logmppi_gym.agents.presets import preset
+    from logmppi_gym.envs.rl import task_of
+
+    if ":" in agent:
+        return None
+    config = MPPIConfig(**{**preset(task_of(env), agent), **overrides})
+    return json.loads(canonical_json(dataclasses.asdict(config)))
+
 
 def episode_key(
     env_id: str,
@@ -110,6 +148,7 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     env = gym.make(spec.env_id, **spec.env_kwargs)
     obs, info = env.reset(seed=spec.seed)
     agent = make_agent(spec.agent, env, seed=spec.seed, **spec.agent_kwargs)
+    settings = controller_settings(env, spec.agent, spec.agent_kwargs)
     speeds, iter_ms, xy, gaps, episode_return = [], [], [], [], 0.0
     start = time.perf_counter()
     for step in play(env, agent, obs):
@@ -132,6 +171,7 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
         "env_kwargs": spec.env_kwargs,
         "agent": spec.agent,
         "agent_kwargs": spec.agent_kwargs,
+        "settings": settings,
         "seed": spec.seed,
         "outcome": episode_outcome(info, step.terminated),
         "is_success": bool(info.get("is_success", False)),
@@ -192,10 +232,12 @@ def run_specs(
     """Run the specs not yet recorded in ``out_path`` and return every matching record.
 
     Args:
-        specs: the episodes: :class:`EpisodeSpec`, or any picklable object with the ``key``
-            and ``label`` of one (with ``episode_fn`` and ``key_of_record`` to match).
+        specs: the episodes: :class:`EpisodeSpec`, or any picklable object with the ``key``,
+            ``label`` and ``settings()`` of one (with ``episode_fn`` and ``key_of_record`` to
+            match).
         out_path: the JSON-lines file of records; each finished episode is appended at once,
-            so an interrupted run resumes where it stopped.
+            so an interrupted run resumes where it stopped. A record of the same episode made
+            with other controller settings (a preset changed since) is an error, not reused.
         workers: episodes at a time.
         threads_per_worker: torch and numba threads per episode (default ``cpu_count //
             workers``); records do not depend on it.
@@ -224,6 +266,7 @@ def run_specs(
         by_key[spec.key] = spec
     out_path = Path(out_path)
     done = read_records(out_path)
+    _check_settings(by_key, done, key_of_record, out_path)
     todo = [by_key[k] for k in pending(by_key, done, key_of_record)]
     threads = threads_per_worker or max((os.cpu_count() or 1) // workers, 1)
     executor = EXECUTORS[backend]
@@ -248,6 +291,30 @@ def run_specs(
     if failures:
         raise EpisodesFailed(failures)
     return [r for r in read_records(out_path) if key_of_record(r) in by_key]
+
+
+def _check_settings(
+    by_key: dict[tuple, Any],
+    done: list[dict[str, Any]],
+    key_of_record: Callable[[dict[str, Any]], tuple],
+    path: Path,
+) -> None:
+    """``ValueError`` when a record that a spec would reuse names other controller settings
+    than the spec now gets (records without settings are older and not checked)."""
+    for record in done:
+        spec = by_key.get(key_of_record(record))
+        if spec is None or record.get("settings") is None:
+            continue
+        now, then = spec.settings(), record["settings"]
+        if now is None or now == then:
+            continue
+        fields = sorted(k for k in set(now) | set(then) if now.get(k) != then.get(k))
+        changed = ", ".join(f"{k}: {then.get(k)!r} -> {now.get(k)!r}" for k in fields)
+        raise ValueError(
+            f"{path} has {spec.label} made with other controller settings than it gets now "
+            f"({changed}); resuming would mix the two. Write to another folder, or remove those "
+            "records."
+        )
 
 
 @contextlib.contextmanager

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +18,7 @@ from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import canonical_json
 from logmppi_gym.evaluation.report import Report
-from logmppi_gym.evaluation.runner import code_version, run_specs
+from logmppi_gym.evaluation.runner import code_version, controller_settings, run_specs
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
 
 ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"
@@ -98,6 +99,7 @@ def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dic
     env = gym.make(ENV_ID, params=config.cartpole_params())
     obs, _ = env.reset(seed=seed)
     agent = make_agent(config.scheme, env, seed=seed, **config.overrides())
+    settings = controller_settings(env, config.scheme, config.overrides())
     xs, thetas, forces, costs, iter_ms = [float(obs[0])], [float(obs[2])], [], [], []
     for step in play(env, agent, obs):
         iter_ms.append(step.controller_ms)
@@ -110,6 +112,7 @@ def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dic
     return {
         "config": config.name,
         "overrides": config.overrides(),
+        "settings": settings,
         "tolerance": {"x": tol.x, "theta": tol.theta},
         "panel": config.panel,
         "params": dict(config.params),
@@ -160,6 +163,18 @@ class CartPoleEpisode:
     @property
     def label(self) -> str:
         return f"{self.config.name} seed {self.seed}"
+
+    def settings(self) -> dict[str, Any] | None:
+        return _settings_of(self.config)
+
+
+@functools.lru_cache(maxsize=128)
+def _settings_of(config: CartPoleConfig) -> dict[str, Any] | None:
+    env = gym.make(ENV_ID, params=config.cartpole_params())
+    try:
+        return controller_settings(env, config.scheme, config.overrides())
+    finally:
+        env.close()
 
 
 def _run_cartpole_episode(episode: CartPoleEpisode) -> dict[str, Any]:
