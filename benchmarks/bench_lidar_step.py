@@ -11,8 +11,8 @@ import gymnasium as gym
 import numpy as np
 
 import logmppi_gym  # noqa: F401
-from logmppi_gym.envs.navigation.costmap import LETHAL
 from logmppi_gym.bench.cases import _stats, time_call
+from logmppi_gym.envs.navigation.costmap import LETHAL
 from logmppi_gym.evaluation.runner import kernel_threads
 
 
