@@ -89,6 +89,17 @@ def controller_settings(env: Any, agent: str, overrides: dict[str, Any]) -> dict
     return json.loads(canonical_json(dataclasses.asdict(config)))
 
 
+def with_overrides(
+    specs: Sequence[EpisodeSpec],
+    env_kwargs: dict[str, Any] | None = None,
+    agent_kwargs: dict[str, Any] | None = None,
+) -> list[EpisodeSpec]:
+    """The specs with ``env_kwargs`` and ``agent_kwargs`` over each one's own."""
+    env_kwargs, agent_kwargs = dict(env_kwargs or {}), dict(agent_kwargs or {})
+    return [EpisodeSpec(s.env_id, s.seed, s.agent, {**s.env_kwargs, **env_kwargs},
+                        {**s.agent_kwargs, **agent_kwargs}, s.group) for s in specs]  # fmt: skip
+
+
 def episode_key(
     env_id: str,
     env_kwargs: dict[str, Any],

@@ -7,12 +7,11 @@ both schemes meet the same people.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from logmppi_gym.evaluation.report import Report
-from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs
+from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs, with_overrides
 
 ENV_ID = "logmppi_gym/PedestrianCorridor-v0"
 AGENTS = ("mppi", "log-mppi")
@@ -62,9 +61,7 @@ def reproduce(
     from logmppi_gym.evaluation.report import corridor_figure, corridor_table
 
     env_kwargs, agent_kwargs = dict(env_kwargs or {}), dict(agent_kwargs or {})
-    todo = [replace(s, env_kwargs={**s.env_kwargs, **env_kwargs},
-                    agent_kwargs={**s.agent_kwargs, **agent_kwargs})
-            for s in specs(seeds, sweep_seeds)]  # fmt: skip
+    todo = with_overrides(specs(seeds, sweep_seeds), env_kwargs, agent_kwargs)
     out = Path(out_dir)
     records = run_specs(todo, out / "episodes.jsonl", progress=progress, **executor)
     text = corridor_table(records)

@@ -10,7 +10,7 @@ import numpy as np
 
 from logmppi_gym.envs.navigation.scenarios import TABLE1
 from logmppi_gym.evaluation.report import Report
-from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs
+from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs, with_overrides
 from logmppi_gym.evaluation.sweep import Axis
 
 ENV_ID = "logmppi_gym/ClutteredNav-v0"
@@ -83,9 +83,7 @@ def run(
         v = named(variant)
         env_kwargs = {**v.env_kwargs, **STALL, **env_kwargs}
         agent_kwargs = {**v.agent_kwargs, **agent_kwargs}
-    if env_kwargs or agent_kwargs:
-        todo = [EpisodeSpec(s.env_id, s.seed, s.agent, {**s.env_kwargs, **env_kwargs},
-                            {**s.agent_kwargs, **agent_kwargs}, s.group) for s in todo]  # fmt: skip
+    todo = with_overrides(todo, env_kwargs, agent_kwargs)
     return run_specs(todo, Path(out_dir) / "episodes.jsonl", workers=workers, progress=progress,
                      backend=backend, address=address)  # fmt: skip
 

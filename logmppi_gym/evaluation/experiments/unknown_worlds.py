@@ -10,13 +10,12 @@ which the paper did not do: 10 trials in one world say little about a scheme.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from logmppi_gym.envs.navigation.forest import ROUTES
 from logmppi_gym.evaluation.report import Report
-from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs
+from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs, with_overrides
 
 AGENTS = ("mppi", "log-mppi")
 FOREST_ID = "logmppi_gym/ForestNav-v0"
@@ -83,9 +82,7 @@ def reproduce(
         title, paper = "Table III: indoor cluttered room (simulated), lidar costmap", TABLE3_PAPER
     else:
         raise ValueError(f"table must be 'table2' or 'table3', got {table!r}")
-    env_kwargs, agent_kwargs = dict(env_kwargs or {}), dict(agent_kwargs or {})
-    specs = [replace(s, env_kwargs={**s.env_kwargs, **env_kwargs},
-                     agent_kwargs={**s.agent_kwargs, **agent_kwargs}) for s in specs]  # fmt: skip
+    specs = with_overrides(specs, env_kwargs, agent_kwargs)
     out = Path(out_dir)
     records = run_specs(specs, out / "episodes.jsonl", progress=progress, **executor)
     text = route_table(records)
