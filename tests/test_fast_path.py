@@ -12,8 +12,9 @@ from scipy import stats
 
 from logmppi_gym import planning
 from logmppi_gym.agents import NLNSampler
+from logmppi_gym.agents.config import MPPIConfig
+from logmppi_gym.agents.controller import MPPIController
 from logmppi_gym.agents.kernels import sample_perturbations, standard_noise
-from logmppi_gym.agents.mppi import MPPIConfig, MPPIController
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.agents.sampling import CounterNoise
 from logmppi_gym.bench import cases as bench

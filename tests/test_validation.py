@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from logmppi_gym.agents.mppi import MPPIConfig
+from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.cli import main
 from logmppi_gym.envs.cartpole import SwingUpTolerance
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, RewardConfig

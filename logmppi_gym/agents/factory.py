@@ -6,7 +6,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from logmppi_gym.agents.mppi import MPPIConfig
+from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.agents.mppi_agent import MPPIAgent
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.planning import PlanningProblem

@@ -8,7 +8,9 @@ import numpy as np
 from gymnasium import spaces
 
 from logmppi_gym.agents.base import BatchedAgent, check_observation
-from logmppi_gym.agents.mppi import MPPIConfig, MPPIController, Plan
+from logmppi_gym.agents.config import MPPIConfig
+from logmppi_gym.agents.controller import MPPIController
+from logmppi_gym.agents.plan import Plan
 from logmppi_gym.planning import PlanningProblem
 
 

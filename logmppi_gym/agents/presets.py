@@ -1,9 +1,9 @@
 """The paper's controller settings, by (task, scheme). The one place they live
-(:class:`~logmppi_gym.agents.mppi.MPPIConfig`'s defaults are the navigation MPPI entry; a test
+(:class:`~logmppi_gym.agents.config.MPPIConfig`'s defaults are the navigation MPPI entry; a test
 keeps the two equal).
 
 Keys are :attr:`PlanningProblem.name` and the scheme (``"mppi"`` or ``"log-mppi"``); values are
-:class:`~logmppi_gym.agents.mppi.MPPIConfig` fields. Each entry names where its numbers come from.
+:class:`~logmppi_gym.agents.config.MPPIConfig` fields. Each entry names where its numbers come from.
 """
 
 from __future__ import annotations

@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from logmppi_gym.agents.mppi import MPPIConfig, MPPIController
+from logmppi_gym.agents.config import MPPIConfig
+from logmppi_gym.agents.controller import MPPIController
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.envs.cartpole import CartPoleProblem
 from logmppi_gym.envs.navigation.costmap import Costmap, Inflation, inflate, rasterize_circles

@@ -79,7 +79,7 @@ def controller_settings(env: Any, agent: str, overrides: dict[str, Any]) -> dict
     import dataclasses
     import json
 
-    from logmppi_gym.agents.mppi import MPPIConfig
+    from logmppi_gym.agents.config import MPPIConfig
     from logmppi_gym.agents.presets import preset
     from logmppi_gym.envs.rl import task_of
 

@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from logmppi_gym.agents import make_agent
-from logmppi_gym.agents.mppi import MPPIConfig
+from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.envs.rl import task_of
 from logmppi_gym.evaluation.report import Report

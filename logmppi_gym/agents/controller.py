@@ -16,17 +16,15 @@ there and in the update is the *drawn* perturbation, before clamping; with
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import torch
-from numpy.typing import ArrayLike
 
+from logmppi_gym.agents.config import TORCH_DTYPES, MPPIConfig
+from logmppi_gym.agents.plan import Plan
 from logmppi_gym.agents.sampling import (
     CounterNoise,
     GaussianSampler,
@@ -34,8 +32,7 @@ from logmppi_gym.agents.sampling import (
     NoiseStreams,
     as_channel_vector,
 )
-from logmppi_gym.agents.smoothing import SavitzkyGolay, check_savgol
-from logmppi_gym.checks import is_int, is_number
+from logmppi_gym.agents.smoothing import SavitzkyGolay
 from logmppi_gym.planning import (
     BlockUpdates,
     Perturbations,
@@ -43,189 +40,6 @@ from logmppi_gym.planning import (
     numpy_dtype,
     sample_block_size,
 )
-
-SAMPLERS = ("gaussian", "nln")
-_DTYPES = {"float32": torch.float32, "float64": torch.float64}
-
-
-@dataclass
-class MPPIConfig:
-    """Controller settings. Defaults are the paper's navigation values (Sec. IV-B1); the presets
-    in :mod:`logmppi_gym.agents.presets` hold each task's values.
-
-    Attributes:
-        num_samples: ``M`` rollouts per iteration.
-        horizon: ``N`` steps (``t_p = N * dt``).
-        lambda_: inverse temperature ``lambda`` > 0.
-        sampler: ``"gaussian"`` (MPPI) or ``"nln"`` (log-MPPI).
-        noise_sigma: Gaussian: ``Sigma_u`` as a scalar, ``(m,)`` variances or ``(m, m)``;
-            NLN: ``Sigma_n``, the variances of the normal factor, scalar or ``(m,)``.
-        nln_mu_ln, nln_sigma_ln_sq: explicit log-normal parameters ``(m,)``; ``None`` takes the
-            paper's rule from ``sqrt(noise_sigma)``.
-        nln_shared: one log-normal pair for all channels from the mean std (authors' code).
-        nu: exploration variance ``nu`` >= 1 of the control cost.
-        control_cost_R: ``R`` as ``(m,)`` diagonal or ``(m, m)``; ``None`` means
-            ``control_cost_scale * lambda * Sigma_n^(-1/2)`` (paper: ``R = lambda Sigma_n^-1/2``).
-        control_cost_scale: factor of that rule (the cartpole uses 1/2).
-        sg_window, sg_order: Savitzky-Golay window (odd, <= horizon) and order; ``sg_window=None``
-            switches smoothing off.
-        clip_perturbation: use the applied (bounded) perturbation in the cost and update.
-        overflow_scale: a sampled control beyond a bound is set to ``overflow_scale`` times that
-            bound in the rollouts: 1 clamps it (ours); 0.6 is the authors' rule (their
-            ``jackal.py``, ``ctrl_scale``), which makes samples over the speed limit slow and so
-            pulls the mean speed below ``v_des``. The nominal ``U`` is clamped to the bounds
-            after each update either way (the authors' is not; the robot saturates it).
-        noise_free_sample: make sample 0 noise-free (authors' code).
-        num_plot_rollouts: how many sampled rollouts the plan diagnostics keep, at most
-            ``num_samples``; ``None``: 64, or every sample when there are fewer.
-        fused_kernels: on the CPU, draw, perturb and cost the samples in one numba pass, samples
-            last (where the noise and ``R`` are diagonal); ``False`` uses the torch reference
-            path. On the CPU both draw the same noise (:class:`CounterNoise`).
-        device: torch device string.
-        dtype: ``"float32"`` or ``"float64"``.
-    """
-
-    num_samples: int = 2500  # Sec. IV-B1
-    horizon: int = 250  # t_p = 5 s at 50 Hz, Sec. IV-B1
-    lambda_: float = 0.572  # MPPI, Sec. IV-B1
-    sampler: str = "gaussian"
-    noise_sigma: ArrayLike = (0.023, 0.028)  # Sigma_u of MPPI, Sec. IV-B1
-    nln_mu_ln: ArrayLike | None = None
-    nln_sigma_ln_sq: ArrayLike | None = None
-    nln_shared: bool = False
-    nu: float = 1200.0  # Sec. IV-B1
-    control_cost_R: ArrayLike | None = None
-    control_cost_scale: float = 1.0  # R = lambda * Sigma_n^(-1/2), Sec. IV-B1
-    sg_window: int | None = 51  # Sec. IV-B1
-    sg_order: int = 3  # Sec. IV-B1
-    clip_perturbation: bool = False
-    overflow_scale: float = 1.0
-    noise_free_sample: bool = True
-    num_plot_rollouts: int | None = None
-    fused_kernels: bool = True
-    device: str = "cpu"
-    dtype: str = "float32"
-
-    def __post_init__(self) -> None:
-        for name in ("num_samples", "horizon", "num_plot_rollouts"):
-            value = getattr(self, name)
-            if name == "num_plot_rollouts" and value is None:
-                continue
-            minimum = 0 if name == "num_plot_rollouts" else 1
-            if not is_int(value) or value < minimum:
-                raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-        if self.num_plot_rollouts is not None and self.num_plot_rollouts > self.num_samples:
-            raise ValueError(
-                f"num_plot_rollouts must be at most num_samples ({self.num_samples}), got "
-                f"{self.num_plot_rollouts}"
-            )
-        if not (is_number(self.lambda_) and math.isfinite(self.lambda_)) or self.lambda_ <= 0:
-            raise ValueError(f"lambda_ must be a finite number > 0, got {self.lambda_!r}")
-        if self.sampler not in SAMPLERS:
-            raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
-        if not (is_number(self.nu) and self.nu >= 1):
-            raise ValueError(f"nu must be a number >= 1, got {self.nu!r}")
-        if not (is_number(self.control_cost_scale) and 0 <= self.control_cost_scale < math.inf):
-            raise ValueError(
-                f"control_cost_scale must be a finite number >= 0, got {self.control_cost_scale!r}"
-            )
-        if not (is_number(self.overflow_scale) and 0 <= self.overflow_scale <= 1):
-            raise ValueError(
-                f"overflow_scale must be a number in [0, 1], got {self.overflow_scale!r}"
-            )
-        if self.sg_window is not None:
-            check_savgol(self.sg_window, self.sg_order, self.horizon)
-        if self.dtype not in _DTYPES:
-            raise ValueError(f"dtype must be one of {tuple(_DTYPES)}, got {self.dtype!r}")
-        try:
-            torch.device(self.device)
-        except (RuntimeError, TypeError):
-            raise ValueError(f"device must be a torch device string, got {self.device!r}") from None
-
-    @property
-    def plot_rollouts(self) -> int:
-        """The number of sampled rollouts the plan keeps (``num_plot_rollouts`` resolved)."""
-        if self.num_plot_rollouts is None:
-            return min(64, self.num_samples)
-        return self.num_plot_rollouts
-
-    @classmethod
-    def field_names(cls) -> tuple[str, ...]:
-        """The names of the settings (what ``make_agent`` accepts as overrides)."""
-        return tuple(f.name for f in dataclasses.fields(cls))
-
-
-@dataclass
-class Plan:
-    """What the controller did in its last iteration. Tensors stay on the device; the numpy
-    views are made on first access.
-
-    Attributes:
-        nominal_controls: ``(N, m)`` the updated sequence before the shift, ``[0]`` was applied.
-        sample_controls: ``(K, N, m)`` a subset of the sampled control sequences (the best
-            first, then the last ``K - 1`` of the i.i.d. samples).
-        sample_states: ``(K, N + 1, n)`` their rollouts, computed on first access.
-        sample_costs: ``(K,)`` their total costs ``S``.
-        sample_weights: ``(K,)`` their normalised weights.
-        ess: effective sample size ``1 / sum w^2`` of all ``M`` weights.
-        min_cost: lowest ``S``.
-        iteration_ms: wall time of the iteration [ms].
-    """
-
-    x0: torch.Tensor
-    nominal_controls_t: torch.Tensor
-    _make_sample_controls: Callable[[], torch.Tensor] = field(repr=False)
-    sample_costs_t: torch.Tensor
-    sample_weights_t: torch.Tensor
-    ess: float
-    min_cost: float
-    iteration_ms: float
-    _problem: PlanningProblem = field(repr=False)
-    _nominal_states: np.ndarray | None = field(default=None, repr=False)
-    _sample_states: np.ndarray | None = field(default=None, repr=False)
-    _sample_controls_t: torch.Tensor | None = field(default=None, repr=False)
-
-    @property
-    def sample_controls_t(self) -> torch.Tensor:
-        """``(K, N, m)`` on the device, made on first access (drawn again when the problem drew
-        the samples in its own kernel)."""
-        if self._sample_controls_t is None:
-            self._sample_controls_t = self._make_sample_controls()
-        return self._sample_controls_t
-
-    @property
-    def nominal_controls(self) -> np.ndarray:
-        """``(N, m)`` the updated sequence before the shift (``[0]`` was applied)."""
-        return self.nominal_controls_t.cpu().numpy()
-
-    @property
-    def nominal_states(self) -> np.ndarray:
-        """``(N + 1, n)`` the rollout of ``nominal_controls`` from ``x0``."""
-        if self._nominal_states is None:
-            rollout = self._problem.evaluate(self.x0, self.nominal_controls_t.unsqueeze(0))
-            self._nominal_states = rollout.states[0].cpu().numpy()
-        return self._nominal_states
-
-    @property
-    def sample_controls(self) -> np.ndarray:
-        """``(K, N, m)`` the kept sampled control sequences, as numpy."""
-        return self.sample_controls_t.cpu().numpy()
-
-    @property
-    def sample_states(self) -> np.ndarray:
-        """``(K, N + 1, n)`` their rollouts from ``x0``, computed on first access."""
-        if self._sample_states is None:
-            rollout = self._problem.evaluate(self.x0, self.sample_controls_t)
-            self._sample_states = rollout.states.cpu().numpy()
-        return self._sample_states
-
-    @property
-    def sample_costs(self) -> np.ndarray:
-        return self.sample_costs_t.cpu().numpy()
-
-    @property
-    def sample_weights(self) -> np.ndarray:
-        return self.sample_weights_t.cpu().numpy()
 
 
 def importance_weights(costs: torch.Tensor, lambda_: float) -> torch.Tensor:
@@ -298,7 +112,7 @@ class MPPIController:
         self.problem = problem
         self.config = config
         self.device = torch.device(config.device)
-        self.dtype = _DTYPES[config.dtype]
+        self.dtype = TORCH_DTYPES[config.dtype]
         m = problem.control_dim
         self.sampler = _sampler_from_config(config, m)
         self.sampler.bind(self.device, self.dtype)
@@ -324,6 +138,9 @@ class MPPIController:
             if config.fused_kernels and self.device.type == "cpu" and self._r_diag
             else None
         )
+        # The fused path's per-block sums and the last recipe (for the plan's samples).
+        self._block_updates: BlockUpdates | None = None
+        self._recipe: Perturbations | None = None
         # Preallocated: a fresh (M, N, m) tensor per iteration costs page faults, not just flops.
         if self._fused is None:
             shape = (config.num_samples, config.horizon, m)
@@ -335,7 +152,6 @@ class MPPIController:
             # iteration that needs them (not at all when the problem draws its own samples).
             self._noise: torch.Tensor | None = None
             self._controls: torch.Tensor | None = None
-            self._block_updates: BlockUpdates | None = None
             np_dtype = numpy_dtype(self.dtype)
             nln, std, mu_ln, std_ln = self._fused
             self._kernel_constants = (
