@@ -75,7 +75,7 @@ def test_eq3_and_eq4_in_the_controller(fused):
     U <- U + sum_m w_m du_m (no smoothing; the bounds are far)."""
     c = _controller(fused)
     c.optimize(torch.zeros(1, dtype=torch.float64))
-    noise = c._noise.numpy()
+    noise = c.backend.noise.numpy()
     du = noise if not fused else noise.reshape(2, 2, 3).transpose(2, 0, 1)  # (M, N, m)
     assert np.abs(du).max() > 0.01  # real draws
     state = np.array([1.0, 2.0, 4.0])
@@ -92,7 +92,7 @@ def test_eq3_in_the_kernels_lane_arithmetic():
     """The fused path's per-lane cost ``(r_quad e + R u) e`` plus the constant
     ``1/2 u^T R u``, with the controller's own r_quad, is Eq. 3."""
     c = _controller(True)
-    *_, r_diag, r_quad = c._kernel_constants
+    *_, r_diag, r_quad = c.backend.constants
     du = np.array([[0.1, 0.2], [-0.3, 0.4]])
     nominal = U.reshape(-1)
     acc = np.zeros(1)

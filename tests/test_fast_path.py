@@ -294,7 +294,7 @@ def test_problem_draws_in_its_kernel_as_the_controller_would(
                 obs = np.array([0.05 * k, 0.0, 0.3 * k, -0.1])
             actions.append(controller.command(obs))
         # The one-pass path never makes the (N m, M) arrays; the two-pass path does.
-        assert (controller._noise is None) == (path == "one-pass")
+        assert (controller.backend.noise is None) == (path == "one-pass")
         runs[path] = (np.array(actions), controller.plan)
     u_one, plan_one = runs["one-pass"]
     if overflow != 1.0:

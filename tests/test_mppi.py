@@ -77,7 +77,7 @@ def test_tiny_lambda_picks_the_best_sample():
         seed=1,
     )
     ctrl.optimize(torch.zeros(1))
-    best_noise = ctrl._noise[m - 1].clamp(-1, 1)
+    best_noise = ctrl.backend.noise[m - 1].clamp(-1, 1)
     torch.testing.assert_close(ctrl.U, best_noise)
 
 
@@ -170,7 +170,7 @@ def test_noise_free_sample_is_the_nominal_sequence():
     problem = point_mass_problem()
     ctrl = MPPIController(problem, small_config(num_plot_rollouts=0), seed=0)
     ctrl.U.fill_(0.25)
-    du, v, _ = ctrl._sample_and_perturb()
+    du, v, _ = ctrl.backend.perturb(ctrl.U, ctrl.noise)
     assert torch.all(du[0] == 0) and torch.all(v[0] == 0.25)
     assert torch.any(du[1] != 0)
 

@@ -1,8 +1,9 @@
 """Controllers and policies behind one act interface."""
 
+from logmppi_gym.agents.backends import importance_weights
 from logmppi_gym.agents.base import Agent, BatchedAgent
 from logmppi_gym.agents.config import MPPIConfig
-from logmppi_gym.agents.controller import MPPIController, importance_weights
+from logmppi_gym.agents.controller import MPPIController
 from logmppi_gym.agents.factory import make_agent
 from logmppi_gym.agents.mppi_agent import MPPIAgent
 from logmppi_gym.agents.plan import Plan

@@ -1,0 +1,288 @@
+"""Where one MPPI iteration's samples are drawn, perturbed, costed and weighed.
+
+:class:`TorchBackend` works on any device and with any ``R``: the sampler fills ``(M, N, m)``
+tensors and torch does the rest (the reference of the fast path). :class:`FusedCPUBackend`, on
+the CPU with diagonal noise and ``R``, hands the iteration's recipe
+(:class:`~logmppi_gym.planning.Perturbations`) to numba kernels: the problem's own, which draw,
+roll out and weigh in one pass when it has one, or the shared perturbation kernel and the
+problem's rollout otherwise. The controller (:class:`~logmppi_gym.agents.controller.MPPIController`)
+picks one at construction and keeps the nominal sequence, the smoothing and the plan.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from logmppi_gym.agents.config import MPPIConfig
+from logmppi_gym.agents.sampling import CounterNoise, GaussianSampler, NLNSampler, NoiseStreams
+from logmppi_gym.planning import (
+    BlockUpdates,
+    Perturbations,
+    PlanningProblem,
+    numpy_dtype,
+    sample_block_size,
+)
+
+
+@dataclass
+class Iteration:
+    """One iteration's outcome.
+
+    Attributes:
+        costs: ``(M,)`` each sample's total cost ``S`` (state and control).
+        update: ``(N, m)`` the weighted mean perturbation (Eq. 4) to add to ``U``.
+        weights: ``(M,)`` float64, normalised.
+        ess: effective sample size ``1 / sum w^2``.
+        best: index of the largest weight.
+        controls: ``(M, N, m)`` the sampled controls, or ``None`` when the problem's kernel drew
+            them and kept none.
+    """
+
+    costs: torch.Tensor
+    update: torch.Tensor
+    weights: torch.Tensor
+    ess: float
+    best: int
+    controls: torch.Tensor | None
+
+
+class TorchBackend:
+    """Samples ``(M, N, m)`` from the sampler and torch arithmetic: any device, any ``R``."""
+
+    def __init__(
+        self,
+        problem: PlanningProblem,
+        config: MPPIConfig,
+        sampler: GaussianSampler | NLNSampler,
+        R: np.ndarray,
+        device: torch.device,
+        dtype: torch.dtype,
+    ) -> None:
+        self.problem = problem
+        self.config = config
+        self.sampler = sampler
+        kw = {"device": device, "dtype": dtype}
+        self.dtype = dtype
+        self.r_diag = bool(np.allclose(R, np.diag(np.diag(R))))
+        self.R = torch.as_tensor(R, **kw)
+        self.R_diag = torch.as_tensor(np.diag(R).copy(), **kw)
+        self.low = torch.as_tensor(np.asarray(problem.control_low, dtype=np.float64), **kw)
+        self.high = torch.as_tensor(np.asarray(problem.control_high, dtype=np.float64), **kw)
+        self.fold_low = self.low * config.overflow_scale
+        self.fold_high = self.high * config.overflow_scale
+        # Preallocated: a fresh (M, N, m) tensor per iteration costs page faults, not just flops.
+        shape = (config.num_samples, config.horizon, problem.control_dim)
+        self.noise = torch.empty(shape, **kw)
+        self.controls = torch.empty(shape, **kw)
+        self.scratch = torch.empty(shape, **kw)
+
+    def iterate(
+        self, x0: torch.Tensor, U: torch.Tensor, source: NoiseStreams | CounterNoise
+    ) -> Iteration:
+        """Draw, perturb, roll out and weigh the samples around ``U`` ``(N, m)``."""
+        du, v, control_cost = self.perturb(U, source)
+        costs = self.problem.evaluate(x0, v).cost + control_cost
+        weights = importance_weights(costs, self.config.lambda_)
+        ess, best = float(1.0 / weights.square().sum()), int(torch.argmax(weights))
+        update = torch.tensordot(weights.to(self.dtype), du, dims=1)  # (N, m)
+        return Iteration(costs, update, weights, ess, best, v)
+
+    def perturb(
+        self, U: torch.Tensor, source: NoiseStreams | CounterNoise
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(e, v, control cost)``: ``v = clamp(U + du)`` ``(M, N, m)`` (or the authors' rule),
+        ``e`` the perturbation the update averages (``du``, zero for the noise-free sample,
+        ``v - U`` when clipping), the control cost ``(M,)`` ``dt * sum_k [(1-1/nu)/2 e^T R e +
+        u^T R e + 1/2 u^T R u]`` (Eq. 3)."""
+        cfg = self.config
+        du = self.sampler.sample(self.noise, source)
+        if cfg.noise_free_sample:
+            du[0].zero_()
+        v = torch.add(U, du, out=self.controls)
+        if cfg.overflow_scale == 1.0:
+            torch.clamp(v, self.low, self.high, out=v)
+        else:
+            over, under = v > self.high, v < self.low
+            v.copy_(torch.where(over, self.fold_high, torch.where(under, self.fold_low, v)))
+        if cfg.clip_perturbation:
+            torch.sub(v, U, out=du)
+        return du, v, self.control_cost(U, du)
+
+    def control_cost(self, U: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
+        """``(M,)`` control cost (Eq. 3) of the perturbations ``eps`` ``(M, N, m)`` around
+        ``U``."""
+        a = 0.5 * (1.0 - 1.0 / self.config.nu)
+        buf = self.scratch
+        if self.r_diag:
+            torch.mul(eps, self.R_diag, out=buf)
+            r_u = U * self.R_diag
+        else:
+            torch.matmul(eps, self.R, out=buf)
+            r_u = U @ self.R
+        per_sample = buf.mul_(a).add_(r_u).mul_(eps).sum(dim=(1, 2))
+        constant = 0.5 * (U * r_u).sum()
+        return per_sample.add_(constant).mul_(self.problem.dt)
+
+    def sample_controls(self, it: Iteration, idx: torch.Tensor) -> Callable[[], torch.Tensor]:
+        """A function giving ``(K, N, m)`` the controls of samples ``idx``, copied now (the
+        buffer is reused by the next iteration)."""
+        copy = it.controls[idx]
+        return lambda: copy
+
+
+class FusedCPUBackend:
+    """numba kernels over samples-last storage, from the iteration's recipe: CPU, diagonal
+    noise and ``R``. Draws agree with :class:`TorchBackend` draw for draw (the counter noise)."""
+
+    def __init__(
+        self,
+        problem: PlanningProblem,
+        config: MPPIConfig,
+        sampler: GaussianSampler | NLNSampler,
+        R: np.ndarray,
+        dtype: torch.dtype,
+    ) -> None:
+        self.problem = problem
+        self.config = config
+        self.dtype = dtype
+        self.R_diag = torch.as_tensor(np.diag(R).copy(), dtype=dtype)
+        np_dtype = numpy_dtype(dtype)
+        nln, std, mu_ln, std_ln = sampler.fused
+        self.constants = (
+            nln,
+            *(np.asarray(a, dtype=np_dtype) for a in (std, mu_ln, std_ln)),
+            *(np.asarray(a, dtype=np_dtype) for a in (problem.control_low, problem.control_high)),
+            *(np.asarray(config.overflow_scale * np.asarray(a, dtype=np.float64),
+                         dtype=np_dtype) for a in (problem.control_low,
+                                                   problem.control_high)),
+            np.diag(R).astype(np_dtype),
+            (0.5 * (1.0 - 1.0 / config.nu) * np.diag(R)).astype(np_dtype),
+        )  # fmt: skip
+        # Samples last: (N * m, M) rows for the kernels and the update; made at the first
+        # iteration that needs them (not at all when the problem draws its own samples).
+        self.noise: torch.Tensor | None = None
+        self.controls: torch.Tensor | None = None
+        self.block_updates: BlockUpdates | None = None
+        self.recipe: Perturbations | None = None  # the last one, to draw the plan's samples
+
+    def iterate(self, x0: torch.Tensor, U: torch.Tensor, source: CounterNoise) -> Iteration:
+        """Draw, perturb, roll out and weigh the samples around ``U`` ``(N, m)``: in the
+        problem's one-pass kernel when it has one, else in two passes."""
+        from logmppi_gym.agents.kernels import importance_weights_into, weighted_sum
+
+        cfg = self.config
+        drawn = self.draw_in_problem(x0, U, source)
+        if drawn is not None:
+            (costs, update), v = drawn, None
+        else:
+            _, v, control_cost = self.perturb(U, source)
+            costs, update = self.problem.evaluate(x0, v).cost + control_cost, None
+        weights = torch.empty(cfg.num_samples, dtype=torch.float64)
+        ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights.numpy())
+        if update is None:
+            update = torch.empty_like(U)
+            weighted_sum(self.noise.numpy(), weights.numpy(), update.view(-1).numpy())
+        return Iteration(costs, update, weights, ess, best, v)
+
+    def recipe_for(self, U: torch.Tensor, source: CounterNoise, block: int) -> Perturbations:
+        """This iteration's recipe for the samples, ``block`` samples per parallel task; it
+        keeps its own copy of ``U``, so that the plan can draw sample controls again after the
+        update."""
+        cfg = self.config
+        nln, std, mu_ln, std_ln, low, high, fold_low, fold_high, r_diag, r_quad = self.constants
+        return Perturbations(
+            key=source.key, nominal=U.view(-1).numpy().copy(), nln=nln, std=std,
+            mu_ln=mu_ln, std_ln=std_ln, low=low, high=high, fold_low=fold_low,
+            fold_high=fold_high, r_diag=r_diag, r_quad=r_quad,
+            clip=cfg.clip_perturbation, noise_free=cfg.noise_free_sample,
+            control_constant=0.5 * float((U * U * self.R_diag).sum()),
+            lambda_=cfg.lambda_, block=block,
+        )  # fmt: skip
+
+    def draw_in_problem(
+        self, x0: torch.Tensor, U: torch.Tensor, source: CounterNoise
+    ) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """``(costs (M,), update (N, m))`` when the problem draws, rolls out and weighs the
+        samples in its own kernel (no ``(M, N, m)`` array at all); ``None`` when it cannot."""
+        method = getattr(self.problem, "evaluate_perturbations", None)
+        if method is None:
+            return None
+        from logmppi_gym.agents.kernels import combine_block_updates
+
+        cfg = self.config
+        recipe = self.recipe_for(U, source, sample_block_size(cfg.num_samples))
+        blocks = -(-cfg.num_samples // recipe.block)
+        out = self.block_updates
+        if out is None or out.shifts.shape[0] != blocks:
+            rows = cfg.horizon * self.problem.control_dim
+            out = self.block_updates = BlockUpdates(
+                cost=np.empty(cfg.num_samples, numpy_dtype(self.dtype)),
+                shifts=np.empty(blocks),
+                norms=np.empty(blocks),
+                sums=np.empty((blocks, rows)),
+            )
+        if not method(x0, recipe, out):
+            return None
+        self.recipe = recipe
+        update = torch.empty_like(U)
+        combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.view(-1).numpy())
+        return torch.from_numpy(out.cost), update
+
+    def perturb(
+        self, U: torch.Tensor, source: CounterNoise
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """As :meth:`TorchBackend.perturb`, in one numba pass; ``e`` and ``v`` are views of
+        samples-last ``(N * m, M)`` storage."""
+        from logmppi_gym.agents.kernels import sample_perturbations
+
+        cfg = self.config
+        if self.noise is None:
+            rows = (cfg.horizon * self.problem.control_dim, cfg.num_samples)
+            self.noise = torch.empty(rows, dtype=self.dtype)
+            self.controls = torch.empty(rows, dtype=self.dtype)
+        cost = torch.empty(cfg.num_samples, dtype=self.dtype)
+        recipe = self.recipe_for(U, source, sample_block_size(cfg.num_samples))
+        sample_perturbations(recipe, self.noise.numpy(), self.controls.numpy(), cost.numpy())
+        shape = (cfg.horizon, self.problem.control_dim, cfg.num_samples)
+        du = self.noise.view(shape).permute(2, 0, 1)
+        v = self.controls.view(shape).permute(2, 0, 1)
+        return du, v, cost.add_(recipe.control_constant).mul_(self.problem.dt)
+
+    def sample_controls(self, it: Iteration, idx: torch.Tensor) -> Callable[[], torch.Tensor]:
+        """A function giving ``(K, N, m)`` the controls of samples ``idx``: copied now, or,
+        when the problem drew the samples in its kernel and kept none, drawn again from this
+        iteration's recipe when first asked for (0.4 ms for 64 samples, which an iteration
+        nobody plots need not spend)."""
+        if it.controls is not None:
+            copy = it.controls[idx]
+            return lambda: copy
+        recipe, num_samples = self.recipe, self.config.num_samples
+        shape = (idx.numel(), self.config.horizon, self.problem.control_dim)
+        dtype = self.dtype
+
+        def draw() -> torch.Tensor:
+            from logmppi_gym.sample_kernels import sample_controls
+
+            out = torch.empty(shape, dtype=dtype)
+            samples = idx.numpy().astype(np.int64)
+            sample_controls(recipe, num_samples, samples, out.view(shape[0], -1).numpy())
+            return out
+
+        return draw
+
+
+def importance_weights(costs: torch.Tensor, lambda_: float) -> torch.Tensor:
+    """Normalised weights ``exp(-(S - min S) / lambda)`` ``(M,)`` in float64 (Eq. 4).
+
+    Never overflows and never returns NaN: NaN and +inf costs count as the largest finite cost,
+    so every weight is in [0, 1] and at least one (the best sample's) is positive. The numba
+    kernels compute the same weights but set those under ``exp(WEIGHT_FLOOR)`` (e^-600) to 0.
+    """
+    big = torch.finfo(torch.float64).max
+    s = torch.nan_to_num(costs.double(), nan=big, posinf=big, neginf=-big)
+    z = (s - s.min()).div_(lambda_).neg_().exp_()
+    return z.div_(z.sum())
