@@ -144,10 +144,8 @@ class PlanningProblem(Protocol):
 
 
 # Rows per call of a user's running cost when it is batched over the horizon: big enough that
-# torch's per-call overhead vanishes, small enough that a call's temporaries stay in cache. The
-# navigation benchmark's whole evaluate (M = 2500, N = 250), minimum of 12 alternated calls:
-# 46-50 ms with 32,768 rows, 36-38 ms with 65,536 or 131,072, 40-42 ms with 262,144, and
-# about 85 ms with one call per step.
+# torch's per-call overhead vanishes, small enough that a call's temporaries stay in cache
+# (measured against other sizes in docs/performance.md).
 COST_CHUNK_ROWS = 65536
 
 
@@ -323,11 +321,8 @@ def sample_block_size(num_samples: int, max_block: int = 1024, tasks: int = 4) -
     the split keeps balanced (any divisor of it too); the price: up to ``tasks * max_block``
     samples (4096 by default) keep at most ``tasks`` threads busy, whatever the machine has.
 
-    Few, large blocks pay the fixed cost per block and step less often. At M = 2500, N = 250 on
-    2 threads (4 blocks of 640 by default): the one-pass navigation iteration took 2.3 ms,
-    against 2.6-2.8 ms with 8 blocks of 320 and 2.9-3.1 ms with 3 of 848; the two-pass one
-    3.4-4.1 ms against 3.8-4.5 ms with blocks of 256; drawing the 1.25 M normals alone 1.1 ms
-    against 1.4 ms with blocks of 256 and 1.8 ms with 160.
+    Few, large blocks pay the fixed cost per block and step less often (the sizes against
+    which the default was measured are in docs/performance.md).
     """
     for name, value, minimum in (("num_samples", num_samples, 1), ("tasks", tasks, 1),
                                  ("max_block", max_block, 16)):  # fmt: skip

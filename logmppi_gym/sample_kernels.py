@@ -16,8 +16,8 @@ cosine and exp are float32 polynomials (errors below 4e-7), and the uniforms hav
 bits, so the normals are cut off at 5.9 standard deviations (probability 4e-9).
 
 Why numba: its default error model checks every division for zero, which keeps LLVM from
-vectorising the loops; ``error_model="numpy"`` lifts that, and then this generator draws 1.25 M
-normals about 4x faster than ``torch.randn`` on two cores here.
+vectorising the loops; ``error_model="numpy"`` lifts that, and then this generator draws normals
+several times faster than ``torch.randn`` (docs/performance.md).
 
 This module depends on neither ``envs`` nor ``agents``: both import it.
 

@@ -255,8 +255,8 @@ class FusedCPUBackend:
     def sample_controls(self, it: Iteration, idx: torch.Tensor) -> Callable[[], torch.Tensor]:
         """A function giving ``(K, N, m)`` the controls of samples ``idx``: copied now, or,
         when the problem drew the samples in its kernel and kept none, drawn again from this
-        iteration's recipe when first asked for (0.4 ms for 64 samples, which an iteration
-        nobody plots need not spend)."""
+        iteration's recipe when first asked for (a cost an iteration nobody plots need not
+        spend)."""
         if it.controls is not None:
             copy = it.controls[idx]
             return lambda: copy

@@ -41,7 +41,7 @@ class SavitzkyGolay:
         self.window = int(window)
         self.order = int(order)
         # The filter is linear: one (N, N) matrix, built by filtering the identity, does it as a
-        # single small matmul (10x faster than a padded conv1d at N = 250 here).
+        # single small matmul, much faster than a padded conv1d (docs/performance.md).
         self._matrix_np = scipy.signal.savgol_filter(
             np.eye(horizon), self.window, self.order, axis=0, mode="mirror"
         )
