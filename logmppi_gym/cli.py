@@ -160,42 +160,28 @@ def _command() -> str:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    from logmppi_gym.evaluation.report import episode_table, navigation_table
-    from logmppi_gym.evaluation.runner import run_specs, specs_for
+    from logmppi_gym.evaluation.tasks import evaluate
 
-    env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
-    agents = args.agents.split(",")
-    group = args.group or args.env
-    specs = specs_for(args.env, agents, args.tasks, args.base_seed, env_kwargs, group=group)
-    out = Path(args.out)
-    records = run_specs(specs, out / "episodes.jsonl", **_executor(args), progress=not args.quiet)
-    navigation = all(r.get("path_length_m") is not None for r in records)
-    table = (navigation_table if navigation else episode_table)(records)
-    (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
-    print(table)
+    done = evaluate(args.env, args.agents.split(","), args.tasks, args.out, args.base_seed,
+                    _json_kwargs(args.env_kwargs, "--env-kwargs"), args.group,
+                    command=_command(), progress=not args.quiet, **_executor(args))  # fmt: skip
+    print(done.table)
     return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from logmppi_gym.evaluation import sweep
-    from logmppi_gym.evaluation.runner import run_specs
 
     try:
         axes = [sweep.Axis.parse(text) for text in args.grid]
-        specs = sweep.specs(args.env, args.agents.split(","), axes, args.tasks, args.random,
-                            _json_kwargs(args.env_kwargs, "--env-kwargs"),
-                            base_seed=args.base_seed)  # fmt: skip
+        sweep.points(axes, args.random)  # the axes and the count, checked before any episode
     except ValueError as exc:
         raise SystemExit(f"--grid: {exc}") from None
-    out = Path(args.out)
-    records = run_specs(specs, out / "episodes.jsonl", **_executor(args),
-                        progress=not args.quiet)  # fmt: skip
-    binned = args.random is not None
-    table = sweep.table(records, axes, binned)
-    (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
-    sweep.heat_maps(records, axes, out / "heat_maps.png", binned)
-    print(table)
-    print(f"wrote {out / 'table.md'}, {out / 'heat_maps.png'}, {out / 'episodes.jsonl'}")
+    done = sweep.run(args.env, args.agents.split(","), axes, args.tasks, args.out, args.random,
+                     _json_kwargs(args.env_kwargs, "--env-kwargs"), args.base_seed,
+                     command=_command(), progress=not args.quiet, **_executor(args))  # fmt: skip
+    print(done.table)
+    print("wrote " + ", ".join(str(p) for p in done.files))
     return 0
 
 
@@ -229,24 +215,16 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from logmppi_gym.evaluation.report import compare_table, navigation_success_figure
-    from logmppi_gym.evaluation.runner import run_specs, specs_for
+    from logmppi_gym.evaluation.tasks import compare
 
-    env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
-    agents = args.agents.split(",")
-    for name in agents:
-        _, sep, path = name.partition(":")
-        if sep and not Path(path).exists():
-            raise SystemExit(f"--agents: no trained model at {path!r} (in {name!r})")
-    specs = specs_for(args.env, agents, args.tasks, args.base_seed, env_kwargs, group=args.env)
-    out = Path(args.out)
-    records = run_specs(specs, out / "episodes.jsonl", **_executor(args),
-                        progress=not args.quiet)  # fmt: skip
-    table = compare_table(records)
-    (out / "table.md").write_text(f"Made by `{_command()}`.\n\n{table}")
-    navigation_success_figure(records, {}, out / "success.png")
-    print(table)
-    print(f"wrote {out / 'table.md'}, {out / 'success.png'}, {out / 'episodes.jsonl'}")
+    try:
+        done = compare(args.env, args.agents.split(","), args.tasks, args.out, args.base_seed,
+                       _json_kwargs(args.env_kwargs, "--env-kwargs"), command=_command(),
+                       progress=not args.quiet, **_executor(args))  # fmt: skip
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
+    print(done.table)
+    print("wrote " + ", ".join(str(p) for p in done.files))
     return 0
 
 
@@ -436,7 +414,7 @@ def main(argv: list[str] | None = None) -> int:
         value = getattr(args, name, 1)
         if value is not None and value < 1:
             raise SystemExit(f"--{name} must be >= 1, got {getattr(args, name)}")
-    from logmppi_gym.evaluation.runner import EpisodesFailed
+    from logmppi_gym.evaluation.runner import EpisodesFailed, SettingsChanged
 
     try:
         return args.func(args)
@@ -448,6 +426,8 @@ def main(argv: list[str] | None = None) -> int:
     except EpisodesFailed as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    except SettingsChanged as exc:
+        raise SystemExit(f"error: {exc}") from None
 
 
 if __name__ == "__main__":

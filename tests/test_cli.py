@@ -112,3 +112,20 @@ def test_bench_soak_reports_memory_per_navigation_env(capsys):
         "logmppi_gym/PedestrianCorridor-v0",
     ]  # fmt: skip
     assert all(r["steps"] == 40 and r["rss_end_mb"] > 50 for r in lines)
+
+
+def test_a_resume_over_records_of_other_settings_is_a_one_line_error(tmp_path, monkeypatch):
+    from logmppi_gym.agents import presets
+    from logmppi_gym.evaluation import runner
+
+    argv = ["evaluate", "--env", "logmppi_gym/ClutteredNav-v0", "--agents", "mppi", "--tasks",
+            "1", "--quiet", "--env-kwargs", SMALL_NAV, "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    changed = {**presets.PRESETS[("navigation", "mppi")], "nu": 10.0}
+    monkeypatch.setitem(presets.PRESETS, ("navigation", "mppi"), changed)
+    runner._settings_of.cache_clear()
+    with pytest.raises(
+        SystemExit, match=r"^error: .* other controller settings .*nu: 1200.0 -> 10.0"
+    ):
+        main(argv)
+    runner._settings_of.cache_clear()

@@ -217,6 +217,10 @@ def kernel_threads() -> int:
     return numba.get_num_threads()
 
 
+class SettingsChanged(ValueError):
+    """Records that a run would reuse were made with other controller settings."""
+
+
 class EpisodesFailed(RuntimeError):
     """Episodes that raised twice (first try and retry); every other episode was run and
     written. ``failures`` holds ``(spec, exception)`` pairs."""
@@ -310,8 +314,8 @@ def _check_settings(
     key_of_record: Callable[[dict[str, Any]], tuple],
     path: Path,
 ) -> None:
-    """``ValueError`` when a record that a spec would reuse names other controller settings
-    than the spec now gets (records without settings are older and not checked)."""
+    """:class:`SettingsChanged` when a record that a spec would reuse names other controller
+    settings than the spec now gets (records without settings are older and not checked)."""
     for record in done:
         spec = by_key.get(key_of_record(record))
         if spec is None or record.get("settings") is None:
@@ -321,7 +325,7 @@ def _check_settings(
             continue
         fields = sorted(k for k in set(now) | set(then) if now.get(k) != then.get(k))
         changed = ", ".join(f"{k}: {then.get(k)!r} -> {now.get(k)!r}" for k in fields)
-        raise ValueError(
+        raise SettingsChanged(
             f"{path} has {spec.label} made with other controller settings than it gets now "
             f"({changed}); resuming would mix the two. Write to another folder, or remove those "
             "records."

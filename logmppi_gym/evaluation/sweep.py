@@ -23,7 +23,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from logmppi_gym.evaluation.report import group, wilson_interval
+from logmppi_gym.evaluation.report import Report, group, wilson_interval
 from logmppi_gym.evaluation.runner import EpisodeSpec
 
 _AXIS = re.compile(r"^(\w+)=([^:]+):([^:]+):(log|lin):(\d+)$")
@@ -234,3 +234,30 @@ def heat_maps(
 
 def _centre(lo: float, hi: float, scale: str) -> float:
     return math.sqrt(lo * hi) if scale == "log" else 0.5 * (lo + hi)
+
+
+def run(
+    env_id: str,
+    agents: Sequence[str],
+    axes: Sequence[Axis],
+    tasks: int,
+    out_dir: str | Path,
+    random: int | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    base_seed: int = 0,
+    command: str = "",
+    progress: bool = True,
+    **executor: Any,
+) -> Report:
+    """The sweep (:func:`specs`), then ``table.md`` and ``heat_maps.png`` (random points pooled
+    into bins)."""
+    from logmppi_gym.evaluation.runner import run_specs
+
+    todo = specs(env_id, agents, axes, tasks, random, env_kwargs, base_seed=base_seed)
+    out = Path(out_dir)
+    records = run_specs(todo, out / "episodes.jsonl", progress=progress, **executor)
+    binned = random is not None
+    text = table(records, axes, binned)
+    (out / "table.md").write_text(f"Made by `{command}`.\n\n{text}")
+    heat_maps(records, axes, out / "heat_maps.png", binned)
+    return Report(text, [out / "table.md", out / "heat_maps.png", out / "episodes.jsonl"])
