@@ -76,16 +76,25 @@ def controller_settings(env: Any, agent: str, overrides: dict[str, Any]) -> dict
     **overrides)`` gives an MPPI agent (the task's preset and the overrides), as plain JSON
     values; ``None`` for a trained model. Records keep it, so that a run resumed after a preset
     changed does not take the old episodes for its own (:func:`run_specs` refuses)."""
-    import dataclasses
-    import json
-
     from logmppi_gym.agents.config import MPPIConfig
     from logmppi_gym.agents.presets import preset
     from logmppi_gym.envs.rl import task_of
 
     if ":" in agent:
         return None
-    config = MPPIConfig(**{**preset(task_of(env), agent), **overrides})
+    return config_settings(MPPIConfig(**{**preset(task_of(env), agent), **overrides}))
+
+
+def config_settings(config: Any) -> dict[str, Any] | None:
+    """The fields of an :class:`~logmppi_gym.agents.MPPIConfig` as plain JSON values (what a
+    record keeps); ``None`` for anything else (a trained model's agent has none)."""
+    import dataclasses
+    import json
+
+    from logmppi_gym.agents.config import MPPIConfig
+
+    if not isinstance(config, MPPIConfig):
+        return None
     return json.loads(canonical_json(dataclasses.asdict(config)))
 
 
@@ -159,7 +168,7 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     env = gym.make(spec.env_id, **spec.env_kwargs)
     obs, info = env.reset(seed=spec.seed)
     agent = make_agent(spec.agent, env, seed=spec.seed, **spec.agent_kwargs)
-    settings = controller_settings(env, spec.agent, spec.agent_kwargs)
+    settings = config_settings(getattr(agent, "config", None))
     speeds, iter_ms, xy, gaps, episode_return = [], [], [], [], 0.0
     start = time.perf_counter()
     for step in play(env, agent, obs):

@@ -18,7 +18,12 @@ from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
 from logmppi_gym.evaluation.records import canonical_json
 from logmppi_gym.evaluation.report import Report
-from logmppi_gym.evaluation.runner import code_version, controller_settings, run_specs
+from logmppi_gym.evaluation.runner import (
+    code_version,
+    config_settings,
+    controller_settings,
+    run_specs,
+)
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
 
 ENV_ID = "logmppi_gym/CartPoleSwingUp-v0"
@@ -99,7 +104,7 @@ def run_episode(config: CartPoleConfig, seed: int, tol: SwingUpTolerance) -> dic
     env = gym.make(ENV_ID, params=config.cartpole_params())
     obs, _ = env.reset(seed=seed)
     agent = make_agent(config.scheme, env, seed=seed, **config.overrides())
-    settings = controller_settings(env, config.scheme, config.overrides())
+    settings = config_settings(agent.config)
     xs, thetas, forces, costs, iter_ms = [float(obs[0])], [float(obs[2])], [], [], []
     for step in play(env, agent, obs):
         iter_ms.append(step.controller_ms)
