@@ -7,10 +7,10 @@ normalised), ``logmppi_gym.json`` (env id and settings, RL observation, algorith
 time, code version), ``best_model.zip`` and ``evaluations.npz`` from the evaluation callback,
 and ``tb/`` when tensorboard is installed. ``make_agent("ALGO:DIR", env)`` loads it.
 
-Seeds: the training envs are ``reset(seed=seed + i)`` once and then draw their worlds from that
-stream; the evaluation callback's env starts at ``seed + EVAL_SEED_OFFSET``. Neither meets the
-worlds ``reset(seed=k)`` gives for the small task numbers ``k`` that ``compare`` and
-``evaluate`` use.
+Seeds: training env ``i`` is ``reset(seed=seed + TRAIN_SEED_OFFSET + i)`` once and then draws its
+worlds from that stream; the evaluation callback's env starts at ``seed + EVAL_SEED_OFFSET``.
+Neither meets the worlds ``reset(seed=k)`` gives for the task numbers ``k < 10_000`` that
+``compare`` and ``evaluate`` use by default, so their tasks are held out.
 """
 
 from __future__ import annotations
@@ -24,6 +24,8 @@ from typing import Any
 from logmppi_gym.agents.sb3 import ALGOS, METADATA, algorithm_class
 from logmppi_gym.envs.rl import RLConfig, config_from_zoo, make_rl_env
 
+# Offsets that keep training and evaluation callback worlds away from compare's tasks 0, 1, ...
+TRAIN_SEED_OFFSET = 20_000
 EVAL_SEED_OFFSET = 10_000
 # Settings of a zoo entry that are not the algorithm's own.
 _NOT_ALGORITHM = ("n_timesteps", "policy", "env_wrapper", "normalize", "n_envs", "noise_type",
@@ -91,7 +93,7 @@ def train(
         algo: ``sac``, ``ppo``, ``td3`` or ``tqc``.
         out: output folder (created; an existing model there is an error, not overwritten).
         timesteps: env steps in all (default the entry's ``n_timesteps``).
-        seed: seeds the envs, the algorithm and the evaluation env (offset).
+        seed: seeds the algorithm, and (with the offsets) the training and evaluation envs.
         n_envs: parallel envs (default the entry's ``n_envs``, else 1).
         env_kwargs: ``gym.make`` settings of the env.
         eval_episodes, eval_freq: the evaluation callback's episodes, every ``eval_freq``
@@ -121,7 +123,7 @@ def train(
     def make() -> Any:
         return make_rl_env(env_id, rl, **kwargs)
 
-    venv = make_vec_env(make, n_envs=n_envs, seed=seed)
+    venv = make_vec_env(make, n_envs=n_envs, seed=seed + TRAIN_SEED_OFFSET)
     eval_env = make_vec_env(make, n_envs=1, seed=seed + EVAL_SEED_OFFSET)
     normalize = bool(entry.get("normalize", False))
     if normalize:
