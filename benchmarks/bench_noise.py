@@ -10,11 +10,11 @@ import json
 import numpy as np
 import torch
 
+from logmppi_gym.agents.fused.sample_kernels import iteration_key
 from logmppi_gym.agents.kernels import standard_noise
 from logmppi_gym.bench.cases import _stats, time_calls
 from logmppi_gym.evaluation.runner import kernel_threads
 from logmppi_gym.planning import sample_block_size
-from logmppi_gym.sample_kernels import iteration_key
 
 ROWS, SAMPLES = 500, 2500
 

@@ -42,8 +42,14 @@ def kernel_sources(module: types.ModuleType) -> list[Path]:
             # A kernel may read any attribute of a module it holds (numba resolves them when it
             # compiles): every jitted function there counts.
             stack.extend(v for v in vars(obj).values() if isinstance(v, Dispatcher))
-    package = own.parents[len(module.__name__.split(".")) - 2]
-    return [own, *sorted(f for f in files - {own} if package in f.parents)]
+    # Not numba's or numpy's own jitted helpers, which change only with a version. A user's
+    # task and the driver generated for it live outside this package and count.
+    return [own, *sorted(f for f in files - {own} if not _library(f))]
+
+
+def _library(path: Path) -> bool:
+    """Whether ``path`` belongs to numba, numpy or scipy."""
+    return any(part in ("numba", "numpy", "scipy") for part in path.parts)
 
 
 def _referenced(fn: types.FunctionType) -> list[Any]:

@@ -64,9 +64,10 @@ class Rollouts:
 
 
 class Perturbations(NamedTuple):
-    """How the controller draws one iteration's samples on the CPU, for a problem whose rollout
-    kernel draws them itself (``evaluate_perturbations``, optional): with the building blocks of
-    :mod:`logmppi_gym.sample_kernels` it draws the very values the controller would.
+    """How the controller draws one iteration's samples on the CPU (the fused driver of
+    :mod:`logmppi_gym.agents.fused` reads it by field name): with the building blocks of
+    :mod:`logmppi_gym.agents.fused.sample_kernels` any kernel draws the very values the
+    controller would.
 
     Shapes: ``nominal`` ``(N * m,)``, the per-channel constants ``(m,)``, all in the controls'
     dtype.
@@ -92,15 +93,31 @@ class Perturbations(NamedTuple):
 
 
 class BlockUpdates(NamedTuple):
-    """What ``evaluate_perturbations`` writes: ``cost`` ``(M,)`` the total cost of each sample
-    (state and control, with ``dt``), and, for each block ``j`` of ``block`` samples, its share
-    of the update ``shifts[j]``, ``norms[j]``, ``sums[j]`` ``(N * m,)``, float64
-    (:func:`logmppi_gym.sample_kernels.block_update`)."""
+    """What the fused driver writes: ``cost`` ``(M,)`` the total cost of each sample (state and
+    control, with ``dt``), and, for each block ``j`` of ``block`` samples, its share of the
+    update ``shifts[j]``, ``norms[j]``, ``sums[j]`` ``(N * m,)``, float64
+    (:func:`logmppi_gym.agents.fused.sample_kernels.block_update`)."""
 
     cost: np.ndarray
     shifts: np.ndarray
     norms: np.ndarray
     sums: np.ndarray
+
+
+class LaneTask(NamedTuple):
+    """A problem's rollout as lane kernels, for the fused CPU driver
+    (:mod:`logmppi_gym.agents.fused`, which documents the four functions).
+
+    Attributes:
+        module: importable name of the module with ``start``, ``advance``, ``finish`` and
+            ``time_step`` (numba functions).
+        context: the constants those functions read for the current state and observation: a
+            flat tuple of arrays and numbers (numba's parallel loop takes no nested tuples), in
+            the controls' dtype where it matters.
+    """
+
+    module: str
+    context: tuple
 
 
 @runtime_checkable
@@ -135,11 +152,12 @@ class PlanningProblem(Protocol):
     def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
         """Roll out ``controls`` ``(M, N, m)`` (already within bounds) from ``x0`` ``(n,)``.
 
-        A problem may also offer ``evaluate_perturbations(x0, perturbations, out) -> bool``
-        (:class:`Perturbations`, :class:`BlockUpdates`): draw, perturb, roll out and weigh the
-        samples in one kernel, so that no ``(M, N, m)`` array is written at all. It returns
-        ``False`` when it cannot (then the controller draws and calls ``evaluate``), and
-        ``rollout(x0, controls)`` must then give the states of a few samples, for plotting.
+        A problem may also offer ``lane_task(x0, dtype) -> LaneTask | None`` (:class:`LaneTask`):
+        its rollout as numba lane kernels, which the controller's fused CPU driver runs with the
+        sampling in one pass, so that no ``(M, N, m)`` array is written at all. It returns
+        ``None`` when it cannot (then the controller draws and calls ``evaluate``), and
+        ``rollout(x0, controls) -> (M, N + 1, n)`` must then give the states of a few samples,
+        for plotting.
         """
 
 
@@ -171,6 +189,11 @@ class DynamicsProblem:
             :data:`COST_CHUNK_ROWS`, a multiple of ``M``): it must then treat each row on its
             own, as any function of one state and control written with batched torch
             operations does. ``False``: once per step with ``B = M``, as pytorch-mppi calls it.
+        lane_kernels: optional name of a module with the same task as numba lane kernels
+            (:mod:`logmppi_gym.agents.fused`): on the CPU the controller then runs those, at the
+            built-in tasks' speed, and the torch functions remain the reference.
+        lane_context: ``(x0 (n,) float64, dtype) -> tuple``, the kernels' context at ``x0``;
+            default ``(x0 in dtype,)``.
     """
 
     def __init__(
@@ -186,8 +209,14 @@ class DynamicsProblem:
         terminal_cost: Callable[[torch.Tensor], torch.Tensor] | None = None,
         state_from_obs: Callable[[Any], np.ndarray] | None = None,
         batch_cost: bool = True,
+        lane_kernels: str | None = None,
+        lane_context: Callable[[np.ndarray, np.dtype], tuple] | None = None,
     ) -> None:
         check_positive("dt", dt, "s")
+        if lane_kernels is not None and not (isinstance(lane_kernels, str) and lane_kernels):
+            raise ValueError(f"lane_kernels must be a module name, got {lane_kernels!r}")
+        if lane_context is not None and lane_kernels is None:
+            raise ValueError("lane_context needs lane_kernels (the module whose context it is)")
         self.name = name
         self.state_dim = int(state_dim)
         self.control_dim = int(control_dim)
@@ -211,6 +240,8 @@ class DynamicsProblem:
         self.terminal_cost = terminal_cost
         self.state_from_obs = state_from_obs or (lambda obs: np.asarray(obs))
         self.batch_cost = bool(batch_cost)
+        self.lane_kernels = lane_kernels
+        self.lane_context = lane_context or (lambda x0, dtype: (np.asarray(x0, dtype),))
         self._copy_inputs = False  # set once dynamics is seen writing into its input
         self.device = torch.device("cpu")
         self.dtype = torch.float32
@@ -223,6 +254,13 @@ class DynamicsProblem:
         if x0.shape != (self.state_dim,):
             raise ValueError(f"state from obs must have shape ({self.state_dim},), got {x0.shape}")
         return torch.as_tensor(x0, device=self.device, dtype=self.dtype)
+
+    def lane_task(self, x0: torch.Tensor, dtype: np.dtype) -> LaneTask | None:
+        """The lane kernels and their context at ``x0``, on the CPU when given."""
+        if self.lane_kernels is None or self.device.type != "cpu":
+            return None
+        state = x0.double().cpu().numpy()
+        return LaneTask(self.lane_kernels, tuple(self.lane_context(state, dtype)))
 
     def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
         """Costs of ``controls`` ``(M, N, m)`` from ``x0``; the states when asked for."""

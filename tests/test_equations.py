@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import torch
 
-from logmppi_gym.agents import MPPIConfig, MPPIController
+from logmppi_gym.agents import MPPIConfig, MPPIController, fused
+from logmppi_gym.agents.fused.sample_kernels import perturb_lanes
 from logmppi_gym.envs.cartpole import CartPoleProblem, CartPoleSwingUpEnv
 from logmppi_gym.envs.navigation import NavigationProblem
 from logmppi_gym.planning import Rollouts
-from logmppi_gym.sample_kernels import perturb_lanes
 
 DT = 0.02
 U = np.array([[1.0, -2.0], [0.5, 3.0]])  # (N = 2, m = 2)
@@ -139,7 +139,7 @@ def test_eq12_navigation_cost(use_kernel, v_des, pose, q):
     x0 = p.update(_nav_obs(pose, goal))
     target = 0.5 if math.hypot(goal[0] - pose[0], goal[1] - pose[1]) <= 0.4 else pose[2]
     controls = [(1.0, 0.5), (0.8, -1.0)]
-    got = p.evaluate(x0, torch.tensor([controls], dtype=torch.float32)).cost
+    got = fused.evaluate(p, x0, torch.tensor([controls], dtype=torch.float32)).cost
     expected = _nav_by_hand(pose, controls, goal[:2], target, *q)
     assert float(got[0]) == pytest.approx(expected, rel=1e-5)
 
@@ -154,7 +154,7 @@ def test_eq12_counts_each_colliding_step(use_kernel):
     pose, goal = (-0.02, 0.01, 0.0), (5.0, 0.01, 0.0)
     x0 = p.update(_nav_obs(pose, goal, data))
     controls = [(1.5, 0.0), (1.5, 0.0)]
-    got = p.evaluate(x0, torch.tensor([controls], dtype=torch.float32)).cost
+    got = fused.evaluate(p, x0, torch.tensor([controls], dtype=torch.float32)).cost
     expected = _nav_by_hand(pose, controls, goal[:2], 0.0, 2.5, 2.0, crashes=1)
     assert float(got[0]) == pytest.approx(expected, rel=1e-6)
 
@@ -183,6 +183,7 @@ def test_eq10_reward_of_the_env_and_cost_of_the_kernel():
     p = CartPoleProblem()
     controls = torch.tensor([[[3.0], [-2.0]]], dtype=torch.float64)
     x0 = torch.tensor(STATE, dtype=torch.float64)
-    states = p.evaluate_reference(x0, controls).states[0]
+    states = p.evaluate(x0, controls).states[0]
     expected = DT * sum(_eq10_by_hand(*states[k].tolist()) for k in (1, 2))
     assert float(p.evaluate(x0, controls).cost[0]) == pytest.approx(expected, rel=1e-9)
+    assert float(fused.evaluate(p, x0, controls).cost[0]) == pytest.approx(expected, rel=1e-9)

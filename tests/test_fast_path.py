@@ -11,9 +11,10 @@ from hypothesis import strategies as st
 from scipy import stats
 
 from logmppi_gym import planning
-from logmppi_gym.agents import NLNSampler
+from logmppi_gym.agents import NLNSampler, fused
 from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.agents.controller import MPPIController
+from logmppi_gym.agents.fused.sample_kernels import iteration_key
 from logmppi_gym.agents.kernels import sample_perturbations, standard_noise
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.agents.sampling import CounterNoise
@@ -24,7 +25,6 @@ from logmppi_gym.envs.cartpole import CartPoleProblem
 from logmppi_gym.envs.cartpole.kernels import PolynomialMath
 from logmppi_gym.envs.navigation import NavigationProblem
 from logmppi_gym.planning import Perturbations
-from logmppi_gym.sample_kernels import iteration_key
 
 ONES = np.ones(2, np.float32)
 
@@ -170,8 +170,8 @@ def test_navigation_kernel_reads_samples_last_views(dtype):
     rows[:, 1] = rows[:, 1] * 3.0 - 1.5
     view = rows.permute(2, 0, 1)  # (M, N, 2) over samples-last storage
     x0 = torch.tensor([0.3, -0.2, 0.4], dtype=dtype)
-    fast = problem.evaluate(x0, view).cost
-    ref = problem.evaluate_reference(x0, view.contiguous()).cost
+    fast = fused.evaluate(problem, x0, view).cost
+    ref = problem.evaluate(x0, view.contiguous()).cost
     tol = 1e-5 if dtype == torch.float32 else 1e-10
     torch.testing.assert_close(fast, ref, rtol=tol, atol=tol)
     assert (ref > 1e5).any() and (ref < 1e5).any()  # some rollouts hit trees, some do not
@@ -193,8 +193,8 @@ def test_navigation_kernel_takes_both_turn_branches():
     rows[::2, 1] *= 0.1  # every other step stays below the limit everywhere
     view = rows.permute(2, 0, 1)
     x0 = torch.tensor([0.3, -0.2, 0.4], dtype=torch.float64)
-    fast = problem.evaluate(x0, view).cost
-    ref = problem.evaluate_reference(x0, view.contiguous()).cost
+    fast = fused.evaluate(problem, x0, view).cost
+    ref = problem.evaluate(x0, view.contiguous()).cost
     torch.testing.assert_close(fast, ref, rtol=1e-10, atol=1e-8)
 
 
@@ -215,7 +215,7 @@ def test_generic_path_computes_the_built_in_cost(task, batch_cost, chunk_rows, m
     problem.bind(torch.device("cpu"), torch.float64)
     generic.bind(torch.device("cpu"), torch.float64)
     a = generic.evaluate(x0, controls)
-    b = problem.evaluate_reference(x0, controls)
+    b = problem.evaluate(x0, controls)
     torch.testing.assert_close(a.cost, b.cost, rtol=1e-9, atol=1e-6)
     torch.testing.assert_close(a.states, b.states, rtol=1e-9, atol=1e-9)
 
@@ -243,14 +243,14 @@ def test_bench_prints_one_json_line_per_case():
 
 
 class _TwoPass:
-    """A navigation problem without ``evaluate_perturbations``: the controller draws the
-    samples itself and hands the problem's kernel the control array."""
+    """A problem without ``lane_task``: the controller draws the samples in its own kernel and
+    hands the problem's torch ``evaluate`` the control array."""
 
     def __init__(self, problem):
         self._problem = problem
 
     def __getattr__(self, name):
-        if name == "evaluate_perturbations":
+        if name == "lane_task":
             raise AttributeError(name)
         return getattr(self._problem, name)
 
@@ -264,7 +264,7 @@ def _controller(task, path, scheme, clip, noise_free, overflow=1.0):
     if overflow != 1.0:
         # Noise wide enough that many samples cross the bounds and are folded back.
         cfg.update(overflow_scale=overflow, noise_sigma=np.asarray(cfg["noise_sigma"]) * 400.0)
-    cfg.update(dtype="float64", fused_kernels=path != "torch")
+    cfg.update(dtype="float64", fused_kernels=not path.startswith("torch"))
     if path == "two-pass":
         problem = _TwoPass(problem)
     if path == "torch":
@@ -279,12 +279,12 @@ def _controller(task, path, scheme, clip, noise_free, overflow=1.0):
 def test_problem_draws_in_its_kernel_as_the_controller_would(
     task, scheme, clip, overflow, noise_free
 ):
-    """Same noise, same controls: the one-pass kernel (draw, roll out and weigh in the
-    problem), the two-pass kernels and the torch reference agree, plan included, also with the
-    authors' rule for samples over a bound (``overflow_scale``)."""
+    """Same noise, same controls: the fused driver (draw, roll out and weigh in one pass), the
+    two-pass kernels, the torch backend with the lane rollout and the torch reference agree,
+    plan included, also with the authors' rule for samples over a bound (``overflow_scale``)."""
     obs = bench._nav_obs(paper_costmap()) if task == "navigation" else None
     runs = {}
-    for path in ("one-pass", "two-pass", "torch"):
+    for path in ("one-pass", "two-pass", "torch-lanes", "torch"):
         controller = _controller(task, path, scheme, clip, noise_free, overflow)
         actions = []
         for k in range(4):
@@ -303,7 +303,7 @@ def test_problem_draws_in_its_kernel_as_the_controller_would(
         v = plan_one.sample_controls.reshape(-1, len(high))
         assert np.isclose(np.abs(v), overflow * high, rtol=1e-6).any()
         assert np.all(np.abs(v) <= high + 1e-9)
-    for path in ("two-pass", "torch"):
+    for path in ("two-pass", "torch-lanes", "torch"):
         u, plan = runs[path]
         # Costs reach 1e7 (crashes), so float64 rounding moves them by ~1e-9, the weights by
         # ~1e-9 / lambda, and after a few iterations U by ~1e-8.
@@ -324,8 +324,8 @@ def test_problem_draws_in_its_kernel_as_the_controller_would(
     lambda_=st.floats(0.05, 50.0),
 )
 def test_block_updates_combine_to_the_single_pass_update(costs, block, lambda_):
+    from logmppi_gym.agents.fused.sample_kernels import block_update
     from logmppi_gym.agents.kernels import combine_block_updates, importance_weights_into
-    from logmppi_gym.sample_kernels import block_update
 
     costs = np.array(costs)
     samples, rows = len(costs), 7
@@ -345,7 +345,7 @@ def test_block_updates_combine_to_the_single_pass_update(costs, block, lambda_):
 
 @pytest.mark.parametrize("nln", [False, True])
 def test_sample_controls_draws_again_what_the_pass_drew(nln):
-    from logmppi_gym.sample_kernels import sample_controls
+    from logmppi_gym.agents.fused.sample_kernels import sample_controls
 
     rows, samples = 40, 500
     nominal = np.linspace(-0.5, 0.5, rows).astype(np.float32)
@@ -367,8 +367,8 @@ def test_sample_controls_draws_again_what_the_pass_drew(nln):
 def test_weights_below_the_floor_are_zero_and_above_it_kept():
     """exp(WEIGHT_FLOOR) next to the best sample's 1 is far below float64 resolution; setting
     such weights to 0 keeps the update's products out of subnormal range."""
+    from logmppi_gym.agents.fused.sample_kernels import WEIGHT_FLOOR, block_update
     from logmppi_gym.agents.kernels import importance_weights_into
-    from logmppi_gym.sample_kernels import WEIGHT_FLOOR, block_update
 
     lambda_ = 0.5
     costs = np.array([0.0, -0.99 * WEIGHT_FLOOR * lambda_, -1.01 * WEIGHT_FLOOR * lambda_, 1.0])

@@ -117,8 +117,8 @@ def test_weights_never_overflow_or_nan(costs, lam):
 @given(costs=ANY_COSTS, lam=st.floats(1e-6, 1e6))
 @example(costs=[0.0, 650.0], lam=1.0)  # a weight of e^-650: under the kernels' floor
 def test_numba_weights_match_the_torch_weights(costs, lam):
+    from logmppi_gym.agents.fused.sample_kernels import WEIGHT_FLOOR
     from logmppi_gym.agents.kernels import importance_weights_into
-    from logmppi_gym.sample_kernels import WEIGHT_FLOOR
 
     c = np.array(costs, np.float32)
     out = np.empty(c.size)

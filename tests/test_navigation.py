@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from logmppi_gym import make_agent
+from logmppi_gym.agents import fused
 from logmppi_gym.envs.navigation import (
     ClutteredNavEnv,
     Costmap,
@@ -121,7 +122,7 @@ def test_footprint_lookup_on_hand_made_map(use_kernel, pose, crash):
     p = _problem_with_map(use_kernel)
     # One zero-speed step keeps the robot at the pose: the cost is the step's cost.
     controls = torch.zeros(1, 1, 2)
-    cost = float(p.evaluate(torch.tensor(pose), controls).cost[0])
+    cost = float(fused.evaluate(p, torch.tensor(pose), controls).cost[0])
     state = p.q_xy * ((pose[0] - 3.0) ** 2 + (pose[1] - 1.0) ** 2) + p.q_theta * pose[2] ** 2
     assert cost == pytest.approx((state + (1e7 if crash else 0.0)) * p.dt, rel=1e-4)
 
@@ -140,7 +141,7 @@ def test_kernel_matches_reference_cost():
     v = torch.rand(500, 200, 2, generator=g, dtype=torch.float64) * torch.tensor(
         [1.5, 3.0]
     ) - torch.tensor([0.0, 1.5])
-    a, b = fast.evaluate(x0, v).cost, ref.evaluate(x0, v).cost
+    a, b = fused.evaluate(fast, x0, v).cost, ref.evaluate(x0, v).cost
     torch.testing.assert_close(a, b, rtol=1e-9, atol=1e-6)
     assert (a > 1e5).any()  # some rollouts hit obstacles
 

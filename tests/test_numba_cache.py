@@ -1,11 +1,14 @@
 """numba's cache follows every source a module's kernels reach: after an edit of a callee in
 another file, the caller's kernel compiles afresh instead of loading stale machine code."""
 
+import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import logmppi_gym.envs.cartpole.kernels as cartpole_kernels
+from logmppi_gym.agents.fused import lane_driver
 from logmppi_gym.numba_cache import kernel_sources
 
 CALLEE = """
@@ -50,6 +53,66 @@ def test_an_edit_in_another_file_reaches_the_cached_caller(tmp_path):
     assert _run(tmp_path) == 10  # numba alone gives 2 here: it keys on caller.py only
 
 
-def test_the_cartpole_kernels_reach_the_model_the_cost_and_the_lanes():
+def test_the_cartpole_kernels_reach_the_model_and_the_cost():
     names = [p.name for p in kernel_sources(cartpole_kernels)]
-    assert names == ["kernels.py", "cost.py", "cartpole.py", "sample_kernels.py"]
+    assert names == ["kernels.py", "cost.py", "cartpole.py"]
+
+
+def test_the_generated_driver_reaches_the_task_and_the_lanes():
+    driver = lane_driver("logmppi_gym.envs.cartpole.kernels")
+    files = kernel_sources(driver)
+    assert files[0] == Path(driver.__file__).resolve()
+    assert sorted(p.name for p in files[1:]) == ["cartpole.py", "cost.py", "kernels.py",
+                                                  "sample_kernels.py"]  # fmt: skip
+
+
+TASK = """
+import numba
+import numpy as np
+
+@numba.njit(cache=True)
+def start(context, count):
+    return np.zeros(count)
+
+@numba.njit(cache=True)
+def advance(context, lanes, u, count):
+    for b in range(count):
+        lanes[b] += {weight} * u[0, b]
+
+@numba.njit(cache=True)
+def finish(context, lanes, count):
+    return lanes[:count].copy()
+
+@numba.njit(cache=True)
+def time_step(context):
+    return context[0]
+"""
+
+RUN_DRIVER = """
+import numpy as np
+from logmppi_gym.agents.fused import lane_driver
+out = np.empty(3)
+controls = np.ones((4, 3))  # N = 4 steps of u = 1, m = 1
+driver = lane_driver("task")
+driver.rollout_cost((0.5,), controls, 1, 16, out)
+print(out[0], driver.rollout_cost.stats.cache_hits.total() > 0)
+"""
+
+
+def test_a_user_task_edit_reaches_its_cached_driver(tmp_path):
+    """The driver generated for a user's module is cached across processes, and an edit of
+    that module recompiles it (numba alone keys on the generated file)."""
+    (tmp_path / "task.py").write_text(textwrap.dedent(TASK.format(weight=1.0)))
+    env = {**os.environ, "LOGMPPI_GYM_DRIVERS": str(tmp_path / "drivers")}
+    env.pop("NUMBA_CACHE_DIR", None)
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", RUN_DRIVER], cwd=tmp_path, env=env,
+                             capture_output=True, text=True, check=True, timeout=120)  # fmt: skip
+        value, hit = out.stdout.split()
+        return float(value), hit == "True"
+
+    assert run() == (2.0, False)  # 4 steps x 1 x dt 0.5
+    assert run() == (2.0, True)
+    (tmp_path / "task.py").write_text(textwrap.dedent(TASK.format(weight=3.0)))
+    assert run() == (6.0, False)

@@ -3,9 +3,10 @@
 :class:`TorchBackend` works on any device and with any ``R``: the sampler fills ``(M, N, m)``
 tensors and torch does the rest (the reference of the fast path). :class:`FusedCPUBackend`, on
 the CPU with diagonal noise and ``R``, hands the iteration's recipe
-(:class:`~logmppi_gym.planning.Perturbations`) to numba kernels: the problem's own, which draw,
-roll out and weigh in one pass when it has one, or the shared perturbation kernel and the
-problem's rollout otherwise. The controller (:class:`~logmppi_gym.agents.controller.MPPIController`)
+(:class:`~logmppi_gym.planning.Perturbations`) to numba kernels: the fused driver, which draws,
+rolls out and weighs in one pass, when the problem has a lane task
+(:mod:`logmppi_gym.agents.fused`), or the shared perturbation kernel and the problem's rollout
+otherwise. The controller (:class:`~logmppi_gym.agents.controller.MPPIController`)
 picks one at construction and keeps the nominal sequence, the smoothing and the plan.
 """
 
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from logmppi_gym.agents import fused
 from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.agents.sampling import CounterNoise, GaussianSampler, NLNSampler, NoiseStreams
 from logmppi_gym.planning import (
@@ -38,7 +40,7 @@ class Iteration:
         weights: ``(M,)`` float64, normalised.
         ess: effective sample size ``1 / sum w^2``.
         best: index of the largest weight.
-        controls: ``(M, N, m)`` the sampled controls, or ``None`` when the problem's kernel drew
+        controls: ``(M, N, m)`` the sampled controls, or ``None`` when the fused driver drew
             them and kept none.
     """
 
@@ -85,7 +87,7 @@ class TorchBackend:
     ) -> Iteration:
         """Draw, perturb, roll out and weigh the samples around ``U`` ``(N, m)``."""
         du, v, control_cost = self.perturb(U, source)
-        costs = self.problem.evaluate(x0, v).cost + control_cost
+        costs = fused.evaluate(self.problem, x0, v).cost + control_cost
         weights = importance_weights(costs, self.config.lambda_)
         ess, best = float(1.0 / weights.square().sum()), int(torch.argmax(weights))
         update = torch.tensordot(weights.to(self.dtype), du, dims=1)  # (N, m)
@@ -163,24 +165,24 @@ class FusedCPUBackend:
             (0.5 * (1.0 - 1.0 / config.nu) * np.diag(R)).astype(np_dtype),
         )  # fmt: skip
         # Samples last: (N * m, M) rows for the kernels and the update; made at the first
-        # iteration that needs them (not at all when the problem draws its own samples).
+        # iteration that needs them (not at all when the fused driver draws the samples).
         self.noise: torch.Tensor | None = None
         self.controls: torch.Tensor | None = None
         self.block_updates: BlockUpdates | None = None
         self.recipe: Perturbations | None = None  # the last one, to draw the plan's samples
 
     def iterate(self, x0: torch.Tensor, U: torch.Tensor, source: CounterNoise) -> Iteration:
-        """Draw, perturb, roll out and weigh the samples around ``U`` ``(N, m)``: in the
-        problem's one-pass kernel when it has one, else in two passes."""
+        """Draw, perturb, roll out and weigh the samples around ``U`` ``(N, m)``: in one pass of
+        the fused driver when the problem has a lane task, else in two passes."""
         from logmppi_gym.agents.kernels import importance_weights_into, weighted_sum
 
         cfg = self.config
-        drawn = self.draw_in_problem(x0, U, source)
+        drawn = self.draw_in_one_pass(x0, U, source)
         if drawn is not None:
             (costs, update), v = drawn, None
         else:
             _, v, control_cost = self.perturb(U, source)
-            costs, update = self.problem.evaluate(x0, v).cost + control_cost, None
+            costs, update = fused.evaluate(self.problem, x0, v).cost + control_cost, None
         weights = torch.empty(cfg.num_samples, dtype=torch.float64)
         ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights.numpy())
         if update is None:
@@ -203,13 +205,14 @@ class FusedCPUBackend:
             lambda_=cfg.lambda_, block=block,
         )  # fmt: skip
 
-    def draw_in_problem(
+    def draw_in_one_pass(
         self, x0: torch.Tensor, U: torch.Tensor, source: CounterNoise
     ) -> tuple[torch.Tensor, torch.Tensor] | None:
-        """``(costs (M,), update (N, m))`` when the problem draws, rolls out and weighs the
-        samples in its own kernel (no ``(M, N, m)`` array at all); ``None`` when it cannot."""
-        method = getattr(self.problem, "evaluate_perturbations", None)
-        if method is None:
+        """``(costs (M,), update (N, m))`` from the fused driver of the problem's lane task (no
+        ``(M, N, m)`` array at all); ``None`` when the problem has none now."""
+        method = getattr(self.problem, "lane_task", None)
+        task = method(x0, numpy_dtype(self.dtype)) if method is not None else None
+        if task is None:
             return None
         from logmppi_gym.agents.kernels import combine_block_updates
 
@@ -225,8 +228,7 @@ class FusedCPUBackend:
                 norms=np.empty(blocks),
                 sums=np.empty((blocks, rows)),
             )
-        if not method(x0, recipe, out):
-            return None
+        fused.lane_driver(task.module).sampled_cost(task.context, recipe, out)
         self.recipe = recipe
         update = torch.empty_like(U)
         combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.view(-1).numpy())
@@ -254,7 +256,7 @@ class FusedCPUBackend:
 
     def sample_controls(self, it: Iteration, idx: torch.Tensor) -> Callable[[], torch.Tensor]:
         """A function giving ``(K, N, m)`` the controls of samples ``idx``: copied now, or,
-        when the problem drew the samples in its kernel and kept none, drawn again from this
+        when the fused driver drew the samples and kept none, drawn again from this
         iteration's recipe when first asked for (a cost an iteration nobody plots need not
         spend)."""
         if it.controls is not None:
@@ -265,7 +267,7 @@ class FusedCPUBackend:
         dtype = self.dtype
 
         def draw() -> torch.Tensor:
-            from logmppi_gym.sample_kernels import sample_controls
+            from logmppi_gym.agents.fused.sample_kernels import sample_controls
 
             out = torch.empty(shape, dtype=dtype)
             samples = idx.numpy().astype(np.int64)

@@ -1,8 +1,8 @@
 """The controller's CPU kernels (numba), samples last: draw, perturb, clamp and cost the
 controls of all samples in one pass (for problems that roll out a given control array), the
-importance weights, and the weighted update, whole or combined from the blocks of a problem
-that drew its samples in its own kernel. The noise and the per-block pieces are in
-:mod:`logmppi_gym.sample_kernels`, which the problems' kernels use too.
+importance weights, and the weighted update, whole or combined from the blocks of the fused
+driver (:mod:`logmppi_gym.agents.fused`). The noise and the per-block pieces are in
+:mod:`logmppi_gym.agents.fused.sample_kernels`.
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import math
 import numba
 import numpy as np
 
+from logmppi_gym.agents.fused.sample_kernels import WEIGHT_FLOOR, perturb_block, scratch_buffers
 from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import Perturbations
-from logmppi_gym.sample_kernels import WEIGHT_FLOOR, perturb_block, scratch_buffers
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
@@ -26,15 +26,16 @@ def sample_perturbations(
     not used here; ``p.block`` samples per parallel task, the draws do not depend on it).
 
     Args:
-        p: the recipe; its fields are named first, as the one-pass kernels do
-            (:func:`logmppi_gym.envs.navigation.kernels.navigation_sampled_cost` says why).
+        p: the recipe; its fields are named first, as the fused driver does
+            (:func:`logmppi_gym.agents.fused.template.sampled_cost` says why).
         e_out, v_out: ``(N * m, M)`` the perturbations the update averages and the controls.
         cost_out: ``(M,)`` ``sum_k sum_j (r_quad_j e^2 + R_j U e)`` (no ``dt``, no constant
             term).
     """
-    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
-    fold_low, fold_high, r_diag, r_quad, clip = p[8:13]
-    noise_free, block = p.noise_free, p.block
+    key, nominal, nln, std = p.key, p.nominal, p.nln, p.std
+    mu_ln, std_ln, low, high = p.mu_ln, p.std_ln, p.low, p.high
+    fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad
+    clip, noise_free, block = p.clip, p.noise_free, p.block
     num_samples = e_out.shape[1]
     num_blocks = (num_samples + block - 1) // block
     for index in numba.prange(num_blocks):
@@ -118,7 +119,7 @@ def weighted_sum(rows: np.ndarray, weights: np.ndarray, out: np.ndarray) -> None
 def combine_block_updates(shifts: np.ndarray, norms: np.ndarray, sums: np.ndarray, lambda_: float,
                           out: np.ndarray) -> None:  # fmt: skip
     """``out`` ``(R,)`` = ``sum_i w_i e_i`` with normalised weights, from the blocks' shares
-    (:func:`logmppi_gym.sample_kernels.block_update`): block ``j`` weighed its samples
+    (:func:`logmppi_gym.agents.fused.sample_kernels.block_update`): block ``j`` weighed its samples
     relative to its own lowest cost ``shifts[j]``; here the blocks are rescaled to the lowest
     of all, ``exp(-(shift_j - min shift) / lambda)``, which is the single-pass result up to
     rounding."""

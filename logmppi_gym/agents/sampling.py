@@ -107,7 +107,7 @@ class CounterNoise:
 
     def advance(self) -> None:
         """Move to the next iteration's key."""
-        from logmppi_gym.sample_kernels import iteration_key
+        from logmppi_gym.agents.fused.sample_kernels import iteration_key
 
         self.iteration += 1
         self.key = iteration_key(self.base, self.iteration)
@@ -118,7 +118,7 @@ class CounterNoise:
 
     def set_state(self, state: tuple[int, int]) -> None:
         """Restore a state from :meth:`get_state`."""
-        from logmppi_gym.sample_kernels import iteration_key
+        from logmppi_gym.agents.fused.sample_kernels import iteration_key
 
         self.base, self.iteration = state
         self.key = iteration_key(self.base, self.iteration)

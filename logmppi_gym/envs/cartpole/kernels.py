@@ -1,9 +1,12 @@
-"""Numba kernel of the cartpole rollout cost: the model's and the cost's own source, compiled.
+"""The cartpole rollout as a lane task (numba): the model's and the cost's own source, compiled.
 
-Samples last: a parallel task steps a block of samples together, so the innermost loop runs over
-samples in SIMD lanes. For that the loop must not call libm: the model is compiled with
-:data:`PolynomialMath`, whose ``sin`` and ``cos`` are float64 polynomials (within 5e-14 of
-``math``'s for ``|theta| <= 1e3`` rad, 1e-16 near 0) instead of libm calls.
+The controller's fused driver (:mod:`logmppi_gym.agents.fused`) steps a block of samples
+together, so the innermost loop runs over samples in SIMD lanes; the context is the flat tuple
+of 13 floats ``x0 + constants + weights`` (the state, :attr:`~logmppi_gym.models.cartpole.
+CartPoleParams.constants`, :attr:`~logmppi_gym.envs.cartpole.cost.SwingUpCost.weights`):
+numba's parallel loop takes no nested tuples. For the lanes to vectorise, the loop must not call
+libm: the model is compiled with :data:`PolynomialMath`, whose ``sin`` and ``cos`` are float64
+polynomials (within 5e-14 of ``math``'s for ``|theta| <= 1e3`` rad, 1e-16 near 0).
 """
 
 from __future__ import annotations
@@ -17,8 +20,6 @@ import numpy as np
 from logmppi_gym.envs.cartpole.cost import build_swing_up_cost
 from logmppi_gym.models.cartpole import build
 from logmppi_gym.numba_cache import follow_sources
-from logmppi_gym.planning import BlockUpdates, Perturbations
-from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
 
 _jit = numba.njit(fastmath=True, error_model="numpy", cache=True)
 # Inlined by numba itself: left to LLVM, the step stays a call and the lane loop scalar.
@@ -91,93 +92,35 @@ _q = build_swing_up_cost(PolynomialMath, _inline)
 
 
 @_jit
-def _block_cost(x0, controls, first, count, constants, weights, out):
-    """Costs of samples ``first .. first + count`` into ``out[:count]``."""
-    x = np.full(count, x0[0])
-    x_dot = np.full(count, x0[1])
-    theta = np.full(count, x0[2])
-    theta_dot = np.full(count, x0[3])
-    total = np.zeros(count)
-    for k in range(controls.shape[0]):
-        force = controls[k, first : first + count]
-        for b in range(count):
-            xb, vb, tb, wb = _step(x[b], x_dot[b], theta[b], theta_dot[b], force[b], constants)
-            x[b], x_dot[b], theta[b], theta_dot[b] = xb, vb, tb, wb
-            total[b] += _q(xb, vb, tb, wb, weights)
+def start(context, count):
+    """The lanes of a block of ``count`` samples at ``x0``: x, x_dot, theta, theta_dot and the
+    summed running cost, ``(count,)`` float64 each."""
+    return (np.full(count, context[0]), np.full(count, context[1]),
+            np.full(count, context[2]), np.full(count, context[3]), np.zeros(count))  # fmt: skip
+
+
+@_jit
+def advance(context, lanes, u, count):
+    """One step of each lane with the forces ``u[0]`` [N], adding its cost (Eq. 10)."""
+    constants = (context[4], context[5], context[6], context[7], context[8])
+    weights = (context[9], context[10], context[11], context[12])
+    x, x_dot, theta, theta_dot, total = lanes
+    force = u[0]
     for b in range(count):
-        out[b] = total[b] * constants[4]
+        xb, vb, tb, wb = _step(x[b], x_dot[b], theta[b], theta_dot[b], force[b], constants)
+        x[b], x_dot[b], theta[b], theta_dot[b] = xb, vb, tb, wb
+        total[b] += _q(xb, vb, tb, wb, weights)
 
 
-@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def swing_up_cost(
-    x0: tuple, controls: np.ndarray, constants: tuple, weights: tuple, block: int, out: np.ndarray
-) -> None:
-    """Write ``dt * sum_{k=1..N} q(x_k)`` of each force sequence into ``out`` ``(M,)``.
-
-    Args:
-        x0: ``(x, x_dot, theta, theta_dot)`` start state.
-        controls: ``(N, M)`` forces [N], samples last.
-        constants: :attr:`~logmppi_gym.models.cartpole.CartPoleParams.constants`.
-        weights: :attr:`~logmppi_gym.envs.cartpole.cost.SwingUpCost.weights`.
-        block: samples per parallel task.
-        out: ``(M,)`` costs.
-    """
-    num_samples = controls.shape[1]
-    num_blocks = (num_samples + block - 1) // block
-    for index in numba.prange(num_blocks):
-        first = index * block
-        count = min(block, num_samples - first)
-        _block_cost(x0, controls, first, count, constants, weights, out[first : first + count])
+@_jit
+def finish(context, lanes, count):
+    """Each lane's ``sum_k q(x_k)`` ``(count,)``: the swing-up has no terminal cost."""
+    return lanes[4]
 
 
-@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def swing_up_sampled_cost(
-    x0: tuple, constants: tuple, weights: tuple, p: Perturbations, out: BlockUpdates
-) -> None:
-    """Draw, perturb, roll out and weigh the force sequences by the recipe ``p`` in one pass
-    per block, into ``out`` (as :func:`logmppi_gym.envs.navigation.kernels.
-    navigation_sampled_cost`, which says why the fields are named first; ``x0`` to ``weights``
-    as :func:`swing_up_cost`). One force per step: a Gaussian pair serves two steps, its cosine
-    half the even one."""
-    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
-    fold_low, fold_high, r_diag, r_quad, clip = p[8:13]
-    noise_free, control_constant, lambda_, block = p[13:]
-    cost_out, shifts, norms, sums = out
-    num_samples = cost_out.shape[0]
-    horizon = nominal.shape[0]
-    dt = constants[4]
-    num_blocks = (num_samples + block - 1) // block
-    for index in numba.prange(num_blocks):
-        first = index * block
-        count = min(block, num_samples - first)
-        scratch = scratch_buffers(block)
-        force = np.empty(block, cost_out.dtype)
-        e_block = np.empty((horizon, block), cost_out.dtype)
-        acc = np.zeros(block, cost_out.dtype)
-        x = np.full(count, x0[0])
-        x_dot = np.full(count, x0[1])
-        theta = np.full(count, x0[2])
-        theta_dot = np.full(count, x0[3])
-        total = np.zeros(count)
-        for k in range(horizon):
-            if nln:
-                standard_rows(key, k, num_samples, first, count, nln, mu_ln, std_ln, scratch)
-            elif k % 2 == 0:
-                standard_rows(key, k // 2, num_samples, first, count, nln, mu_ln, std_ln,
-                              scratch)  # fmt: skip
-            z = scratch[1] if not nln and k % 2 == 1 else scratch[0]
-            perturb_lanes(z, k, first, count, nominal, std, low, high, fold_low,
-                          fold_high, r_diag, r_quad, clip, noise_free, e_block[k],
-                          force, acc)  # fmt: skip
-            for b in range(count):
-                xb, vb, tb, wb = _step(x[b], x_dot[b], theta[b], theta_dot[b], force[b],
-                                       constants)  # fmt: skip
-                x[b], x_dot[b], theta[b], theta_dot[b] = xb, vb, tb, wb
-                total[b] += _q(xb, vb, tb, wb, weights)
-        costs = cost_out[first : first + count]
-        for b in range(count):
-            costs[b] = (total[b] + acc[b] + control_constant) * dt
-        block_update(costs, e_block, count, lambda_, index, shifts, norms, sums)
+@_jit
+def time_step(context):
+    return context[8]
 
 
 follow_sources(__name__)

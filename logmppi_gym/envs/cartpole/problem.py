@@ -8,18 +8,19 @@ import numpy as np
 import torch
 
 from logmppi_gym.envs.cartpole.cost import SWING_UP_COST, SwingUpCost
-from logmppi_gym.envs.cartpole.kernels import swing_up_cost, swing_up_sampled_cost
 from logmppi_gym.models import cartpole
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
-from logmppi_gym.planning import BlockUpdates, Perturbations, Rollouts, sample_block_size
+from logmppi_gym.planning import LaneTask, Rollouts
 
 
 class CartPoleProblem:
     """The cartpole swing-up as a :class:`~logmppi_gym.planning.PlanningProblem`.
 
     State ``[x, x_dot, theta, theta_dot]``; control ``[F]`` within ``+-max_force``. On the CPU
-    the costs come from a numba kernel (``use_kernel``); the torch path keeps one ``(M,)`` tensor
-    per state variable, loops over the horizon only, and is the kernel's reference.
+    it offers its rollout as numba lane kernels (``use_kernel``,
+    :mod:`~logmppi_gym.envs.cartpole.kernels`), which the controller's fused driver runs; the
+    torch path keeps one ``(M,)`` tensor per state variable, loops over the horizon only, and is
+    the kernels' reference.
     """
 
     name = "cartpole-swingup"
@@ -49,42 +50,19 @@ class CartPoleProblem:
             raise ValueError(f"cartpole observation must have 4 entries, got shape {state.shape}")
         return torch.as_tensor(state, device=self.device, dtype=self.dtype)
 
-    def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
-        if self.use_kernel and controls.device.type == "cpu":
-            samples, horizon, _ = controls.shape
-            cost = torch.empty(samples, dtype=controls.dtype)
-            # Samples last, (N, M); a view when the controller's storage is samples last.
-            forces = controls.permute(1, 2, 0).reshape(horizon, samples).numpy()
-            block = sample_block_size(samples)
-            swing_up_cost(
-                tuple(x0.double().tolist()), forces, self.params.constants, self.cost.weights,
-                block, cost.numpy(),
-            )  # fmt: skip
-            return Rollouts(cost=cost, recompute=lambda: self.rollout(x0, controls))
-        return self.evaluate_reference(x0, controls)
-
-    def evaluate_perturbations(
-        self, x0: torch.Tensor, perturbations: Perturbations, out: BlockUpdates
-    ) -> bool:
-        """Draw, perturb, roll out and weigh the samples in one kernel
-        (:func:`~logmppi_gym.envs.cartpole.kernels.swing_up_sampled_cost`); ``False`` off the
-        CPU kernel path."""
+    def lane_task(self, x0: torch.Tensor, dtype: np.dtype) -> LaneTask | None:
+        """The rollout as lane kernels at ``x0`` (:mod:`~logmppi_gym.envs.cartpole.kernels`);
+        ``None`` off the CPU or with ``use_kernel=False``."""
         if not (self.use_kernel and self.device.type == "cpu"):
-            return False
-        swing_up_sampled_cost(
-            tuple(x0.double().tolist()),
-            self.params.constants,
-            self.cost.weights,
-            perturbations,
-            out,
-        )
-        return True
+            return None
+        context = (*x0.double().tolist(), *self.params.constants, *self.cost.weights)
+        return LaneTask("logmppi_gym.envs.cartpole.kernels", context)
 
     def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
         """States ``(M, N + 1, 4)`` of ``controls`` ``(M, N, 1)`` from ``x0``."""
-        return self.evaluate_reference(x0, controls).states
+        return self.evaluate(x0, controls).states
 
-    def evaluate_reference(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+    def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
         """The torch path: any device, vectorised over samples, a loop over the horizon."""
         m, n, _ = controls.shape
         kw = {"device": controls.device, "dtype": controls.dtype}

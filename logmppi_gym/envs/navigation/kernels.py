@@ -1,16 +1,15 @@
-"""Fused CPU kernels for the navigation rollout cost (numba), samples last.
+"""The navigation rollout as a lane task (numba), samples last: unicycle Euler steps, the
+quadratic goal cost and the footprint lookup of a block of samples stepped together, so that the
+innermost loop runs over samples in SIMD lanes. The heading's cosine and sine are carried from
+step to step and rotated by ``dt w`` with a Taylor series where every turn of the block's step is
+small (the heading that moves the robot in step ``k + 1`` is the one its footprint is checked
+with after step ``k``).
 
-One pass over a block of samples per parallel task, stepping all of them together so that the
-innermost loop runs over samples in SIMD lanes: unicycle Euler steps, quadratic goal cost and
-the footprint lookup. The heading's cosine and sine are carried from step to step and rotated by
-``dt w`` with a Taylor series where every turn of the block's step is small (the heading that
-moves the robot in step ``k + 1`` is the one its footprint is checked with after step ``k``).
-
-Two entry points share that step: :func:`navigation_cost` rolls out a given control array
-``(2 N, M)``; :func:`navigation_sampled_cost` draws the block's noise itself, perturbs, rolls out
-and weighs it (the controller's recipe, :class:`logmppi_gym.planning.Perturbations`), so that
-no control or perturbation array ever leaves the block. The torch path in
-:mod:`logmppi_gym.envs.navigation.problem` computes the same cost and is the reference.
+The controller's fused driver (:mod:`logmppi_gym.agents.fused`) draws the samples and calls
+:func:`start`, :func:`advance`, :func:`finish` and :func:`time_step` with the context
+``(pose (3,), params (len(PARAMS),), mask, constants, padded_width)`` that
+:meth:`~logmppi_gym.envs.navigation.problem.NavigationProblem.lane_task` builds. The torch path
+of that problem computes the same cost and is the reference.
 """
 
 from __future__ import annotations
@@ -21,8 +20,6 @@ import numba
 import numpy as np
 
 from logmppi_gym.numba_cache import follow_sources
-from logmppi_gym.planning import BlockUpdates, Perturbations
-from logmppi_gym.sample_kernels import block_update, perturb_lanes, scratch_buffers, standard_rows
 
 # Rotation by the Taylor series is exact to < 1e-12 per step below this |dt w| [rad]; a block's
 # step with a larger turn uses cos and sin.
@@ -95,9 +92,10 @@ _X, _Y, _TH, _COS, _SIN, _TOTAL, _CRASHES = range(7)
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
-def _constants(width, height, dtype_of):
-    """The typed constants of :func:`_step_lanes`: a float literal would promote float32
-    arithmetic to float64."""
+def lane_constants(width, height, dtype_of):
+    """The typed constants of :func:`_step_lanes` for a ``height`` x ``width`` costmap, in the
+    dtype of the array ``dtype_of``: a float literal would promote float32 arithmetic to
+    float64."""
     values = (1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi, 0.5 / math.pi,
               math.pi, width + 1.0, height + 1.0)  # fmt: skip
     consts = np.empty(len(values), dtype_of.dtype)
@@ -180,112 +178,36 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
-def _block_cost(pose, controls, first, count, params, consts, mask, padded_w, out):
-    """The costs of samples ``first .. first + count`` into ``out[:count]``."""
-    lanes = _start_lanes(pose, count, controls)
-    cells = np.empty((4, count), np.int32)
-    for k in range(controls.shape[0] // 2):
-        v_row = controls[2 * k, first : first + count]
-        w_row = controls[2 * k + 1, first : first + count]
-        _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_w)
-    dt, collision = params[0], params[10]
+def start(context, count):
+    """The lanes of a block of ``count`` samples at the context's pose: ``(7, count)`` state
+    and cost rows, and the ``(4, count)`` footprint cells of the last step."""
+    pose, params = context[0], context[1]
+    return _start_lanes(pose, count, params), np.empty((4, count), np.int32)
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def advance(context, lanes, u, count):
+    """One step of each lane with ``u`` ``(2, >= count)`` rows ``v``, ``w`` [m/s, rad/s]."""
+    _, params, mask, consts, padded_w = context
+    state, cells = lanes
+    _step_lanes(u[0], u[1], count, state, cells, params, consts, mask, padded_w)
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def finish(context, lanes, count):
+    """Each lane's ``sum_k (q_goal(x_k) + C_crash [x_k hits])`` ``(count,)`` (Eq. 12)."""
+    params = context[1]
+    state = lanes[0]
+    collision = params[10]
+    out = np.empty(count, params.dtype)
     for b in range(count):
-        out[b] = (lanes[_TOTAL, b] + collision * lanes[_CRASHES, b]) * dt
+        out[b] = state[_TOTAL, b] + collision * state[_CRASHES, b]
+    return out
 
 
-@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def navigation_cost(
-    pose: np.ndarray,
-    controls: np.ndarray,
-    params: np.ndarray,
-    mask: np.ndarray,
-    height: int,
-    width: int,
-    block: int,
-    out: np.ndarray,
-) -> None:
-    """Write ``dt * sum_{k=1..N} q(x_k)`` of each rollout into ``out`` ``(M,)``.
-
-    Args:
-        pose: ``(3,)`` start ``[x, y, theta]`` [m, m, rad].
-        controls: ``(2 N, M)`` rows ``v_0, w_0, v_1, w_1, ...`` [m/s, rad/s], samples last.
-        params: the constants named in :data:`PARAMS`, in the dtype of ``controls``.
-        mask: ``((H + 2) * (W + 2),)`` 1 on occupied cells, in the dtype of ``controls``; a free
-            border of one cell catches points off the map.
-        height, width: ``H``, ``W`` of the costmap [cells].
-        block: samples per parallel task.
-        out: ``(M,)`` costs.
-    """
-    num_samples = controls.shape[1]
-    consts = _constants(width, height, controls)
-    num_blocks = (num_samples + block - 1) // block
-    for index in numba.prange(num_blocks):
-        first = index * block
-        count = min(block, num_samples - first)
-        _block_cost(pose, controls, first, count, params, consts, mask, np.int32(width + 2),
-                    out[first : first + count])  # fmt: skip
-
-
-@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def navigation_sampled_cost(
-    pose: np.ndarray,
-    params: np.ndarray,
-    mask: np.ndarray,
-    height: int,
-    width: int,
-    p: Perturbations,
-    out: BlockUpdates,
-) -> None:
-    """Draw, perturb and roll out the samples by the recipe ``p``, and weigh them, in one pass
-    per block of ``p.block`` samples (``pose`` to ``width`` as :func:`navigation_cost`).
-
-    Writes ``out.cost`` ``(M,)``, the total cost ``S`` (state and control), and block ``j``'s
-    share of the update into ``out.shifts[j]``, ``out.norms[j]``, ``out.sums[j]`` ``(2 N,)``
-    (:func:`logmppi_gym.sample_kernels.block_update`). A block's perturbations never leave
-    its task: no ``(2 N, M)`` array is written or read.
-    """
-    # The recipe's fields into names before the parallel loop: numba drops writes made inside
-    # a prange to arrays reached through a tuple, and reading a tuple's arrays there at every
-    # step (each read takes a reference) made the iteration 3-6 % slower.
-    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
-    fold_low, fold_high, r_diag, r_quad, clip = p[8:13]
-    noise_free, control_constant, lambda_, block = p[13:]
-    cost_out, shifts, norms, sums = out
-    num_samples = cost_out.shape[0]
-    rows = nominal.shape[0]
-    consts = _constants(width, height, cost_out)
-    padded_w = np.int32(width + 2)
-    dt, collision = params[0], params[10]
-    num_blocks = (num_samples + block - 1) // block
-    for index in numba.prange(num_blocks):
-        first = index * block
-        count = min(block, num_samples - first)
-        scratch = scratch_buffers(block)
-        v_row = np.empty(block, cost_out.dtype)
-        w_row = np.empty(block, cost_out.dtype)
-        e_block = np.empty((rows, block), cost_out.dtype)
-        acc = np.zeros(block, cost_out.dtype)
-        lanes = _start_lanes(pose, count, cost_out)
-        cells = np.empty((4, count), np.int32)
-        for k in range(rows // 2):
-            # Rows 2k (v) and 2k + 1 (w): one Gaussian pair, or one NLN draw each.
-            standard_rows(key, 2 * k if nln else k, num_samples, first, count, nln, mu_ln,
-                          std_ln, scratch)  # fmt: skip
-            perturb_lanes(scratch[0], 2 * k, first, count, nominal, std, low, high,
-                          fold_low, fold_high, r_diag, r_quad, clip, noise_free,
-                          e_block[2 * k], v_row, acc)  # fmt: skip
-            if nln:
-                standard_rows(key, 2 * k + 1, num_samples, first, count, nln, mu_ln, std_ln,
-                              scratch)  # fmt: skip
-            perturb_lanes(scratch[0] if nln else scratch[1], 2 * k + 1, first, count,
-                          nominal, std, low, high, fold_low, fold_high, r_diag, r_quad,
-                          clip, noise_free, e_block[2 * k + 1], w_row, acc)  # fmt: skip
-            _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_w)
-        costs = cost_out[first : first + count]
-        for b in range(count):
-            state = lanes[_TOTAL, b] + collision * lanes[_CRASHES, b]
-            costs[b] = (state + acc[b] + control_constant) * dt
-        block_update(costs, e_block, count, lambda_, index, shifts, norms, sums)
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def time_step(context):
+    return context[1][0]
 
 
 follow_sources(__name__)

@@ -24,13 +24,7 @@ import torch
 from logmppi_gym.envs.navigation.costmap import NO_INFORMATION, Costmap
 from logmppi_gym.models import unicycle
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
-from logmppi_gym.planning import (
-    BlockUpdates,
-    Perturbations,
-    Rollouts,
-    numpy_dtype,
-    sample_block_size,
-)
+from logmppi_gym.planning import LaneTask, Rollouts, numpy_dtype
 
 
 @dataclass(frozen=True)
@@ -62,9 +56,10 @@ class NavigationProblem:
         cost: cost weights.
         name: the task's name, the key of the controller presets (``"navigation"``, or
             ``"navigation-indoor"`` for Table III's longer horizon).
-        use_kernel: on the CPU, compute costs with the fused numba kernel
-            (:mod:`~logmppi_gym.envs.navigation.kernels`); ``False`` uses the torch path, which
-            also serves CUDA and is the reference the kernel is tested against.
+        use_kernel: on the CPU, offer the rollout as numba lane kernels
+            (:mod:`~logmppi_gym.envs.navigation.kernels`, :meth:`lane_task`), which the
+            controller's fused driver runs; ``False``: only the torch path, which also serves
+            CUDA and is the reference the kernels are tested against.
     """
 
     state_dim = 3
@@ -130,47 +125,23 @@ class NavigationProblem:
         self.heading_target = float(self.goal[2]) if near else float(pose[2])
         return torch.as_tensor(pose, device=self.device, dtype=self.dtype)
 
-    def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
-        if self.use_kernel and controls.device.type == "cpu" and self._mask_np is not None:
-            return self._evaluate_kernel(x0, controls)
-        return self.evaluate_reference(x0, controls)
-
-    def evaluate_perturbations(
-        self, x0: torch.Tensor, perturbations: Perturbations, out: BlockUpdates
-    ) -> bool:
-        """Draw, perturb, roll out and weigh the samples in one kernel
-        (:func:`~logmppi_gym.envs.navigation.kernels.navigation_sampled_cost`); ``False`` off
-        the CPU kernel path or before a costmap arrives."""
+    def lane_task(self, x0: torch.Tensor, dtype: np.dtype) -> LaneTask | None:
+        """The rollout as lane kernels at ``x0`` (:mod:`~logmppi_gym.envs.navigation.kernels`),
+        constants in ``dtype``; ``None`` off the CPU, with ``use_kernel=False`` or before a
+        costmap arrives."""
         if not (self.use_kernel and self.device.type == "cpu" and self._mask_np is not None):
-            return False
-        from logmppi_gym.envs.navigation.kernels import navigation_sampled_cost
+            return None
+        from logmppi_gym.envs.navigation.kernels import lane_constants
 
-        dtype = out.cost.dtype
         h, w = self._map_shape
-        navigation_sampled_cost(
-            self._kernel_pose(x0, dtype), self._kernel_params(dtype), self._kernel_mask(dtype),
-            h, w, perturbations, out,
-        )  # fmt: skip
-        return True
+        params = self._kernel_params(dtype)
+        context = (self._kernel_pose(x0, dtype), params, self._kernel_mask(dtype),
+                   lane_constants(w, h, params), np.int32(w + 2))  # fmt: skip
+        return LaneTask("logmppi_gym.envs.navigation.kernels", context)
 
     def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
         """States ``(M, N + 1, 3)`` of ``controls`` ``(M, N, 2)`` from ``x0``."""
         return unicycle.rollout(x0, controls, self.dt)
-
-    def _evaluate_kernel(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
-        from logmppi_gym.envs.navigation.kernels import navigation_cost
-
-        samples, horizon, _ = controls.shape
-        # Samples last, (2 N, M); a view when the controller's storage is samples last already.
-        rows = controls.permute(1, 2, 0).reshape(2 * horizon, samples).numpy()
-        dtype = rows.dtype
-        cost = torch.empty(samples, dtype=controls.dtype)
-        h, w = self._map_shape
-        navigation_cost(
-            self._kernel_pose(x0, dtype), rows, self._kernel_params(dtype),
-            self._kernel_mask(dtype), h, w, sample_block_size(samples), cost.numpy(),
-        )  # fmt: skip
-        return Rollouts(cost=cost, recompute=lambda: self.rollout(x0, controls))
 
     def _kernel_params(self, dtype: np.dtype) -> np.ndarray:
         """The constants of :data:`~logmppi_gym.envs.navigation.kernels.PARAMS`."""
@@ -190,8 +161,9 @@ class NavigationProblem:
     def _kernel_pose(x0: torch.Tensor, dtype: np.dtype) -> np.ndarray:
         return x0.double().cpu().numpy().astype(dtype)
 
-    def evaluate_reference(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
-        """The torch path: any device, vectorised over samples and time."""
+    def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
+        """Costs of ``controls`` ``(M, N, 2)`` from ``x0`` by torch: any device, vectorised
+        over samples and time (Eq. 12)."""
         xs, ys, ths = unicycle.rollout_components(x0, controls, self.dt)
         x, y, th = xs[:, 1:], ys[:, 1:], ths[:, 1:]
         gx, gy = float(self.goal[0]), float(self.goal[1])

@@ -1,7 +1,7 @@
-"""numba building blocks of the controller's per-sample work, shared by the controller's own
-kernels (:mod:`logmppi_gym.agents.kernels`) and by problems whose rollout kernel draws its
-samples itself (:class:`logmppi_gym.planning.Perturbations`): the counter-based noise, the
-perturbation of a block of samples, and a block's share of the weighted update.
+"""numba building blocks of the controller's per-sample work: the counter-based noise, the
+perturbation of a block of samples, and a block's share of the weighted update. The controller's
+own kernels (:mod:`logmppi_gym.agents.kernels`) and the fused driver
+(:mod:`logmppi_gym.agents.fused.template`) are made of them.
 
 Layout: perturbations and controls are ``(N, m, M)`` (horizon, channel, sample), so that the
 innermost loops run over samples in SIMD lanes.
@@ -18,8 +18,6 @@ bits, so the normals are cut off at 5.9 standard deviations (probability 4e-9).
 Why numba: its default error model checks every division for zero, which keeps LLVM from
 vectorising the loops; ``error_model="numpy"`` lifts that, and then this generator draws normals
 several times faster than ``torch.randn`` (docs/performance.md).
-
-This module depends on neither ``envs`` nor ``agents``: both import it.
 
 The kernels that use these building blocks recompile after an edit here by themselves
 (:mod:`logmppi_gym.numba_cache`).
@@ -324,11 +322,12 @@ def sample_controls(p: Perturbations, num_samples: int, samples: np.ndarray,
     """The controls ``v_out`` ``(K, N * m)`` of the samples ``samples`` ``(K,)`` of an
     iteration of ``num_samples`` samples drawn by the recipe ``p``
     (:class:`logmppi_gym.planning.Perturbations`), drawn again: the values the pass over all
-    samples gave them, to the last bit or two (a problem that draws in its own kernel keeps no
-    controls). Runs of consecutive sample numbers are drawn together, in lanes."""
-    key, nominal, nln, std, mu_ln, std_ln, low, high = p[:8]
-    fold_low, fold_high, r_diag, r_quad, clip = p[8:13]
-    noise_free = p.noise_free
+    samples gave them, to the last bit or two (the fused driver keeps no controls). Runs of
+    consecutive sample numbers are drawn together, in lanes."""
+    key, nominal, nln, std = p.key, p.nominal, p.nln, p.std
+    mu_ln, std_ln, low, high = p.mu_ln, p.std_ln, p.low, p.high
+    fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad
+    clip, noise_free = p.clip, p.noise_free
     rows = v_out.shape[1]
     count = samples.shape[0]
     start = 0

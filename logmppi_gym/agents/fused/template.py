@@ -1,0 +1,120 @@
+"""The one fused driver of an MPPI iteration on the CPU, written once for every lane task.
+
+This file is a template: :func:`logmppi_gym.agents.fused.lane_driver` copies it for each task
+module, with the import marked ``# TASK`` pointing at that module, and numba compiles and caches
+each copy (numba cannot cache one kernel that takes the task's functions as arguments). As it
+stands it is the driver of the example task, :mod:`logmppi_gym.agents.fused.double_integrator`.
+
+A lane task is four numba functions over a block of ``count`` samples (lanes), which the driver
+calls inside its parallel loop (:mod:`logmppi_gym.agents.fused` documents them):
+``start(context, count) -> lanes``, ``advance(context, lanes, u, count)`` (one step with the
+controls ``u`` ``(m, >= count)``, adding the step's running cost), ``finish(context, lanes,
+count) -> (count,)`` (``sum_k q(x_k) + phi(x_N) / dt`` of each lane), ``time_step(context) ->
+dt``.
+
+Samples are last everywhere (``(N * m, M)`` rows), so that the inner loops run over lanes.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from logmppi_gym.agents.fused.double_integrator import advance, finish, start, time_step  # TASK
+from logmppi_gym.agents.fused.sample_kernels import (
+    block_update,
+    perturb_lanes,
+    scratch_buffers,
+    standard_rows,
+)
+from logmppi_gym.numba_cache import follow_sources
+from logmppi_gym.planning import BlockUpdates, Perturbations
+
+
+@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates) -> None:
+    """Draw, perturb, roll out and weigh the samples by the recipe ``p`` in one pass per block
+    of ``p.block`` samples, from the task's ``context`` (Eq. 2-4).
+
+    Writes ``out.cost`` ``(M,)``, the total cost ``S`` (state and control, Eq. 3), and block
+    ``j``'s share of the update into ``out.shifts[j]``, ``out.norms[j]``, ``out.sums[j]``
+    ``(N * m,)`` (:func:`~logmppi_gym.agents.fused.sample_kernels.block_update`). A block's
+    perturbations never leave its task: no ``(N * m, M)`` array is written or read.
+
+    Rows of the flattened ``(N, m)``: Gaussian noise takes one Box-Muller pair for the rows
+    ``2q`` and ``2q + 1`` (the cosine half for the even row), NLN one pair per row.
+    """
+    # The recipe's fields into names before the parallel loop: numba drops writes made inside
+    # a prange to arrays reached through a tuple, and reading a tuple's arrays there at every
+    # step (each read takes a reference) made the iteration 3-6 % slower.
+    key, nominal, nln, std = p.key, p.nominal, p.nln, p.std
+    mu_ln, std_ln, low, high = p.mu_ln, p.std_ln, p.low, p.high
+    fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad
+    clip, noise_free, control_constant = p.clip, p.noise_free, p.control_constant
+    lambda_, block = p.lambda_, p.block
+    cost_out, shifts, norms, sums = out.cost, out.shifts, out.norms, out.sums
+    num_samples = cost_out.shape[0]
+    rows = nominal.shape[0]
+    dim = std.shape[0]
+    dt = time_step(context)
+    num_blocks = (num_samples + block - 1) // block
+    for index in numba.prange(num_blocks):
+        first = index * block
+        count = min(block, num_samples - first)
+        scratch = scratch_buffers(block)
+        u = np.empty((dim, block), cost_out.dtype)
+        e_block = np.empty((rows, block), cost_out.dtype)
+        acc = np.zeros(block, cost_out.dtype)
+        lanes = start(context, count)
+        for k in range(rows // dim):
+            for j in range(dim):
+                r = k * dim + j
+                if nln:
+                    standard_rows(key, r, num_samples, first, count, nln, mu_ln, std_ln,
+                                  scratch)  # fmt: skip
+                elif r % 2 == 0:
+                    standard_rows(key, r // 2, num_samples, first, count, nln, mu_ln, std_ln,
+                                  scratch)  # fmt: skip
+                z = scratch[1] if not nln and r % 2 == 1 else scratch[0]
+                perturb_lanes(z, r, first, count, nominal, std, low, high, fold_low,
+                              fold_high, r_diag, r_quad, clip, noise_free, e_block[r],
+                              u[j], acc)  # fmt: skip
+            advance(context, lanes, u, count)
+        state = finish(context, lanes, count)
+        costs = cost_out[first : first + count]
+        for b in range(count):
+            costs[b] = (state[b] + acc[b] + control_constant) * dt
+        block_update(costs, e_block, count, lambda_, index, shifts, norms, sums)
+
+
+@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def rollout_cost(
+    context: tuple, controls: np.ndarray, control_dim: int, block: int, out: np.ndarray
+) -> None:
+    """Write the state cost ``phi(x_N) + dt * sum_{k=1..N} q(x_k)`` of each given control
+    sequence into ``out`` ``(M,)``.
+
+    Args:
+        context: the task's constants for this state.
+        controls: ``(N * m, M)`` rows ``u_0[0], .., u_0[m-1], u_1[0], ..``, samples last.
+        control_dim: ``m``.
+        block: samples per parallel task.
+        out: ``(M,)`` costs.
+    """
+    num_samples = controls.shape[1]
+    dt = time_step(context)
+    num_blocks = (num_samples + block - 1) // block
+    for index in numba.prange(num_blocks):
+        first = index * block
+        count = min(block, num_samples - first)
+        lanes = start(context, count)
+        for k in range(controls.shape[0] // control_dim):
+            first_row = k * control_dim
+            advance(context, lanes, controls[first_row : first_row + control_dim, first:],
+                    count)  # fmt: skip
+        state = finish(context, lanes, count)
+        for b in range(count):
+            out[first + b] = state[b] * dt
+
+
+follow_sources(__name__)
