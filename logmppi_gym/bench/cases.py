@@ -79,7 +79,8 @@ class Case:
     task given only as torch step functions (:func:`~logmppi_gym.bench.peers.
     generic_problem`), which is what pytorch-mppi gets too; ``"lidar"`` is the fast path on an
     observation of ForestNav-v0 (forest2, 0.2 trees/m^2) after 100 steps: the lidar-built
-    rolling costmap instead of a drawn one.
+    rolling costmap instead of a drawn one; ``"user"`` is the task as a user writes it in numba
+    lane kernels (:mod:`~logmppi_gym.bench.user_task`), run by the fused driver.
     """
 
     def __init__(self, task: str, samples: int, horizon: int, path: str = "fast") -> None:
@@ -95,8 +96,14 @@ class Case:
 
     def controller(self, scheme: str, device: str) -> MPPIController:
         from logmppi_gym.bench.peers import generic_problem
+        from logmppi_gym.bench.user_task import user_problem
 
-        problem = self.problem if self.path != "generic" else generic_problem(self.problem)
+        if self.path == "generic":
+            problem = generic_problem(self.problem)
+        elif self.path == "user":
+            problem = user_problem(self.problem)
+        else:
+            problem = self.problem
         cfg = _config(self.task, scheme, self.samples, self.horizon, device)
         return MPPIController(problem, cfg, seed=0)
 
@@ -143,6 +150,7 @@ CASES: dict[str, tuple[str, int, int, str]] = {
     "cartpole-paper": ("cartpole-swingup", 1000, 100, "fast"),
     "nav-paper-generic": ("navigation", 2500, 250, "generic"),
     "nav-lidar": ("navigation", 2500, 250, "lidar"),
+    "user-numba-task": ("navigation", 2500, 250, "user"),
     "cartpole-paper-generic": ("cartpole-swingup", 1000, 100, "generic"),
 }
 SCALING_SAMPLES = (256, 1024, 2500, 8192, 16384)
@@ -408,9 +416,13 @@ def controller_record(
     peers: bool = True,
 ) -> dict[str, Any]:
     """Time one controller on ``case``; with ``peers`` and pytorch-mppi installed, time
-    pytorch-mppi's MPPI alternately in the same run and add its median and the ratio."""
+    pytorch-mppi's MPPI alternately in the same run and add its median and the ratio. A user
+    task (``path="user"``) is timed beside the built-in task's controller too."""
     controller = case.controller(scheme, device)
     fns = [lambda: controller.command(case.obs)]
+    if case.path == "user":
+        builtin = Case(case.task, case.samples, case.horizon).controller(scheme, device)
+        fns.append(lambda: builtin.command(case.obs))
     peer = case.pytorch_mppi(device) if peers else None
     if peer is not None:
         fns.append(peer)
@@ -431,8 +443,12 @@ def controller_record(
         "buffers_mb": _buffers_mb(controller),
         "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
     }
+    if case.path == "user":
+        builtin_stats = _stats(times[1])
+        record["builtin_ms_median"] = builtin_stats["ms_median"]
+        record["ratio_to_builtin"] = round(record["ms_median"] / builtin_stats["ms_median"], 3)
     if peer is not None:
-        peer_stats = _stats(times[1])
+        peer_stats = _stats(times[-1])
         record["pytorch_mppi_ms_median"] = peer_stats["ms_median"]
         record["pytorch_mppi_ms_p95"] = peer_stats["ms_p95"]
         record["speedup_vs_pytorch_mppi"] = round(peer_stats["ms_median"] / record["ms_median"], 2)

@@ -116,7 +116,7 @@ def torch_problem(
         running_cost=running_cost,
         terminal_cost=terminal_cost,
         lane_kernels=__name__ if lanes else None,
-        lane_context=lambda x0, dtype: context(x0, dtype, dt, goal, weights),
+        lane_context=(lambda x0, dtype: context(x0, dtype, dt, goal, weights)) if lanes else None,
     )
 
 
