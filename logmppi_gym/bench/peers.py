@@ -65,10 +65,13 @@ def step_functions(problem: NavigationProblem | CartPoleProblem) -> StepFunction
 
 
 def generic_problem(
-    problem: NavigationProblem | CartPoleProblem, batch_cost: bool = True
+    problem: NavigationProblem | CartPoleProblem,
+    batch_cost: bool = True,
+    lane_kernels: str | None = None,
+    lane_context: Callable[[np.ndarray, np.dtype], tuple] | None = None,
 ) -> DynamicsProblem:
     """The same task as a :class:`DynamicsProblem` of torch step functions (no closed form);
-    ``batch_cost`` as there."""
+    ``batch_cost``, ``lane_kernels`` and ``lane_context`` as there."""
     dynamics, cost = step_functions(problem)
     return DynamicsProblem(
         name=f"{problem.name}-generic",
@@ -81,6 +84,8 @@ def generic_problem(
         running_cost=cost,
         state_from_obs=lambda obs: problem.update(obs).double().cpu().numpy(),
         batch_cost=batch_cost,
+        lane_kernels=lane_kernels,
+        lane_context=lane_context,
     )
 
 

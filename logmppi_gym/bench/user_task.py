@@ -1,15 +1,15 @@
 """The navigation task written as lane kernels the plain way a user would (the benchmark case
 ``user-numba-task``): the unicycle Euler step with ``cos`` and ``sin`` of the new heading at
 every step (kept for the footprint and the next step), the quadratic goal cost and the four
-footprint points looked up on the costmap, lane by lane. It computes what :func:`~logmppi_gym.bench.peers.navigation_functions` computes in torch
-(tested), without the built-in kernel's tricks (the heading's rotation by a series, the
-lookups in a loop of their own), so the benchmark shows what the fused driver gives a task
-nobody tuned.
+footprint points looked up on the costmap, lane by lane. It computes what
+:func:`~logmppi_gym.bench.peers.navigation_functions` computes in torch (tested), without the
+built-in kernel's tricks (the heading rotated by a series, the lookups in a loop of their own),
+so the benchmark shows what the fused driver gives a task nobody tuned.
 
-Context ``(pose (3,), params (8,), mask, shape (2,))``: ``params = (dt, goal_x, goal_y,
-heading_target, q_xy, q_theta, collision_cost, footprint_cells)``, ``origin`` and resolution
-folded in below; ``mask`` is the problem's padded occupancy ``((H + 2) * (W + 2),)`` and
-``shape`` ``(H, W, origin_x, origin_y, 1 / resolution)``.
+Context ``(pose (3,), params (8,), mask, shape (5,))``: ``params = (dt, goal_x, goal_y,
+heading_target, q_xy, q_theta, collision_cost, footprint_cells)`` in the controls' dtype,
+``mask`` the problem's padded occupancy ``((H + 2) * (W + 2),)`` and ``shape = (H, W,
+origin_x, origin_y, 1 / resolution)`` float64.
 """
 
 from __future__ import annotations
@@ -92,8 +92,6 @@ def user_problem(problem: NavigationProblem) -> DynamicsProblem:
     last ``update``."""
     from logmppi_gym.bench.peers import generic_problem
 
-    generic = generic_problem(problem)
-
     def context(x0: np.ndarray, dtype: np.dtype) -> tuple:
         h, w = problem._map_shape
         values = [problem.dt, *problem.goal[:2], problem.heading_target, problem.q_xy,
@@ -104,19 +102,7 @@ def user_problem(problem: NavigationProblem) -> DynamicsProblem:
         mask = problem._mask_np
         return (x0.astype(dtype), params, mask, shape)
 
-    return DynamicsProblem(
-        name=problem.name,
-        state_dim=generic.state_dim,
-        control_dim=generic.control_dim,
-        dt=generic.dt,
-        control_low=generic.control_low,
-        control_high=generic.control_high,
-        dynamics=generic.dynamics,
-        running_cost=generic.running_cost,
-        state_from_obs=generic.state_from_obs,
-        lane_kernels=__name__,
-        lane_context=context,
-    )
+    return generic_problem(problem, lane_kernels=__name__, lane_context=context)
 
 
 follow_sources(__name__)

@@ -31,6 +31,13 @@ from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import BlockUpdates, Perturbations
 
 
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def _block(index, block, num_samples):
+    """``(first, count)``: the samples of block ``index``."""
+    first = index * block
+    return first, min(block, num_samples - first)
+
+
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates) -> None:
     """Draw, perturb, roll out and weigh the samples by the recipe ``p`` in one pass per block
@@ -57,10 +64,8 @@ def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates) -> None:
     rows = nominal.shape[0]
     dim = std.shape[0]
     dt = time_step(context)
-    num_blocks = (num_samples + block - 1) // block
-    for index in numba.prange(num_blocks):
-        first = index * block
-        count = min(block, num_samples - first)
+    for index in numba.prange((num_samples + block - 1) // block):
+        first, count = _block(index, block, num_samples)
         scratch = scratch_buffers(block)
         u = np.empty((dim, block), cost_out.dtype)
         e_block = np.empty((rows, block), cost_out.dtype)
@@ -103,10 +108,8 @@ def rollout_cost(
     """
     num_samples = controls.shape[1]
     dt = time_step(context)
-    num_blocks = (num_samples + block - 1) // block
-    for index in numba.prange(num_blocks):
-        first = index * block
-        count = min(block, num_samples - first)
+    for index in numba.prange((num_samples + block - 1) // block):
+        first, count = _block(index, block, num_samples)
         lanes = start(context, count)
         for k in range(controls.shape[0] // control_dim):
             first_row = k * control_dim
