@@ -87,6 +87,10 @@ def _footprint_cells(b, x, y, c, s, origin_x, origin_y, inv_res, r_cells, one, z
     cells[3, b] = _cell(gx + e, gy - a, zero, max_col, max_row, padded_w)
 
 
+# The lane task's functions are inlined into the driver by numba itself: the arrays they read
+# from the context tuple then take no reference per step (which made the iteration ~5 % slower).
+_lane = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")
+
 # Rows of the per-block lane state.
 _X, _Y, _TH, _COS, _SIN, _TOTAL, _CRASHES = range(7)
 
@@ -177,7 +181,7 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
         crashes[b] += max(hit_ab, hit_lr)
 
 
-@numba.njit(fastmath=True, error_model="numpy", cache=True)
+@_lane
 def start(context, count):
     """The lanes of a block of ``count`` samples at the context's pose: ``(7, count)`` state
     and cost rows, and the ``(4, count)`` footprint cells of the last step."""
@@ -185,7 +189,7 @@ def start(context, count):
     return _start_lanes(pose, count, params), np.empty((4, count), np.int32)
 
 
-@numba.njit(fastmath=True, error_model="numpy", cache=True)
+@_lane
 def advance(context, lanes, u, count):
     """One step of each lane with ``u`` ``(2, >= count)`` rows ``v``, ``w`` [m/s, rad/s]."""
     _, params, mask, consts, padded_w = context
@@ -193,7 +197,7 @@ def advance(context, lanes, u, count):
     _step_lanes(u[0], u[1], count, state, cells, params, consts, mask, padded_w)
 
 
-@numba.njit(fastmath=True, error_model="numpy", cache=True)
+@_lane
 def finish(context, lanes, count):
     """Each lane's ``sum_k (q_goal(x_k) + C_crash [x_k hits])`` ``(count,)`` (Eq. 12)."""
     params = context[1]
