@@ -53,9 +53,9 @@ def test_an_edit_in_another_file_reaches_the_cached_caller(tmp_path):
     assert _run(tmp_path) == 10  # numba alone gives 2 here: it keys on caller.py only
 
 
-def test_the_cartpole_kernels_reach_the_model_and_the_cost():
+def test_the_cartpole_kernels_reach_the_model_the_cost_and_the_lane_math():
     names = [p.name for p in kernel_sources(cartpole_kernels)]
-    assert names == ["kernels.py", "cost.py", "cartpole.py"]
+    assert names == ["kernels.py", "cost.py", "lane_math.py", "cartpole.py"]
 
 
 def test_the_generated_driver_reaches_the_task_and_the_lanes():
@@ -63,7 +63,7 @@ def test_the_generated_driver_reaches_the_task_and_the_lanes():
     files = kernel_sources(driver)
     assert files[0] == Path(driver.__file__).resolve()
     assert sorted(p.name for p in files[1:]) == ["cartpole.py", "cost.py", "kernels.py",
-                                                  "sample_kernels.py"]  # fmt: skip
+                                                  "lane_math.py", "sample_kernels.py"]  # fmt: skip
 
 
 TASK = """

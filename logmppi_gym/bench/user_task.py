@@ -1,10 +1,10 @@
-"""The navigation task written as lane kernels the plain way a user would (the benchmark case
-``user-numba-task``): the unicycle Euler step with ``cos`` and ``sin`` of the new heading at
-every step (kept for the footprint and the next step), the quadratic goal cost and the four
-footprint points looked up on the costmap, lane by lane. It computes what
+"""The navigation task written as lane kernels the way a user would, following the docs (the
+benchmark case ``user-numba-task``): the unicycle Euler step with the cosine and sine of the new
+heading at every step (:mod:`logmppi_gym.lane_math`'s, which vectorise, where libm's would not),
+kept for the footprint and the next step, the quadratic goal cost, and the four footprint
+points looked up on the costmap, lane by lane in one loop. It computes what
 :func:`~logmppi_gym.bench.peers.navigation_functions` computes in torch (tested), without the
-built-in kernel's tricks (the heading rotated by a series, the lookups in a loop of their own),
-so the benchmark shows what the fused driver gives a task nobody tuned.
+built-in kernel's tuning (the heading rotated by a series, the lookups in a loop of their own).
 
 Context ``(pose (3,), params (8,), mask, shape (5,))``: ``params = (dt, goal_x, goal_y,
 heading_target, q_xy, q_theta, collision_cost, footprint_cells)`` in the controls' dtype,
@@ -19,6 +19,7 @@ import math
 import numba
 import numpy as np
 
+from logmppi_gym import lane_math
 from logmppi_gym.envs.navigation.problem import NavigationProblem
 from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import DynamicsProblem
@@ -40,12 +41,12 @@ def start(context, count):
 
 
 @_jit
-def _occupied(mask, fx, fy, height, width):
-    """Whether the padded-map cell under ``(fx, fy)`` [cells, border included] is occupied
-    (points off the map land on the free border)."""
+def _occupancy(mask, fx, fy, height, width):
+    """The padded map's occupancy (0 or 1) under ``(fx, fy)`` [cells, border included]: points
+    off the map land on the free border."""
     col = int(min(max(fx, 0.0), width + 1.0))
     row = int(min(max(fy, 0.0), height + 1.0))
-    return mask[row * (width + 2) + col] > 0
+    return mask[row * (width + 2) + col]
 
 
 @_jit
@@ -60,18 +61,19 @@ def advance(context, lanes, u, count):
         x = lanes[0, b] + dt * v * lanes[3, b]
         y = lanes[1, b] + dt * v * lanes[4, b]
         th = lanes[2, b] + dt * w
-        c, s = math.cos(th), math.sin(th)
+        c, s = lane_math.cos(th), lane_math.sin(th)
         lanes[0, b], lanes[1, b], lanes[2, b], lanes[3, b], lanes[4, b] = x, y, th, c, s
-        err = (th - target + math.pi) % (2.0 * math.pi) - math.pi
+        # floor, not %: Python's modulo branches on the sign.
+        err = th - target
+        err -= 2.0 * math.pi * math.floor((err + math.pi) / (2.0 * math.pi))
         lanes[5, b] += q_xy * ((x - gx) ** 2 + (y - gy) ** 2) + q_theta * err * err
         a, e = c * r_cells, s * r_cells
         cx, cy = (x - ox) * inv_res + 1.0, (y - oy) * inv_res + 1.0
-        hit = (_occupied(mask, cx + a, cy + e, height, width)
-               or _occupied(mask, cx - a, cy - e, height, width)
-               or _occupied(mask, cx - e, cy + a, height, width)
-               or _occupied(mask, cx + e, cy - a, height, width))  # fmt: skip
-        if hit:
-            lanes[6, b] += 1.0
+        # max, not or: no branch in the lane loop.
+        lanes[6, b] += max(max(_occupancy(mask, cx + a, cy + e, height, width),
+                               _occupancy(mask, cx - a, cy - e, height, width)),
+                           max(_occupancy(mask, cx - e, cy + a, height, width),
+                               _occupancy(mask, cx + e, cy - a, height, width)))  # fmt: skip
 
 
 @_jit
