@@ -53,7 +53,7 @@ def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates) -> None:
     """
     # The recipe's fields into names before the parallel loop: numba drops writes made inside
     # a prange to arrays reached through a tuple, and reading a tuple's arrays there at every
-    # step (each read takes a reference) made the iteration 3-6 % slower.
+    # step takes a reference each time (docs/performance.md).
     key, nominal, nln, std = p.key, p.nominal, p.nln, p.std
     mu_ln, std_ln, low, high = p.mu_ln, p.std_ln, p.low, p.high
     fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad

@@ -158,7 +158,7 @@ class CartPoleSwingUpEnv(gym.Env):
         self._last_force = 0.0
         if self.render_mode == "human":
             self.render()
-        # Python floats: numpy scalar arithmetic here cost 20 % of the env's steps per second.
+        # Python floats: numpy scalar arithmetic here is slower, and this runs every step.
         upright = self.tolerance.holds(float(self.state[0]), float(self.state[2]))
         return self.state.astype(np.float32), {"is_success": upright}
 

@@ -88,7 +88,7 @@ def _footprint_cells(b, x, y, c, s, origin_x, origin_y, inv_res, r_cells, one, z
 
 
 # The lane task's functions are inlined into the driver by numba itself: the arrays they read
-# from the context tuple then take no reference per step (which made the iteration ~5 % slower).
+# from the context tuple then take no reference at every step (docs/performance.md).
 _lane = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")
 
 # Rows of the per-block lane state.
@@ -173,7 +173,7 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
                              one, zero, max_col, max_row, padded_w, cells)  # fmt: skip
     # The lookups are indirect loads, which would keep LLVM from vectorising the arithmetic
     # with them: a loop of their own. Unsigned indices skip numba's negative-index fix-up (the
-    # cells are never negative): 30 % off this loop.
+    # cells are never negative).
     ahead, behind, left, right = cells[0], cells[1], cells[2], cells[3]
     for b in range(count):
         hit_ab = max(mask[np.uint32(ahead[b])], mask[np.uint32(behind[b])])
