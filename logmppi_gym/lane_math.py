@@ -1,6 +1,6 @@
 """``sin`` and ``cos`` for lane kernels: float64 polynomials (Cody-Waite reduction to
-``|r| <= pi/4``, then Taylor series to the 13th and 14th power) that numba inlines and LLVM
-vectorises, where a call of libm's keeps a loop over lanes scalar (this numba has no SVML).
+``|r| <= pi/4``, then Taylor series to the 13th and 14th power) that numba inlines, so that a
+loop over lanes can vectorise, where a call of libm's keeps it scalar (this numba has no SVML).
 Within 5e-14 of ``math``'s for ``|x| <= 1e3`` rad, 1e-16 near 0.
 
 Use them in the lane loops of a task's kernels (:mod:`logmppi_gym.agents.fused`), or pass the
