@@ -2,6 +2,7 @@
 on a display (a virtual one, Xvfb, where installed) and off screen, with one warning, without
 one."""
 
+import contextlib
 import os
 import select
 import shutil
@@ -72,25 +73,25 @@ def test_human_mode_without_a_display_warns_once_and_draws_off_screen(env_id, mo
 
 
 HUMAN_SCRIPT = """
+import sys
 import gymnasium as gym, matplotlib.pyplot as plt
 import logmppi_gym
-env = gym.make({env_id!r}, render_mode="human", **{kwargs!r})
-env.reset(seed=0)
-for _ in range(3):
-    env.step(env.action_space.sample())
-    assert env.render() is None
-assert plt.get_fignums(), "no window was opened"
-env.close()
-print("shown")
+for env_id, kwargs in {cases!r}:
+    env = gym.make(env_id, render_mode="human", **kwargs)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(env.action_space.sample())
+        assert env.render() is None
+    assert plt.get_fignums(), "no window was opened"
+    env.close()
+    print("shown", env_id, flush=True)
 """
 
 
-@pytest.fixture(scope="module")
+@contextlib.contextmanager
 def virtual_display():
     """A free display from Xvfb itself (``-displayfd``: the server picks an unused number and
     writes it once it accepts connections), so there is no guessed number and no sleep."""
-    if shutil.which("Xvfb") is None:
-        pytest.skip("Xvfb is not installed (Debian: apt-get install xvfb)")
     read_end, write_end = os.pipe()
     server = subprocess.Popen(
         ["Xvfb", "-displayfd", str(write_end), "-screen", "0", "800x600x24", "-nolisten", "tcp"],
@@ -109,17 +110,29 @@ def virtual_display():
             pytest.skip("Xvfb did not start (no display number within 30 s)")
         number += chunk
     os.close(read_end)
-    yield f":{int(number)}"
-    server.terminate()
-    server.wait(timeout=10)
+    try:
+        yield f":{int(number)}"
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def human_windows():
+    """Every env id opens its window in one process on a virtual display (Xvfb), so that the
+    interpreter starts once; the ids that showed theirs, and the process's stderr."""
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb is not installed (Debian: apt-get install xvfb)")
+    with virtual_display() as display:
+        env = {**os.environ, "DISPLAY": display, "MPLBACKEND": "TkAgg"}
+        cases = [(env_id, SMALL[env_id]) for env_id in sorted(ENV_IDS)]
+        result = subprocess.run([sys.executable, "-c", HUMAN_SCRIPT.format(cases=cases)],
+                                env=env, capture_output=True, text=True, timeout=300)  # fmt: skip
+    shown = {line.split()[1] for line in result.stdout.splitlines() if line.startswith("shown")}
+    return shown, result.stderr[-2000:]
 
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
-def test_human_mode_opens_a_window_on_a_display(env_id, virtual_display):
-    env = {**os.environ, "DISPLAY": virtual_display, "MPLBACKEND": "TkAgg"}
-    script = HUMAN_SCRIPT.format(env_id=env_id, kwargs=SMALL[env_id])
-    result = subprocess.run(
-        [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120
-    )
-    assert result.returncode == 0, result.stderr[-2000:]
-    assert "shown" in result.stdout
+def test_human_mode_opens_a_window_on_a_display(env_id, human_windows):
+    shown, stderr = human_windows
+    assert env_id in shown, stderr

@@ -6,6 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from logmppi_gym.agents import SavitzkyGolay
+from logmppi_gym.agents.smoothing import savgol_coefficients
 
 
 @settings(max_examples=25, deadline=None)
@@ -43,3 +44,12 @@ def test_matches_scipy_mirror_mode(half, order, extra, seed):
 def test_rejects_bad_parameters(window, order, horizon, match):
     with pytest.raises(ValueError, match=match):
         SavitzkyGolay(window, order, horizon)
+
+
+@pytest.mark.parametrize(("window", "order"), [(1, 0), (5, 2), (51, 3), (51, 5), (21, 4)])
+def test_coefficients_match_scipy(window, order):
+    np.testing.assert_allclose(
+        savgol_coefficients(window, order),
+        scipy.signal.savgol_coeffs(window, order, use="dot"),
+        atol=1e-12,
+    )

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 import torch
 
 
@@ -26,6 +25,38 @@ def check_savgol(window: int, order: int, horizon: int) -> None:
         )
 
 
+def savgol_coefficients(window: int, order: int) -> np.ndarray:
+    """The ``(window,)`` float64 weights that give a window's centre value of its least-squares
+    polynomial of degree ``order`` (``scipy.signal.savgol_coeffs(window, order, use="dot")``).
+
+    The minimum-norm solution of ``A c = e_0`` with ``A[j, k] = t_k^j`` over the window's offsets
+    ``t_k``, as scipy solves it; offsets scaled to [-1, 1] keep ``A`` well conditioned and leave
+    that solution unchanged (each row of ``A`` only gets a factor, and row 0 none).
+    """
+    half = window // 2
+    t = np.arange(-half, half + 1, dtype=np.float64) / max(half, 1)
+    a = t[None, :] ** np.arange(order + 1, dtype=np.float64)[:, None]
+    e0 = np.zeros(order + 1)
+    e0[0] = 1.0
+    return np.linalg.lstsq(a, e0, rcond=None)[0]
+
+
+def savgol_matrix(window: int, order: int, horizon: int) -> np.ndarray:
+    """The ``(horizon, horizon)`` float64 matrix of the filter with ``mode='mirror'``: the
+    sequence is reflected about its end samples (``c b | a b c d | c b``), which
+    needs ``window <= horizon``."""
+    check_savgol(window, order, horizon)
+    half = window // 2
+    weights = savgol_coefficients(window, order)
+    rows = np.arange(horizon)[:, None]
+    cols = rows + np.arange(-half, half + 1)[None, :]
+    cols = np.abs(cols)  # reflect about sample 0
+    cols = np.where(cols > horizon - 1, 2 * (horizon - 1) - cols, cols)  # and about N - 1
+    matrix = np.zeros((horizon, horizon))
+    np.add.at(matrix, (np.broadcast_to(rows, cols.shape), cols), weights[None, :])
+    return matrix
+
+
 class SavitzkyGolay:
     """Savitzky-Golay filter per control channel along time, ``mode='mirror'`` at both ends
     (as ``scipy.signal.savgol_filter(..., mode='mirror')``, which the authors use).
@@ -42,9 +73,7 @@ class SavitzkyGolay:
         self.order = int(order)
         # The filter is linear: one (N, N) matrix, built by filtering the identity, does it as a
         # single small matmul, much faster than a padded conv1d (docs/performance.md).
-        self._matrix_np = scipy.signal.savgol_filter(
-            np.eye(horizon), self.window, self.order, axis=0, mode="mirror"
-        )
+        self._matrix_np = savgol_matrix(self.window, self.order, int(horizon))
         self.bind(torch.device("cpu"), torch.float32)
 
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:

@@ -11,8 +11,6 @@ import sys
 import warnings
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 RENDER_MODES = ["human", "rgb_array"]
 
@@ -51,6 +49,11 @@ class Canvas:
     """One off-screen figure of ``width`` x ``height`` pixels."""
 
     def __init__(self, width: int = 600, height: int = 400, dpi: int = 100) -> None:
+        # matplotlib is imported here, not with the envs: an env that never draws (training,
+        # evaluation workers) does not pay for its import.
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
         self.figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.figure)
         self._window = None

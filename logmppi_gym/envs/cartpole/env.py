@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -13,10 +13,12 @@ from numpy.typing import ArrayLike
 from logmppi_gym.checks import check_positive
 from logmppi_gym.envs.cartpole.cost import SWING_UP_COST, SwingUpCost, SwingUpTolerance
 from logmppi_gym.envs.cartpole.problem import CartPoleProblem
-from logmppi_gym.envs.cartpole.viewer import CartPoleViewer
 from logmppi_gym.envs.rendering import check_render_mode, present
 from logmppi_gym.models import cartpole
 from logmppi_gym.models.cartpole import CARTPOLE, CartPoleParams
+
+if TYPE_CHECKING:
+    from logmppi_gym.envs.cartpole.viewer import CartPoleViewer
 
 
 class CartPoleSwingUpEnv(gym.Env):
@@ -187,6 +189,8 @@ class CartPoleSwingUpEnv(gym.Env):
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
         if self._viewer is None:
+            from logmppi_gym.envs.cartpole.viewer import CartPoleViewer  # imports matplotlib
+
             self._viewer = CartPoleViewer(self.params)
         self._viewer.update(self.state, self._last_force)
         return present(self._viewer.canvas, self.render_mode)
