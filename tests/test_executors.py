@@ -34,17 +34,27 @@ def serial_records(tmp_path_factory):
                                             progress=False, backend="serial"))  # fmt: skip
 
 
+@pytest.fixture(scope="module")
+def local_ray():
+    """One local Ray for this module's tests (``run_ray`` joins a running one and leaves it
+    running), so that Ray and its workers start once."""
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
 @pytest.mark.parametrize(("backend", "workers"), BACKENDS[1:])
-def test_same_seeds_same_records_on_every_backend(backend, workers, serial_records, tmp_path):
+def test_same_seeds_same_records_on_every_backend(backend, workers, serial_records, tmp_path,
+                                                  request):  # fmt: skip
     if backend == "ray":
-        pytest.importorskip("ray")
+        request.getfixturevalue("local_ray")
     records = runner.run_specs(_specs(), tmp_path / "e.jsonl", workers=workers,
                                threads_per_worker=1, progress=False, backend=backend)  # fmt: skip
     assert _without_timing(records) == serial_records
 
 
-def test_ray_reports_a_failing_episode_and_writes_the_others(tmp_path):
-    pytest.importorskip("ray")
+def test_ray_reports_a_failing_episode_and_writes_the_others(tmp_path, local_ray):
     bad = runner.EpisodeSpec(NAV, 0, "mppi", {**TINY, "obstacle_spacing": -1.0}, FAST, "bad")
     specs = [bad, *_specs()[:2]]
     path = tmp_path / "e.jsonl"
