@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+from worker_episodes import failing_episode, killed_episode, record
 
 from logmppi_gym.evaluation import runner
 from logmppi_gym.evaluation.experiments import cartpole as cartpole_experiment
@@ -31,34 +32,14 @@ def test_a_torn_last_line_loses_no_record_written_after_it(tmp_path):
     assert [r["seed"] for r in records] == [0, 1, 2]
 
 
-def _record(spec):
-    return {"group": spec.group, "agent": spec.agent, "seed": spec.seed, "env_id": spec.env_id,
-            "env_kwargs": spec.env_kwargs, "agent_kwargs": spec.agent_kwargs}  # fmt: skip
-
-
 def _fake_episode(calls, fail_on=None):
     def episode(spec):
         if spec.seed == fail_on:
             raise RuntimeError("killed")
         calls.append((spec.group, spec.agent, spec.seed))
-        return _record(spec)
+        return record(spec)
 
     return episode
-
-
-def _failing_episode(spec):
-    """For worker processes (module level, so that it pickles): seed 0 always fails; seed 1
-    fails at its first try only (a file remembers it); the others succeed."""
-    import pathlib
-
-    if spec.seed == 0:
-        raise RuntimeError("episode 0 failed")
-    if spec.seed == 1:
-        flag = pathlib.Path(spec.env_kwargs["scratch"]) / "seed1-tried"
-        if not flag.exists():
-            flag.touch()
-            raise RuntimeError("episode 1 failed once")
-    return _record(spec)
 
 
 @pytest.mark.parametrize(("backend", "workers"), [("serial", 1), ("process", 2)])
@@ -67,29 +48,17 @@ def test_a_failing_episode_is_retried_once_and_the_others_go_on(tmp_path, backen
     specs = runner.specs_for(NAV, ["mppi"], tasks=5, env_kwargs={"scratch": str(tmp_path)})
     with pytest.raises(runner.EpisodesFailed, match=r"1 episode\(s\) failed twice.*seed 0") as e:
         runner.run_specs(specs, path, workers=workers, threads_per_worker=1, progress=False,
-                         episode_fn=_failing_episode, backend=backend)  # fmt: skip
+                         episode_fn=failing_episode, backend=backend)  # fmt: skip
     assert [s.seed for s, _ in e.value.failures] == [0]
     # Seed 1 succeeded at its retry; 2-4 ran although seed 0 had failed.
     assert sorted(r["seed"] for r in read_records(path)) == [1, 2, 3, 4]
-
-
-def _killed_episode(spec):
-    """Seed 0's worker dies (as if killed or out of memory) at its first try only."""
-    import os
-    import pathlib
-
-    flag = pathlib.Path(spec.env_kwargs["scratch"]) / "seed0-died"
-    if spec.seed == 0 and not flag.exists():
-        flag.touch()
-        os._exit(1)
-    return _record(spec)
 
 
 def test_a_crashed_worker_loses_only_the_episodes_in_flight(tmp_path):
     path = tmp_path / "episodes.jsonl"
     specs = runner.specs_for(NAV, ["mppi"], tasks=6, env_kwargs={"scratch": str(tmp_path)})
     records = runner.run_specs(specs, path, workers=2, threads_per_worker=1, progress=False,
-                               episode_fn=_killed_episode)  # fmt: skip
+                               episode_fn=killed_episode)  # fmt: skip
     assert sorted(r["seed"] for r in records) == list(range(6))
     assert len(read_records(path)) == 6  # nothing twice
 

@@ -9,6 +9,8 @@ crashed worker loses only the episodes it was running.
 from __future__ import annotations
 
 import multiprocessing
+import os
+import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -19,20 +21,34 @@ BACKENDS = ("serial", "process", "ray")
 Outcome = tuple[Any, Any]  # (spec, record dict or the exception the episode raised)
 
 
-def init_worker(threads: int) -> None:
-    """Set a worker's torch and numba thread counts (and note the code version it runs)."""
+# What torch (through OpenMP or MKL) and numba read for their thread counts when they load.
+_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def set_thread_counts(threads: int) -> None:
+    """Set torch's and numba's thread counts in this process (importing both)."""
+    import numba
     import torch
 
+    torch.set_num_threads(threads)
+    try:
+        numba.set_num_threads(threads)
+    except ValueError:  # more than numba's pool was started with
+        pass
+
+
+def init_worker(threads: int) -> None:
+    """Start a worker process: ``threads`` for torch and numba (and note the code version it
+    runs). Neither is imported here, so that a worker whose episodes need neither starts
+    quickly: the environment variables give a library its count when it loads, and one loaded
+    already is set directly."""
     from logmppi_gym.evaluation.runner import code_version
 
     code_version()  # as the code is when the worker starts, which is the code it runs
-    torch.set_num_threads(threads)
-    try:
-        import numba
-
-        numba.set_num_threads(threads)
-    except (ImportError, ValueError):
-        pass
+    for var in _THREAD_VARS:
+        os.environ[var] = str(threads)
+    if "torch" in sys.modules or "numba" in sys.modules:
+        set_thread_counts(threads)
 
 
 def run_serial(specs: Sequence[Any], fn: Callable[[Any], dict], **_: Any) -> Iterator[Outcome]:

@@ -20,7 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from logmppi_gym.evaluation.episode import play
-from logmppi_gym.evaluation.executors import init_worker
+from logmppi_gym.evaluation.executors import set_thread_counts
 from logmppi_gym.evaluation.records import RecordWriter, canonical_json, pending, read_records
 
 # A pedestrian closer than this to the robot's disc counts as close [m].
@@ -298,7 +298,7 @@ def run_specs(
     failures: list[tuple[EpisodeSpec, BaseException]] = []
     with RecordWriter(out_path) as writer, _thread_counts_restored():
         if backend == "serial":
-            init_worker(threads)
+            set_thread_counts(threads)
         for _ in range(2):  # the first try, then one retry of what failed
             batch, failures = todo, []
             for spec, result in executor(batch, episode_fn, workers=workers, threads=threads,
