@@ -32,6 +32,7 @@ import types
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from logmppi_gym.planning import LaneTask, PlanningProblem, Rollouts, numpy_dtype, sample_block_size
@@ -121,8 +122,9 @@ def evaluate(problem: PlanningProblem, x0: torch.Tensor, controls: torch.Tensor)
     if task is None:
         return problem.evaluate(x0, controls)
     samples, horizon, dim = controls.shape
-    # Samples last, (N m, M); a view when the controller's storage is samples last already.
-    rows = controls.permute(1, 2, 0).reshape(horizon * dim, samples).numpy()
+    # Samples last, (N m, M) in C order: a view when the controller's storage is samples last
+    # already, else one copy (the lanes read rows, and one layout is one compiled kernel).
+    rows = np.ascontiguousarray(controls.permute(1, 2, 0).reshape(horizon * dim, samples).numpy())
     cost = torch.empty(samples, dtype=controls.dtype)
     lane_driver(task.module).rollout_cost(task.context, rows, dim, sample_block_size(samples),
                                           cost.numpy())  # fmt: skip
