@@ -1,5 +1,3 @@
-import os
-
 import numpy as np
 import pytest
 import torch
@@ -34,17 +32,3 @@ def point_mass_problem(goal=(1.0, -0.5), bound=1.0) -> DynamicsProblem:
 @pytest.fixture
 def point_mass():
     return point_mass_problem()
-
-
-@pytest.fixture(scope="session", autouse=True)
-def _kernels_compiled_once(tmp_path_factory):
-    """Under pytest-xdist, the workers share the kernels' compilation (tests/kernel_warm_up.py);
-    in one process nothing is done ahead: each kernel compiles when a test first uses it."""
-    worker = os.environ.get("PYTEST_XDIST_WORKER")
-    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
-    if worker is None or workers < 2:
-        return
-    from kernel_warm_up import compile_share
-
-    # The session's base folder is per worker; its parent is the run's, shared by all.
-    compile_share(int(worker.removeprefix("gw")), workers, tmp_path_factory.getbasetemp().parent)

@@ -61,6 +61,7 @@ def test_bench_refuses_an_unknown_case():
         main(["bench", "--cases", "no-such-case", "--repeats", "1", "--no-peers"])
 
 
+@pytest.mark.slow
 def test_figures_writes_the_papers_figures(tmp_path, capsys):
     assert main(["figures", "--out", str(tmp_path), "--results", str(tmp_path / "none")]) == 0
     for name in ("fig3.png", "fig4.png", "fig7.png"):
@@ -104,6 +105,7 @@ def test_stops_replays_stopped_runs_and_writes_a_table_and_pictures(tmp_path, ca
         main(["stops", "--records", str(records), "--groups", "nothing-here"])
 
 
+@pytest.mark.slow
 def test_bench_soak_reports_memory_per_navigation_env(capsys):
     assert main(["bench", "--cases", "soak", "--repeats", "40", "--no-peers"]) == 0
     lines = [json.loads(line) for line in capsys.readouterr().out.splitlines() if line]

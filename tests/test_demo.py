@@ -1,6 +1,9 @@
+import pytest
+
 from logmppi_gym.evaluation import demo
 
 
+@pytest.mark.slow
 def test_demo_writes_table_figure_and_gifs(tmp_path):
     runs = demo.run(
         tmp_path,

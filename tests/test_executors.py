@@ -44,6 +44,7 @@ def local_ray():
     ray.shutdown()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("backend", "workers"), BACKENDS[1:])
 def test_same_seeds_same_records_on_every_backend(backend, workers, serial_records, tmp_path,
                                                   request):  # fmt: skip
@@ -54,6 +55,7 @@ def test_same_seeds_same_records_on_every_backend(backend, workers, serial_recor
     assert _without_timing(records) == serial_records
 
 
+@pytest.mark.slow
 def test_ray_reports_a_failing_episode_and_writes_the_others(tmp_path, local_ray):
     bad = runner.EpisodeSpec(NAV, 0, "mppi", {**TINY, "obstacle_spacing": -1.0}, FAST, "bad")
     specs = [bad, *_specs()[:2]]
@@ -69,6 +71,7 @@ def test_an_unknown_backend_names_the_choices(tmp_path):
         runner.run_specs(_specs(), tmp_path / "e.jsonl", progress=False, backend="dask")
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_then_the_same_command_gives_an_uninterrupted_runs_records(tmp_path):
     import json
     import signal
@@ -100,6 +103,7 @@ def test_sigkill_mid_run_then_the_same_command_gives_an_uninterrupted_runs_recor
     assert _without_timing(again) == _without_timing(whole)
 
 
+@pytest.mark.slow
 def test_the_cartpole_experiment_runs_on_a_process_pool_with_the_serial_records(tmp_path):
     from logmppi_gym.evaluation.experiments import cartpole as ce
 

@@ -7,6 +7,8 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
 import logmppi_gym.envs.cartpole.kernels as cartpole_kernels
 from logmppi_gym.agents.fused import lane_driver
 from logmppi_gym.numba_cache import kernel_sources
@@ -40,6 +42,7 @@ def _run(root):
     return int(out.stdout)
 
 
+@pytest.mark.slow
 def test_an_edit_in_another_file_reaches_the_cached_caller(tmp_path):
     pkg = tmp_path / "pkg"
     pkg.mkdir()
@@ -99,6 +102,7 @@ print(out[0], driver.rollout_cost.stats.cache_hits.total() > 0)
 """
 
 
+@pytest.mark.slow
 def test_a_user_task_edit_reaches_its_cached_driver(tmp_path):
     """The driver generated for a user's module is cached across processes, and an edit of
     that module recompiles it (numba alone keys on the generated file)."""

@@ -132,6 +132,7 @@ def human_windows():
     return shown, result.stderr[-2000:]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_human_mode_opens_a_window_on_a_display(env_id, human_windows):
     shown, stderr = human_windows

@@ -94,6 +94,7 @@ def test_the_nearest_pedestrians_in_the_robot_frame_by_hand():
         RLConfig(pedestrians=-1)
 
 
+@pytest.mark.slow
 def test_train_save_load_act_and_compare(tmp_path, capsys):
     run = tmp_path / "sac"
     starts = '{"start_low": -0.2, "start_high": 0.2}'
@@ -160,6 +161,7 @@ def test_train_refuses_an_env_without_hyperparameters(tmp_path):
         main(["train", "--env", "logmppi_gym/IndoorNav-v0", "--out", str(tmp_path / "x")])
 
 
+@pytest.mark.slow
 def test_rl_zoo3_trains_an_env_id_and_its_log_folder_loads_as_an_agent(tmp_path):
     pytest.importorskip("rl_zoo3")
     import subprocess
