@@ -3,8 +3,9 @@
 Control Strategy", IEEE RA-L 2022).
 
 Importing the package registers the env ids with Gymnasium and nothing more: the controllers
-(and torch) load when one of their names is first used, so that ``gym.make``'s entry points,
-``--gym-packages logmppi_gym`` and the evaluation's worker processes start quickly.
+(and torch) load when one of their names is first used, so that what needs only the registry
+(``--gym-packages logmppi_gym``, the evaluation's worker processes before their first episode)
+starts quickly.
 """
 
 from __future__ import annotations

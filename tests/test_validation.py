@@ -163,3 +163,26 @@ def test_the_costmap_lookahead_is_the_navigation_horizon():
 
     horizon_s = preset("navigation", "mppi")["horizon"] * JACKAL.dt
     assert CostmapConfig().lookahead == pytest.approx(horizon_s)
+
+
+@pytest.mark.parametrize("module", ["logmppi_gym", "logmppi_gym.agents"])
+def test_every_public_name_resolves(module):
+    import importlib
+
+    mod = importlib.import_module(module)
+    for name in mod.__all__:
+        assert getattr(mod, name) is not None, name
+    assert set(mod.__all__) <= set(dir(mod))
+    with pytest.raises(AttributeError, match="no_such_name"):
+        mod.no_such_name  # noqa: B018
+
+
+def test_importing_the_package_registers_the_ids_without_torch():
+    import subprocess
+    import sys
+
+    code = ("import sys, gymnasium, logmppi_gym; print('logmppi_gym/ClutteredNav-v0' in "
+            "gymnasium.registry, 'torch' in sys.modules)")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         timeout=120)  # fmt: skip
+    assert out.stdout.split() == ["True", "False"]

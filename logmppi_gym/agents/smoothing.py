@@ -71,8 +71,8 @@ class SavitzkyGolay:
         check_savgol(window, order, horizon)
         self.window = int(window)
         self.order = int(order)
-        # The filter is linear: one (N, N) matrix, built by filtering the identity, does it as a
-        # single small matmul, much faster than a padded conv1d (docs/performance.md).
+        # The filter is linear: one (N, N) matrix does it as a single small matmul, much faster
+        # than a padded conv1d (docs/performance.md).
         self._matrix_np = savgol_matrix(self.window, self.order, int(horizon))
         self.bind(torch.device("cpu"), torch.float32)
 
