@@ -120,3 +120,28 @@ def test_a_user_task_edit_reaches_its_cached_driver(tmp_path):
     assert run() == (2.0, True)
     (tmp_path / "task.py").write_text(textwrap.dedent(TASK.format(weight=3.0)))
     assert run() == (6.0, False)
+
+
+def test_a_new_driver_removes_the_tasks_older_drivers_and_their_cache(tmp_path, monkeypatch):
+    import logmppi_gym.agents.fused as fused
+
+    task = "logmppi_gym.bench.user_task"
+    prefix = task.replace(".", "_")
+    stale = tmp_path / f"{prefix}_0123456789ab.py"
+    other = tmp_path / f"{prefix}_extra_0123456789ab.py"  # another task's driver
+    (tmp_path / "__pycache__").mkdir()
+    for f in (stale, other):
+        f.write_text("# old\n")
+        (tmp_path / "__pycache__" / f"{f.stem}.rollout_cost-96.py311.nbi").write_text("")
+    monkeypatch.setenv("LOGMPPI_GYM_DRIVERS", str(tmp_path))
+    monkeypatch.setattr(fused, "_DRIVERS", {})
+    for name in [n for n in sys.modules if n.startswith(f"logmppi_gym_drivers.{prefix}_")]:
+        monkeypatch.delitem(sys.modules, name)  # put back after the test
+    driver = fused.lane_driver(task)
+    assert Path(driver.__file__).parent == tmp_path
+    assert sorted(p.name for p in tmp_path.glob("*.py")) == sorted(
+        [Path(driver.__file__).name, other.name]
+    )
+    assert [p.name for p in (tmp_path / "__pycache__").glob("*.nbi")] == [
+        f"{other.stem}.rollout_cost-96.py311.nbi"
+    ]

@@ -85,6 +85,21 @@ def lane_driver(module: str) -> types.ModuleType:
     return driver
 
 
+def _remove_other_versions(folder: Path, module: str, keep: str) -> None:
+    """Delete the drivers of ``module`` made from other template versions, and numba's cache
+    of them, so that the folder holds one driver per task. (Two package versions sharing one
+    folder through ``$LOGMPPI_GYM_DRIVERS`` would then recompile in turn.)"""
+    prefix = f"{module.replace('.', '_')}_"
+    for old in folder.glob(f"{prefix}*.py"):
+        digest = old.stem[len(prefix) :]
+        other_task = len(digest) != 12 or any(c not in "0123456789abcdef" for c in digest)
+        if old.stem == keep or other_task:  # e.g. task "a.b_c" beside task "a.b"
+            continue
+        for cached in (folder / "__pycache__").glob(f"{old.stem}.*"):
+            cached.unlink(missing_ok=True)
+        old.unlink(missing_ok=True)
+
+
 def _generated(module: str) -> types.ModuleType:
     """Write (when absent) and import the template's copy for ``module``."""
     template = (resources.files(__name__) / "template.py").read_text()
@@ -103,6 +118,7 @@ def _generated(module: str) -> types.ModuleType:
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(source)
         os.replace(tmp, path)
+        _remove_other_versions(folder, module, stem)
     name = f"logmppi_gym_drivers.{stem}"
     spec = importlib.util.spec_from_file_location(name, path)
     driver = importlib.util.module_from_spec(spec)
