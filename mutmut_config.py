@@ -8,29 +8,44 @@ tests match the parameter a message names, not its wording.
 
 from __future__ import annotations
 
-# The tests that speak for each formula module, the quickest to fail first.
+# The tests that speak for each formula module, as pytest arguments: the quick oracles first,
+# so that most mutants fail before a kernel recompiles (a mutant of a module that kernels
+# compile in drops their cache, numba_cache.py), then the module's broader tests.
+_EQ = "test_equations.py"
 TESTS = {
-    "logmppi_gym/agents/sampling.py": ["test_sampling.py", "test_equations.py", "test_mppi.py"],
     "logmppi_gym/agents/smoothing.py": ["test_smoothing.py", "test_mppi.py"],
-    "logmppi_gym/agents/kernels.py": ["test_equations.py", "test_fast_path.py"],
-    "logmppi_gym/agents/controller.py": ["test_equations.py", "test_mppi.py", "test_agents.py"],
-    "logmppi_gym/models/unicycle.py": ["test_equations.py", "test_navigation.py"],
-    "logmppi_gym/models/cartpole.py": ["test_equations.py", "test_cartpole.py"],
-    "logmppi_gym/envs/cartpole/cost.py": ["test_equations.py", "test_cartpole.py"],
+    "logmppi_gym/agents/sampling.py": ["test_sampling.py", _EQ, "test_mppi.py"],
+    "logmppi_gym/agents/controller.py": [_EQ, "test_mppi.py", "test_agents.py"],
+    "logmppi_gym/agents/kernels.py": [_EQ, "test_fast_path.py"],
+    "logmppi_gym/models/unicycle.py": [_EQ, "test_navigation.py"],
+    "logmppi_gym/models/cartpole.py": [
+        "test_cartpole.py::test_accelerations_match_the_lagrangian",
+        "test_cartpole.py::test_step_is_one_rk4_step_of_the_lagrangian",
+        "test_cartpole.py::test_energy_by_hand",
+        "test_cartpole.py",
+        _EQ,
+    ],
+    "logmppi_gym/envs/cartpole/cost.py": [
+        f"{_EQ}::test_eq10_with_distinct_weights",
+        f"{_EQ}::test_eq10_worked_example",
+        "test_cartpole.py",
+        _EQ,
+    ],
     "logmppi_gym/envs/navigation/costmap.py": ["test_navigation.py", "test_unknown_worlds.py"],
-    "logmppi_gym/envs/navigation/problem.py": ["test_equations.py", "test_navigation.py"],
-    "logmppi_gym/envs/navigation/kernels.py": ["test_equations.py", "test_fast_path.py"],
+    "logmppi_gym/envs/navigation/problem.py": [_EQ, "test_navigation.py"],
+    "logmppi_gym/envs/navigation/kernels.py": [_EQ, "test_fast_path.py"],
 }
 
 # pytest exits 2 when a mutant breaks the import of a test module, and mutmut 2 counts every
 # exit status but 1 as a surviving mutant: any failure is made status 1.
-_COMMAND = "sh -c 'python -m pytest -x -q -n 0 -p no:cacheprovider -m \"not slow\" {tests} || exit 1'"
+_PYTEST = 'python -m pytest -x -q -n 0 -p no:cacheprovider -m "not slow"'
+_COMMAND = f"sh -c '{_PYTEST} {{tests}} || exit 1'"
 
 # Source lines that only build an error message (its text, or the raise that carries it).
 _MESSAGE_STARTS = ("raise ", 'f"', '"', "f'", "'")
 
 
-def pre_mutation(context) -> None:  # noqa: ANN001 - mutmut's Context
+def pre_mutation(context) -> None:  # context: mutmut's Context
     """Pick the module's tests; skip mutants of message text."""
     tests = TESTS.get(context.filename.replace("\\", "/"))
     if tests is None:

@@ -46,6 +46,51 @@ def test_energy_is_conserved_without_force():
     assert np.max(np.abs(e - e[0])) < 0.05 * abs(e[0])
 
 
+# Unequal constants, so that a swapped mass, length or gravity shows.
+ODD = cartpole.CartPoleParams(cart_mass=1.3, pole_mass=0.7, pole_length=0.8, gravity=9.6, dt=0.02)
+
+
+def _lagrange_accelerations(theta, theta_dot, force, p):
+    """The cart and a point mass at the tip, from the Lagrangian: ``M(theta) q_ddot = f`` with
+    ``M = [[m_c + m_p, m_p l cos], [m_p l cos, m_p l^2]]`` and ``f = [F + m_p l thd^2 sin,
+    -m_p g l sin]`` (tip at ``(x + l sin, -l cos)``), solved as a linear system."""
+    m_c, m_p, length, g = p.cart_mass, p.pole_mass, p.pole_length, p.gravity
+    s, c = math.sin(theta), math.cos(theta)
+    mass = np.array([[m_c + m_p, m_p * length * c], [m_p * length * c, m_p * length**2]])
+    rhs = np.array([force + m_p * length * theta_dot**2 * s, -m_p * g * length * s])
+    return np.linalg.solve(mass, rhs)
+
+
+@pytest.mark.parametrize(("theta", "theta_dot", "force"), [(2.0, 1.5, 3.0), (-0.7, -2.5, -8.0)])
+def test_accelerations_match_the_lagrangian(theta, theta_dot, force):
+    got = cartpole.accelerations(theta, theta_dot, force, ODD)
+    want = _lagrange_accelerations(theta, theta_dot, force, ODD)
+    np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+def test_step_is_one_rk4_step_of_the_lagrangian():
+    # One classical Runge-Kutta step of the independent dynamics above, force held.
+    def f(q):
+        x_ddot, th_ddot = _lagrange_accelerations(q[2], q[3], 4.0, ODD)
+        return np.array([q[1], x_ddot, q[3], th_ddot])
+
+    q, h = np.array([0.3, -0.5, 2.0, 1.5]), ODD.dt
+    k1 = f(q)
+    k2 = f(q + h / 2 * k1)
+    k3 = f(q + h / 2 * k2)
+    k4 = f(q + h * k3)
+    want = q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(cartpole.step(*q, 4.0, ODD), want, rtol=1e-12, atol=1e-14)
+
+
+def test_energy_by_hand():
+    # Cart 1/2 m_c xd^2; tip speed^2 = xd^2 + 2 xd l thd cos + l^2 thd^2; height -l cos.
+    xd, th, thd = -0.5, 2.0, 1.5
+    tip_sq = xd**2 + 2 * xd * 0.8 * thd * math.cos(th) + 0.8**2 * thd**2
+    want = 0.5 * 1.3 * xd**2 + 0.5 * 0.7 * tip_sq - 0.7 * 9.6 * 0.8 * math.cos(th)
+    assert cartpole.energy(xd, th, thd, ODD) == pytest.approx(want, rel=1e-12)
+
+
 def test_upright_is_unstable():
     traj = simulate((0.0, 0.0, math.pi - 1e-4, 0.0), 300)
     assert abs(traj[-1, 2] - math.pi) > 0.5

@@ -187,3 +187,15 @@ def test_eq10_reward_of_the_env_and_cost_of_the_kernel():
     expected = DT * sum(_eq10_by_hand(*states[k].tolist()) for k in (1, 2))
     assert float(p.evaluate(x0, controls).cost[0]) == pytest.approx(expected, rel=1e-9)
     assert float(fused.evaluate(p, x0, controls).cost[0]) == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("xp", [math, torch])
+def test_eq10_with_distinct_weights(xp):
+    # The paper's weights repeat 2 for both velocities, which would hide a swapped pair.
+    from logmppi_gym.envs.cartpole.cost import SwingUpCost
+
+    x, x_dot, theta, theta_dot = STATE
+    cost = SwingUpCost(w_x=1.0, w_theta=3.0, w_theta_dot=5.0, w_x_dot=7.0)
+    want = 1 * x**2 + 3 * (1 + math.cos(theta)) ** 2 + 5 * theta_dot**2 + 7 * x_dot**2
+    args = [xp.tensor(v, dtype=torch.float64) for v in STATE] if xp is torch else list(STATE)
+    assert float(cost(args[0], args[1], args[2], args[3], xp=xp)) == pytest.approx(want, rel=1e-12)

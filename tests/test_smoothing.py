@@ -39,6 +39,8 @@ def test_matches_scipy_mirror_mode(half, order, extra, seed):
         (5, 5, 10, "sg_order"),
         (51, 3, 20, "longer than the horizon"),
         (5, -1, 10, "sg_order"),
+        (5.0, 2, 10, "sg_window"),  # odd and positive, but not an integer
+        (5, 2.0, 10, "sg_order"),
     ],
 )
 def test_rejects_bad_parameters(window, order, horizon, match):
