@@ -12,27 +12,36 @@ from __future__ import annotations
 # so that most mutants fail before a kernel recompiles (a mutant of a module that kernels
 # compile in drops their cache, numba_cache.py), then the module's broader tests.
 _EQ = "test_equations.py"
+_FROZEN = "test_validation.py::test_shared_defaults_cannot_be_changed_in_place"
 TESTS = {
     "logmppi_gym/agents/smoothing.py": ["test_smoothing.py", "test_mppi.py"],
     "logmppi_gym/agents/sampling.py": ["test_sampling.py", _EQ, "test_mppi.py"],
     "logmppi_gym/agents/controller.py": [_EQ, "test_mppi.py", "test_agents.py"],
     "logmppi_gym/agents/kernels.py": [_EQ, "test_fast_path.py"],
-    "logmppi_gym/models/unicycle.py": [_EQ, "test_navigation.py"],
+    "logmppi_gym/models/unicycle.py": [
+        f"{_EQ}::test_eq11_unicycle_by_hand",
+        _FROZEN,
+        _EQ,
+        "test_navigation.py",
+        "test_validation.py",
+    ],
     "logmppi_gym/models/cartpole.py": [
         "test_cartpole.py::test_accelerations_match_the_lagrangian",
         "test_cartpole.py::test_step_is_one_rk4_step_of_the_lagrangian",
         "test_cartpole.py::test_energy_by_hand",
+        _FROZEN,
         "test_cartpole.py",
         _EQ,
     ],
     "logmppi_gym/envs/cartpole/cost.py": [
         f"{_EQ}::test_eq10_with_distinct_weights",
         f"{_EQ}::test_eq10_worked_example",
+        _FROZEN,
         "test_cartpole.py",
         _EQ,
     ],
     "logmppi_gym/envs/navigation/costmap.py": ["test_navigation.py", "test_unknown_worlds.py"],
-    "logmppi_gym/envs/navigation/problem.py": [_EQ, "test_navigation.py"],
+    "logmppi_gym/envs/navigation/problem.py": [_FROZEN, _EQ, "test_navigation.py"],
     "logmppi_gym/envs/navigation/kernels.py": [_EQ, "test_fast_path.py"],
 }
 

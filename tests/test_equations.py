@@ -199,3 +199,26 @@ def test_eq10_with_distinct_weights(xp):
     want = 1 * x**2 + 3 * (1 + math.cos(theta)) ** 2 + 5 * theta_dot**2 + 7 * x_dot**2
     args = [xp.tensor(v, dtype=torch.float64) for v in STATE] if xp is torch else list(STATE)
     assert float(cost(args[0], args[1], args[2], args[3], xp=xp)) == pytest.approx(want, rel=1e-12)
+
+
+def test_eq11_unicycle_by_hand():
+    # Eq. 11, explicit Euler: the heading of step k moves the robot in step k.
+    from logmppi_gym.models import unicycle
+
+    dt, pose = 0.1, (1.0, 2.0, 0.5)
+    controls = [(1.0, 0.4), (2.0, -1.0)]
+    want = [pose]
+    for v, w in controls:
+        x, y, th = want[-1]
+        want.append((x + dt * v * math.cos(th), y + dt * v * math.sin(th), th + dt * w))
+    # The second pose by hand: heading 0.5 + 0.04 = 0.54 for the second step.
+    assert want[2][2] == pytest.approx(0.5 + 0.04 - 0.1)
+    assert want[2][0] == pytest.approx(1.0 + 0.1 * math.cos(0.5) + 0.2 * math.cos(0.54))
+    got = unicycle.rollout(
+        torch.tensor(pose, dtype=torch.float64), torch.tensor([controls], dtype=torch.float64), dt
+    )[0]
+    np.testing.assert_allclose(got.numpy(), np.array(want), rtol=1e-12)
+    stepped = [pose]
+    for v, w in controls:
+        stepped.append(unicycle.step(*stepped[-1], v, w, dt))
+    np.testing.assert_allclose(np.array(stepped), np.array(want), rtol=1e-12)

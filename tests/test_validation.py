@@ -186,3 +186,31 @@ def test_importing_the_package_registers_the_ids_without_torch():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          timeout=120)  # fmt: skip
     assert out.stdout.split() == ["True", "False"]
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        "logmppi_gym.envs.cartpole.cost:SwingUpCost",
+        "logmppi_gym.envs.cartpole.cost:SwingUpTolerance",
+        "logmppi_gym.models.cartpole:CartPoleParams",
+        "logmppi_gym.models.unicycle:DiffDriveParams",
+        "logmppi_gym.envs.navigation.problem:NavigationCost",
+        "logmppi_gym.envs.navigation.sensors:CostmapConfig",
+        "logmppi_gym.envs.navigation.lidar:LidarConfig",
+        "logmppi_gym.envs.navigation.env:RewardConfig",
+        "logmppi_gym.envs.navigation.pedestrians:SocialForceParams",
+    ],
+)
+def test_shared_defaults_cannot_be_changed_in_place(config):
+    # Module-level defaults (SWING_UP_COST, JACKAL, ...) are shared by every env and agent:
+    # a change in place would leak into all of them; dataclasses.replace makes a new one.
+    import dataclasses
+    import importlib
+
+    module, name = config.split(":")
+    instance = getattr(importlib.import_module(module), name)()
+    field = dataclasses.fields(instance)[0].name
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        setattr(instance, field, getattr(instance, field))
+    assert dataclasses.replace(instance) == instance
