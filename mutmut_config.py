@@ -1,12 +1,16 @@
-"""mutmut's hooks for the mutation score of the formula modules (docs/testing.md).
+"""mutmut's hooks and the mutation score of the formula modules (docs/testing.md).
 
 mutmut (2.x, which edits the source in place and so works with numba's kernels) imports this
 file from the working directory. For each mutant it runs only the tests of the mutated module,
-stopping at the first failure, and it leaves out mutants of error-message text: the validation
-tests match the parameter a message names, not its wording.
+stopping at the first failure. It leaves out mutants of error-message text (the validation
+tests match the parameter a message names, not its wording) and the mutants listed in
+``EQUIVALENT``, which no test can kill. ``python mutmut_config.py`` prints the score per module
+and every surviving mutant from mutmut's cache, read-only.
 """
 
 from __future__ import annotations
+
+import sys
 
 # The tests that speak for each formula module, as pytest arguments: the quick oracles first,
 # so that most mutants fail before a kernel recompiles (a mutant of a module that kernels
@@ -15,7 +19,12 @@ _EQ = "test_equations.py"
 _FROZEN = "test_validation.py::test_shared_defaults_cannot_be_changed_in_place"
 TESTS = {
     "logmppi_gym/agents/smoothing.py": ["test_smoothing.py", "test_mppi.py"],
-    "logmppi_gym/agents/sampling.py": ["test_sampling.py", _EQ, "test_mppi.py"],
+    "logmppi_gym/agents/sampling.py": [
+        "test_sampling.py",
+        _EQ,
+        "test_validation.py",
+        "test_mppi.py",
+    ],
     "logmppi_gym/agents/controller.py": [_EQ, "test_mppi.py", "test_agents.py"],
     "logmppi_gym/agents/kernels.py": [_EQ, "test_fast_path.py"],
     "logmppi_gym/models/unicycle.py": [
@@ -32,6 +41,7 @@ TESTS = {
         _FROZEN,
         "test_cartpole.py",
         _EQ,
+        "test_validation.py",
     ],
     "logmppi_gym/envs/cartpole/cost.py": [
         f"{_EQ}::test_eq10_with_distinct_weights",
@@ -39,6 +49,7 @@ TESTS = {
         _FROZEN,
         "test_cartpole.py",
         _EQ,
+        "test_validation.py",
     ],
     "logmppi_gym/envs/navigation/costmap.py": ["test_navigation.py", "test_unknown_worlds.py"],
     "logmppi_gym/envs/navigation/problem.py": [_FROZEN, _EQ, "test_navigation.py"],
@@ -54,15 +65,129 @@ _COMMAND = f"sh -c '{_PYTEST} {{tests}} || exit 1'"
 _MESSAGE_STARTS = ("raise ", 'f"', '"', "f'", "'")
 
 
+# Mutants that change no behaviour: (module, source line stripped, mutmut's index of the
+# mutation within the line) -> why. The line's text is the key, so an edit of the line drops
+# its entry (and mutmut tests the new line's mutants).
+EQUIVALENT = {
+    ("logmppi_gym/agents/smoothing.py",
+     "t = np.arange(-half, half + 1, dtype=np.float64) / max(half, 1)", 4):
+        "max(half, 2): any positive scale of the offsets leaves the least-squares weights "
+        "unchanged (row j of A gets a factor s^j, e_0 only row 0); the 1 only avoids 0 / 0",
+    ("logmppi_gym/agents/smoothing.py",
+     "cols = rows + np.arange(-half, half + 1)[None, :]", 0):
+        "rows - offsets: the centre-point weights are symmetric, so the window may run either "
+        "way",
+    ("logmppi_gym/agents/smoothing.py",
+     "cols = np.where(cols > horizon - 1, 2 * (horizon - 1) - cols, cols)  # and about N - 1",
+     0): ">= N - 1: reflecting N - 1 about N - 1 gives N - 1",
+    ("logmppi_gym/agents/smoothing.py",
+     "cols = np.where(cols > horizon - 1, 2 * (horizon - 1) - cols, cols)  # and about N - 1",
+     2): "> N - 2: the same as >= N - 1 on integers",
+    # NoiseStreams: which draws a seed gives is not a promise, only that a seed gives the same
+    # draws whatever the thread count and that they have the law asked for (tested).
+    ("logmppi_gym/agents/sampling.py",
+     "generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))", 0):
+        "generate_state(2)[0] is generate_state(1)[0]: SeedSequence words come in order",
+    ("logmppi_gym/agents/sampling.py",
+     "generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))", 2):
+        "<< 1: another seed per stream, the same law (the shift only keeps the seed in 63 bits)",
+    ("logmppi_gym/agents/sampling.py",
+     "generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))", 3):
+        ">> 2: another seed per stream, the same law",
+    ("logmppi_gym/agents/sampling.py",
+     "chunks = out.chunk(len(self.generators), dim=0)", 0):
+        "chunks along the horizon: other draws per seed, still independent of the thread count",
+    ("logmppi_gym/agents/sampling.py",
+     "for generator, child in zip(self.generators, children, strict=True):", 0):
+        "strict=False: the children are spawned one per generator, the lengths always match",
+    ("logmppi_gym/agents/sampling.py",
+     'if self.device.type != "cpu" or out.numel() < 1 << 16:', 0):
+        "the serial path on the CPU too: the same generators fill the same chunks, only slower",
+    ("logmppi_gym/agents/sampling.py",
+     'if self.device.type != "cpu" or out.numel() < 1 << 16:', 1):
+        "every device takes the serial path: the same draws",
+    ("logmppi_gym/agents/sampling.py",
+     'if self.device.type != "cpu" or out.numel() < 1 << 16:', 2):
+        "the size from which chunks fill in threads: the same draws either way",
+    ("logmppi_gym/agents/sampling.py",
+     'if self.device.type != "cpu" or out.numel() < 1 << 16:', 3):
+        "the size from which chunks fill in threads: the same draws either way",
+    ("logmppi_gym/agents/sampling.py", "_pool: ThreadPoolExecutor | None = None", 0):
+        "an annotation, not evaluated (from __future__ import annotations)",
+    ("logmppi_gym/agents/sampling.py",
+     "def __init__(self, device: torch.device, streams: int = 4) -> None:", 0):
+        "five streams: other draws per seed, the same law, still free of the thread count",
+    ("logmppi_gym/agents/sampling.py", "ArrayLike = float | Sequence[float] | np.ndarray", 2):
+        "a type alias used only in annotations, which are not evaluated",
+}  # fmt: skip
+
+
+def _key(context) -> tuple[str, str, int]:  # context: mutmut's Context
+    return (context.filename.replace("\\", "/"), context.mutation_id.line.strip(),
+            context.mutation_id.index)  # fmt: skip
+
+
 def pre_mutation(context) -> None:  # context: mutmut's Context
-    """Pick the module's tests; skip mutants of message text."""
+    """Pick the module's tests; skip mutants of message text and equivalent ones."""
     tests = TESTS.get(context.filename.replace("\\", "/"))
     if tests is None:
         raise ValueError(
             f"mutmut_config.TESTS has no tests for {context.filename!r}; add the module there "
             "or leave it out of [tool.mutmut] paths_to_mutate"
         )
-    if context.current_source_line.strip().startswith(_MESSAGE_STARTS):
+    if (
+        context.current_source_line.strip().startswith(_MESSAGE_STARTS)
+        or _key(context) in EQUIVALENT
+    ):
         context.skip = True
         return
     context.config.test_command = _COMMAND.format(tests=" ".join(f"tests/{t}" for t in tests))
+
+
+def _report(cache: str = ".mutmut-cache") -> None:
+    """Print the score per module and the surviving mutants (mutmut's cache, read-only)."""
+    import collections
+    import difflib
+    import sqlite3
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from mutmut import Context, RelativeMutationID, mutate
+
+    db = sqlite3.connect(f"file:{cache}?mode=ro", uri=True)
+    rows = db.execute(
+        'select s.filename, l.line, l.line_number, m."index", m.status from Mutant m '
+        "join Line l on m.line = l.id join SourceFile s on l.sourcefile = s.id"
+    ).fetchall()
+    counts: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+    survivors = []
+    for filename, line, number, index, status in sorted(rows):
+        mutation = RelativeMutationID(line, index, number)
+        context = SimpleNamespace(filename=filename, mutation_id=mutation)
+        if line.strip().startswith(_MESSAGE_STARTS):
+            kind = "message"
+        elif _key(context) in EQUIVALENT:
+            kind = "equivalent"
+        else:
+            kind = {"ok_killed": "killed", "bad_timeout": "killed", "ok_suspicious": "killed",
+                    "bad_survived": "survived"}.get(status, "untested")  # fmt: skip
+        counts[filename][kind] += 1
+        if kind == "survived":
+            survivors.append((filename, mutation))
+    print("| module | mutants | message text | equivalent | killed | survived | untested | score |")
+    print("|---|---|---|---|---|---|---|---|")
+    for filename, c in sorted(counts.items()):
+        tested = c["killed"] + c["survived"]
+        score = f"{100 * c['killed'] / tested:.0f} %" if tested else "-"
+        print(f"| `{filename}` | {sum(c.values())} | {c['message']} | {c['equivalent']} | "
+              f"{c['killed']} | {c['survived']} | {c['untested']} | {score} |")  # fmt: skip
+    for filename, mutation in survivors:
+        source = Path(filename).read_text()
+        mutated, _ = mutate(Context(source=source, mutation_id=mutation, filename=filename))
+        diff = difflib.unified_diff(source.splitlines(), mutated.splitlines(), lineterm="", n=0)
+        print(f"\nsurvived: {filename}:{mutation.line_number + 1} (index {mutation.index})")
+        print("\n".join(list(diff)[3:]))
+
+
+if __name__ == "__main__":
+    _report(*sys.argv[1:])

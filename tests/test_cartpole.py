@@ -202,7 +202,8 @@ def test_log_mppi_swings_up_and_holds():
 @pytest.mark.parametrize(
     ("state", "up"),
     [([0, 0, np.pi, 0], True), ([0.04, 1.0, -np.pi + 0.04, 0], True),
-     ([0, 0, 0, 0], False), ([0.06, 0, np.pi, 0], False), ([0, 0, 3 * np.pi + 0.06, 0], False)],
+     ([0, 0, 0, 0], False), ([0.06, 0, np.pi, 0], False), ([0, 0, 3 * np.pi + 0.06, 0], False),
+     ([0.05, 0, np.pi, 0], False)],  # the bounds are strict: |x| < 0.05
 )  # fmt: skip
 def test_is_success_says_whether_the_pole_is_up_and_the_cart_centred(state, up):
     env = gym.make("logmppi_gym/CartPoleSwingUp-v0")

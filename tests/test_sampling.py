@@ -88,6 +88,17 @@ def test_noise_streams_are_reproducible_and_thread_count_free():
     assert not torch.equal(x, y)
 
 
+def test_noise_streams_state_round_trips_and_rejects_another_stream_count():
+    a = NoiseStreams("cpu")
+    a.seed(5)
+    state = a.get_state()
+    first = a.normal(torch.empty(100, 3, 2)).clone()
+    a.set_state(state)
+    assert torch.equal(a.normal(torch.empty(100, 3, 2)), first)
+    with pytest.raises(ValueError):  # a state of 3 streams cannot restore 4
+        a.set_state(state[:3])
+
+
 def test_nln_pdf_is_a_density_matching_the_sampler():
     import scipy.integrate
 

@@ -42,6 +42,8 @@ CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
         (lambda: DiffDriveParams(dt=0.0), "dt must be a finite number > 0 s, got 0.0"),
         (lambda: DiffDriveParams(w_max=-1.0), "w_max must be a finite number > 0 rad/s"),
         (lambda: SwingUpTolerance(x=0.0), "tolerance x must be a finite number > 0 m, got 0.0"),
+        (lambda: SwingUpTolerance(theta=-1.0),
+         r"tolerance theta must be a finite number > 0 rad, got -1.0"),
     ],
 )  # fmt: skip
 def test_bad_settings_name_themselves(make, message):
