@@ -17,6 +17,7 @@ import sys
 # compile in drops their cache, numba_cache.py), then the module's broader tests.
 _EQ = "test_equations.py"
 _FROZEN = "test_validation.py::test_shared_defaults_cannot_be_changed_in_place"
+_DEFAULTS = f"{_EQ}::test_default_constants_are_the_papers_and_the_cited_codes"
 TESTS = {
     "logmppi_gym/agents/smoothing.py": ["test_smoothing.py", "test_mppi.py"],
     "logmppi_gym/agents/sampling.py": [
@@ -26,9 +27,12 @@ TESTS = {
         "test_mppi.py",
     ],
     "logmppi_gym/agents/controller.py": [_EQ, "test_mppi.py", "test_agents.py"],
+    "logmppi_gym/agents/backends.py": [_EQ, "test_mppi.py", "test_fast_path.py"],
     "logmppi_gym/agents/kernels.py": [_EQ, "test_fast_path.py"],
+    "logmppi_gym/agents/fused/sample_kernels.py": [_EQ, "test_sampling.py", "test_fast_path.py"],
     "logmppi_gym/models/unicycle.py": [
         f"{_EQ}::test_eq11_unicycle_by_hand",
+        _DEFAULTS,
         _FROZEN,
         _EQ,
         "test_navigation.py",
@@ -38,6 +42,7 @@ TESTS = {
         "test_cartpole.py::test_accelerations_match_the_lagrangian",
         "test_cartpole.py::test_step_is_one_rk4_step_of_the_lagrangian",
         "test_cartpole.py::test_energy_by_hand",
+        _DEFAULTS,
         _FROZEN,
         "test_cartpole.py",
         _EQ,
@@ -46,13 +51,14 @@ TESTS = {
     "logmppi_gym/envs/cartpole/cost.py": [
         f"{_EQ}::test_eq10_with_distinct_weights",
         f"{_EQ}::test_eq10_worked_example",
+        _DEFAULTS,
         _FROZEN,
         "test_cartpole.py",
         _EQ,
         "test_validation.py",
     ],
     "logmppi_gym/envs/navigation/costmap.py": ["test_navigation.py", "test_unknown_worlds.py"],
-    "logmppi_gym/envs/navigation/problem.py": [_FROZEN, _EQ, "test_navigation.py"],
+    "logmppi_gym/envs/navigation/problem.py": [_DEFAULTS, _FROZEN, _EQ, "test_navigation.py"],
     "logmppi_gym/envs/navigation/kernels.py": [_EQ, "test_fast_path.py"],
 }
 
@@ -112,6 +118,9 @@ EQUIVALENT = {
     ("logmppi_gym/agents/sampling.py",
      'if self.device.type != "cpu" or out.numel() < 1 << 16:', 3):
         "the size from which chunks fill in threads: the same draws either way",
+    ("logmppi_gym/agents/sampling.py",
+     "state = np.random.SeedSequence(seed).generate_state(1, dtype=np.uint64)[0]", 0):
+        "generate_state(2)[0] is generate_state(1)[0]: SeedSequence words come in order",
     ("logmppi_gym/agents/sampling.py", "_pool: ThreadPoolExecutor | None = None", 0):
         "an annotation, not evaluated (from __future__ import annotations)",
     ("logmppi_gym/agents/sampling.py",

@@ -222,3 +222,26 @@ def test_eq11_unicycle_by_hand():
     for v, w in controls:
         stepped.append(unicycle.step(*stepped[-1], v, w, dt))
     np.testing.assert_allclose(np.array(stepped), np.array(want), rtol=1e-12)
+
+
+def test_default_constants_are_the_papers_and_the_cited_codes():
+    # Each default names its source in the code; a changed default changes every result.
+    from logmppi_gym.envs.cartpole.cost import SwingUpCost, SwingUpTolerance
+    from logmppi_gym.envs.navigation.problem import NavigationCost
+    from logmppi_gym.models.cartpole import CartPoleParams
+    from logmppi_gym.models.unicycle import DiffDriveParams
+
+    cart = CartPoleParams()
+    assert (cart.cart_mass, cart.pole_mass, cart.pole_length, cart.gravity) == (1, 1, 1, 9.81)
+    assert (cart.max_force, cart.dt) == (10.0, 0.02)
+    assert cart.constants == (1.0, 1.0, 1.0, 9.81, 0.02)
+    assert SwingUpCost().weights == (10.0, 1000.0, 2.0, 2.0)  # Eq. 10
+    assert (SwingUpTolerance().x, SwingUpTolerance().theta) == (0.05, 0.05)
+    robot = DiffDriveParams()
+    assert (robot.v_max, robot.w_max, robot.footprint_radius, robot.dt) == (2.0, 1.5, 0.22, 0.02)
+    assert robot.allow_reverse
+    cost = NavigationCost()
+    assert (cost.collision_cost, cost.heading_switch_distance) == (1e7, 0.4)
+    assert not cost.unknown_is_obstacle
+    assert NavigationCost.state_weights(1.0) == (5.0, 5.0, 2.0)  # Sec. IV-B1, v_des <= 1
+    assert NavigationCost.state_weights(1.01) == (2.5, 2.5, 2.0)

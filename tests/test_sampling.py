@@ -119,3 +119,25 @@ def test_nln_pdf_is_a_density_matching_the_sampler():
         share = np.mean(np.abs(draws - centre) < 0.01) / 0.02
         density = nln_pdf(np.array([centre]), std, mu, np.sqrt(s2))[0]
         assert density == pytest.approx(share, rel=0.02)
+
+
+def test_counter_noise_iteration_t_draws_from_key_t_and_restores():
+    # The documented contract: iteration t of a seeded source draws from iteration_key(base, t),
+    # so that one iteration of an episode can be drawn again from (seed, t) alone.
+    from logmppi_gym.agents.fused.sample_kernels import iteration_key
+    from logmppi_gym.agents.sampling import CounterNoise
+
+    source = CounterNoise()
+    source.seed(11)
+    assert source.base == int(np.random.SeedSequence(11).generate_state(1, dtype=np.uint64)[0])
+    keys = []
+    for t in range(3):
+        assert source.key == iteration_key(source.base, t)
+        keys.append(source.key)
+        source.advance()
+    assert len(set(keys)) == 3
+    state = source.get_state()
+    first = source.normal(torch.empty(64, 5, 2)).clone()
+    source.advance()
+    source.set_state(state)
+    assert torch.equal(source.normal(torch.empty(64, 5, 2)), first)
