@@ -121,6 +121,22 @@ EQUIVALENT = {
     ("logmppi_gym/agents/sampling.py",
      "state = np.random.SeedSequence(seed).generate_state(1, dtype=np.uint64)[0]", 0):
         "generate_state(2)[0] is generate_state(1)[0]: SeedSequence words come in order",
+    ("logmppi_gym/agents/sampling.py", 'if self.device.type != "cpu" or out.numel() < 1 << 16:', 4):
+        "the size from which chunks fill in threads: the same draws either way",
+    ("logmppi_gym/agents/sampling.py", 'if self.device.type != "cpu" or out.numel() < 1 << 16:', 5):
+        "the size from which chunks fill in threads: the same draws either way",
+    ("logmppi_gym/agents/sampling.py", 'if self.device.type != "cpu" or out.numel() < 1 << 16:', 6):
+        "threads for small CPU buffers too: the same generators fill the same chunks",
+    ("logmppi_gym/agents/sampling.py", "mu = np.asarray(mu_ln, dtype=np.float32).reshape(-1)", 1):
+        "reshape(-2): numpy takes any negative size as the rest of the array",
+    ("logmppi_gym/agents/sampling.py", "sl = np.asarray(std_ln, dtype=np.float32).reshape(-1)", 1):
+        "reshape(-2): numpy takes any negative size as the rest of the array",
+    ("logmppi_gym/agents/sampling.py", "ones = np.ones(out.shape[-1])", 0):
+        "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
+    ("logmppi_gym/agents/sampling.py", "ones = np.ones(out.shape[-1])", 1):
+        "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
+    ("logmppi_gym/agents/sampling.py", "ones = np.ones(out.shape[-1])", 2):
+        "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
     ("logmppi_gym/agents/sampling.py", "_pool: ThreadPoolExecutor | None = None", 0):
         "an annotation, not evaluated (from __future__ import annotations)",
     ("logmppi_gym/agents/sampling.py",

@@ -31,7 +31,7 @@ def test_cartpole_sigma_n_gives_paper_sigma_u():
 
 @pytest.mark.parametrize("bad", [0.0, -0.1, np.nan, [[0.1]]])
 def test_nln_parameters_rejects_bad_std(bad):
-    with pytest.raises(ValueError, match="std_n"):
+    with pytest.raises(ValueError, match=r"^std_n must be "):
         nln_parameters(bad)
 
 
@@ -97,6 +97,8 @@ def test_noise_streams_state_round_trips_and_rejects_another_stream_count():
     assert torch.equal(a.normal(torch.empty(100, 3, 2)), first)
     with pytest.raises(ValueError):  # a state of 3 streams cannot restore 4
         a.set_state(state[:3])
+    few = a.normal(torch.empty(2, 3, 2))  # fewer samples than streams: fewer chunks
+    assert torch.isfinite(few).all() and few.std() > 0
 
 
 def test_nln_pdf_is_a_density_matching_the_sampler():
