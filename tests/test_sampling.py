@@ -143,3 +143,31 @@ def test_counter_noise_iteration_t_draws_from_key_t_and_restores():
     source.advance()
     source.set_state(state)
     assert torch.equal(source.normal(torch.empty(64, 5, 2)), first)
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: GaussianSampler([np.nan, 1.0], 2), r"^noise_sigma must be finite"),
+        (lambda: NLNSampler([np.nan, 0.1], 2), r"^noise_sigma \(std of the normal factor\) must"),
+        (lambda: NLNSampler([0.0, 0.1], 2), r"^noise_sigma must be > 0 per channel"),
+        (lambda: NLNSampler(0.1, 2, mu_ln=[np.nan, 0], sigma_ln_sq=[0, 0]), r"^nln_mu_ln must"),
+        (lambda: NLNSampler(0.1, 2, mu_ln=[0, 0], sigma_ln_sq=[np.inf, 0]), r"^nln_sigma_ln_sq "),
+        (lambda: NLNSampler(0.1, 2, mu_ln=[0, 0], sigma_ln_sq=[-1, 0]), r"^nln_sigma_ln_sq must"),
+    ],
+)
+def test_sampler_errors_name_the_parameter(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+def test_samplers_report_their_covariance_and_per_channel_rule():
+    cov = np.array([[0.04, 0.01], [0.01, 0.09]])
+    np.testing.assert_array_equal(GaussianSampler(cov, 2).covariance, cov)
+    np.testing.assert_allclose(GaussianSampler([0.04, 0.09], 2).std, [0.2, 0.3])
+    # The paper's rule per channel by default; one shared pair only when asked.
+    own = NLNSampler([0.1, 0.3], 2)
+    np.testing.assert_allclose(own.mu_ln, nln_parameters([0.1, 0.3])[0])
+    shared = NLNSampler([0.1, 0.3], 2, shared=True)
+    np.testing.assert_allclose(shared.mu_ln, nln_parameters([0.2, 0.2])[0])
+    np.testing.assert_allclose(own.covariance, np.diag(own.variance))

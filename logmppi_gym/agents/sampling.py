@@ -197,8 +197,6 @@ class GaussianSampler:
         control_dim: ``m``.
     """
 
-    name = "gaussian"
-
     def __init__(self, covariance: ArrayLike, control_dim: int) -> None:
         cov = np.asarray(covariance, dtype=np.float64)
         if cov.ndim <= 1:
@@ -265,8 +263,6 @@ class NLNSampler:
         shared: use one ``(mu_ln, sigma_ln_sq)`` pair for all channels, built from the mean of
             ``std_n`` (what the authors' code does); only with the paper's rule.
     """
-
-    name = "nln"
 
     def __init__(
         self,
