@@ -26,7 +26,12 @@ TESTS = {
         "test_validation.py",
         "test_mppi.py",
     ],
-    "logmppi_gym/agents/controller.py": [_EQ, "test_mppi.py", "test_agents.py"],
+    "logmppi_gym/agents/controller.py": [
+        _EQ,
+        "test_validation.py",
+        "test_mppi.py",
+        "test_agents.py",
+    ],
     "logmppi_gym/agents/backends.py": [_EQ, "test_mppi.py", "test_fast_path.py"],
     "logmppi_gym/agents/kernels.py": [_EQ, "test_fast_path.py"],
     "logmppi_gym/agents/fused/sample_kernels.py": [_EQ, "test_sampling.py", "test_fast_path.py"],
@@ -137,6 +142,8 @@ EQUIVALENT = {
         "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
     ("logmppi_gym/agents/sampling.py", "ones = np.ones(out.shape[-1])", 2):
         "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
+    ("logmppi_gym/models/cartpole.py", "@cache", 0):
+        "without the cache each call builds the same closures again: slower, the same numbers",
     ("logmppi_gym/agents/sampling.py", "_pool: ThreadPoolExecutor | None = None", 0):
         "an annotation, not evaluated (from __future__ import annotations)",
     ("logmppi_gym/agents/sampling.py",

@@ -245,3 +245,20 @@ def test_default_constants_are_the_papers_and_the_cited_codes():
     assert not cost.unknown_is_obstacle
     assert NavigationCost.state_weights(1.0) == (5.0, 5.0, 2.0)  # Sec. IV-B1, v_des <= 1
     assert NavigationCost.state_weights(1.01) == (2.5, 2.5, 2.0)
+
+
+@pytest.mark.parametrize("sigma", [(0.04, 0.09), ((0.04, 0.0), (0.0, 0.09))])
+def test_nln_controller_takes_variances_as_a_vector_or_a_diagonal(sigma):
+    # Sec. III-C: du_n ~ N(0, Sigma_u) with Sigma_u's diagonal as the normal factor's variances.
+    cfg = MPPIConfig(num_samples=3, horizon=2, sampler="nln", noise_sigma=sigma, sg_window=None,
+                     num_plot_rollouts=3)  # fmt: skip
+    c = MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg, seed=0)
+    np.testing.assert_allclose(c.sampler.std_n, [0.2, 0.3])
+
+
+@pytest.mark.parametrize("sigma", [(0.04, 0.0), (((0.04,),),)])
+def test_nln_controller_rejects_a_zero_or_misshapen_variance(sigma):
+    cfg = MPPIConfig(num_samples=3, horizon=2, sampler="nln", noise_sigma=sigma, sg_window=None,
+                     num_plot_rollouts=3)  # fmt: skip
+    with pytest.raises(ValueError, match=r"noise_sigma for sampler='nln' must be positive"):
+        MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg, seed=0)

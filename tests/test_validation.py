@@ -32,6 +32,10 @@ CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
         (lambda: CostmapConfig(inscribed_radius="a"), "inscribed_radius must be a finite number"),
         (lambda: CostmapConfig(resolution=True), "resolution must be a finite number > 0 m"),
         (lambda: DiffDriveParams(dt=True), "dt must be a finite number > 0 s, got True"),
+        (lambda: DiffDriveParams(v_max=0.0), r"^v_max must be a finite number > 0 m/s, got 0.0"),
+        (lambda: DiffDriveParams(w_max=-1.0), r"^w_max must be a finite number > 0 rad/s, got"),
+        (lambda: DiffDriveParams(footprint_radius=0), r"^footprint_radius must be a finite "
+         r"number > 0 m, got 0"),
         (lambda: Mission(goals=((50, 50, None),)), "mission goals must be finite"),
         (lambda: CostmapConfig(lookahead=0.0), "lookahead must be a finite number > 0 s"),
         (lambda: CostmapConfig(cost_scaling_factor=0), "cost_scaling_factor must be a finite"),
