@@ -262,3 +262,50 @@ def test_nln_controller_rejects_a_zero_or_misshapen_variance(sigma):
                      num_plot_rollouts=3)  # fmt: skip
     with pytest.raises(ValueError, match=r"noise_sigma for sampler='nln' must be positive"):
         MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg, seed=0)
+
+
+def test_eq4_update_then_smoothing_then_the_shift():
+    """Algorithm 1 of the paper: U + sum_m w_m du_m, smoothed by Savitzky-Golay (scipy's
+    filter, mirror mode, as the oracle), then u0 is applied and U shifted with a 0 at the end."""
+    import scipy.signal
+
+    cfg = MPPIConfig(num_samples=3, horizon=5, lambda_=0.5, noise_sigma=(0.04, 0.09), nu=NU,
+                     control_cost_R=tuple(R), sg_window=3, sg_order=1, noise_free_sample=False,
+                     num_plot_rollouts=3, fused_kernels=False, dtype="float64")  # fmt: skip
+    c = MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg, seed=3)
+    assert c.config is cfg and c.plan is None
+    u0 = np.linspace(-1.0, 1.0, 10).reshape(5, 2)
+    c.U.copy_(torch.as_tensor(u0))
+    first = c.command({})
+    du = c.backend.noise.numpy()  # (M, N, m)
+    total = np.array([1.0, 2.0, 4.0]) + [_eq3_by_hand(u0, du[i]) for i in range(3)]
+    w = np.exp(-(total - total.min()) / 0.5)
+    w /= w.sum()
+    updated = u0 + np.einsum("m,mnk->nk", w, du)
+    smoothed = scipy.signal.savgol_filter(updated, 3, 1, axis=0, mode="mirror")
+    np.testing.assert_allclose(first, smoothed[0], rtol=1e-9)
+    np.testing.assert_allclose(c.U.numpy(), np.vstack([smoothed[1:], [0.0, 0.0]]), rtol=1e-9)
+    c.reset()
+    assert c.plan is None and not c.U.any()
+
+
+def test_control_cost_matrix_given_in_full():
+    full = ((2.0, 0.5), (0.5, 3.0))
+    cfg = MPPIConfig(num_samples=3, horizon=2, control_cost_R=full, sg_window=None,
+                     num_plot_rollouts=3)  # fmt: skip
+    np.testing.assert_array_equal(MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg).R, full)
+
+
+@pytest.mark.parametrize(
+    ("r", "message"),
+    [
+        (((1.0, 0.5), (0.0, 1.0)), r"^control_cost_R must be symmetric positive semi-definite"),
+        (((1.0, 0.0), (0.0, -1.0)), r"^control_cost_R must be symmetric positive semi-definite"),
+        ((np.nan, 1.0), r"^control_cost_R must be finite"),
+    ],
+)
+def test_control_cost_matrix_rejections(r, message):
+    cfg = MPPIConfig(num_samples=3, horizon=2, control_cost_R=r, sg_window=None,
+                     num_plot_rollouts=3)  # fmt: skip
+    with pytest.raises(ValueError, match=message):
+        MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg)

@@ -168,7 +168,9 @@ class MPPIController:
         torch.clamp(u_new, self._low, self._high, out=u_new)
         self.U.copy_(u_new)
         self.plan = self._make_plan(x0, it, start)
-        return self.U[0].double().cpu().numpy()
+        # A copy: for float64 on the CPU a view would share U's memory, and the shift that
+        # follows in command() would overwrite it with U[1].
+        return self.U[0].to(device="cpu", dtype=torch.float64, copy=True).numpy()
 
     def shift(self) -> None:
         """Warm start: drop ``U[0]``, move the rest forward, last entry 0 (authors' code)."""
