@@ -142,6 +142,10 @@ EQUIVALENT = {
         "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
     ("logmppi_gym/agents/sampling.py", "ones = np.ones(out.shape[-1])", 2):
         "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
+    ("logmppi_gym/agents/controller.py", "self.plan: Plan | None = None", 0):
+        "an annotation, not evaluated",
+    ("logmppi_gym/agents/controller.py", "self.plan: Plan | None = None", 1):
+        "reset(), at the end of __init__, sets the plan to None again",
     ("logmppi_gym/models/cartpole.py", "@cache", 0):
         "without the cache each call builds the same closures again: slower, the same numbers",
     ("logmppi_gym/agents/sampling.py", "_pool: ThreadPoolExecutor | None = None", 0):
