@@ -239,11 +239,12 @@ def test_default_constants_are_the_papers_and_the_cited_codes():
     assert (SwingUpTolerance().x, SwingUpTolerance().theta) == (0.05, 0.05)
     robot = DiffDriveParams()
     assert (robot.v_max, robot.w_max, robot.footprint_radius, robot.dt) == (2.0, 1.5, 0.22, 0.02)
-    assert robot.allow_reverse
+    assert robot.allow_reverse is True
     cost = NavigationCost()
     assert (cost.collision_cost, cost.heading_switch_distance) == (1e7, 0.4)
-    assert not cost.unknown_is_obstacle
+    assert cost.unknown_is_obstacle is False
     assert NavigationCost.state_weights(1.0) == (5.0, 5.0, 2.0)  # Sec. IV-B1, v_des <= 1
+    assert cost.state_weights(0.5) == (5.0, 5.0, 2.0)  # also from an instance
     assert NavigationCost.state_weights(1.01) == (2.5, 2.5, 2.0)
 
 
@@ -309,3 +310,29 @@ def test_control_cost_matrix_rejections(r, message):
                      num_plot_rollouts=3)  # fmt: skip
     with pytest.raises(ValueError, match=message):
         MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg)
+
+
+def test_plan_times_the_iteration_and_shows_the_best_sample(monkeypatch):
+    import logmppi_gym.agents.controller as controller_module
+
+    clock = iter([10.0, 10.25])  # the iteration's start and the plan's time stamp [s]
+
+    class _Clock:
+        @staticmethod
+        def perf_counter():
+            return next(clock)
+
+    monkeypatch.setattr(controller_module, "time", _Clock)
+    cfg = MPPIConfig(num_samples=3, horizon=2, sg_window=None, num_plot_rollouts=1)
+    c = MPPIController(_FixedCosts([4.0, 1.0, 2.0]), cfg, seed=0)
+    c.optimize(torch.zeros(1))
+    assert c.plan.iteration_ms == pytest.approx(250.0)
+    # One plotted rollout: the best sample's.
+    assert float(c.plan.sample_costs_t[0]) == pytest.approx(c.plan.min_cost)
+
+
+def test_plan_without_plotted_rollouts():
+    cfg = MPPIConfig(num_samples=3, horizon=2, sg_window=None, num_plot_rollouts=0)
+    c = MPPIController(_FixedCosts([4.0, 1.0, 2.0]), cfg, seed=0)
+    c.optimize(torch.zeros(1))
+    assert c.plan.sample_costs_t.numel() == 0

@@ -365,3 +365,18 @@ def test_a_generator_of_ones_own_makes_the_worlds():
         gym.make(nav, obstacle_spacing=1.5, generator=one_post)
     with pytest.raises(TypeError, match="must return a World, got list"):
         gym.make(nav, generator=lambda rng: []).reset(seed=0)
+
+
+@pytest.mark.parametrize("v_des", [0.0, -1.0, 2.01])
+def test_problem_rejects_a_desired_speed_outside_the_robots_range(v_des):
+    with pytest.raises(ValueError, match=r"^v_des must be in \(0, 2.0\] m/s"):
+        NavigationProblem(v_des)
+
+
+def test_problem_defaults_and_its_state_size():
+    p = NavigationProblem(2.0)  # the robot's top speed is allowed
+    assert (p.name, p.use_kernel, p.state_dim, p.control_dim) == ("navigation", True, 3, 2)
+    np.testing.assert_array_equal(p.control_low, [-2.0, -1.5])
+    np.testing.assert_array_equal(p.control_high, [2.0, 1.5])
+    states = p.rollout(torch.zeros(3), torch.zeros(4, 5, p.control_dim))
+    assert states.shape == (4, 6, p.state_dim)
