@@ -79,6 +79,7 @@ _MESSAGE_STARTS = ("raise ", 'f"', '"', "f'", "'")
 # Mutants that change no behaviour: (module, source line stripped, mutmut's index of the
 # mutation within the line) -> why. The line's text is the key, so an edit of the line drops
 # its entry (and mutmut tests the new line's mutants).
+_PROBLEM = "logmppi_gym/envs/navigation/problem.py"
 EQUIVALENT = {
     ("logmppi_gym/agents/smoothing.py",
      "t = np.arange(-half, half + 1, dtype=np.float64) / max(half, 1)", 4):
@@ -146,6 +147,31 @@ EQUIVALENT = {
         "an annotation, not evaluated",
     ("logmppi_gym/agents/controller.py", "self.plan: Plan | None = None", 1):
         "reset(), at the end of __init__, sets the plan to None again",
+    (_PROBLEM,
+     "occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION,", 0):
+        "257 matches no uint8 value either: unknown cells still count as obstacles",
+    (_PROBLEM, "self._mask_np: np.ndarray | None = None", 0):
+        "an annotation, not evaluated",
+    (_PROBLEM, "self._mask: torch.Tensor | None = None", 0):
+        "an annotation, not evaluated",
+    (_PROBLEM, "self._mask: torch.Tensor | None = None", 1):
+        "set_costmap, which any use of the mask needs first, sets it to None",
+    (_PROBLEM,
+     "self._mask_np = np.empty((h + 2) * (w + 2), dtype=numpy_dtype(self.dtype))", 1):
+        "a larger buffer: the padded map's cells are addressed row * (w + 2) + col, the rest "
+        "is never read",
+    (_PROBLEM,
+     "self._mask_np = np.empty((h + 2) * (w + 2), dtype=numpy_dtype(self.dtype))", 4):
+        "a larger buffer: the padded map's cells are addressed row * (w + 2) + col, the rest "
+        "is never read",
+    (_PROBLEM, "self.goal = np.zeros(3)", 0):
+        "update() sets the goal from the first observation, before any rollout",
+    (_PROBLEM, "self.goal = np.zeros(3)", 1):
+        "update() sets the goal from the first observation, before any rollout",
+    (_PROBLEM, "self.heading_target = 0.0", 0):
+        "update() sets the heading target from the first observation, before any rollout",
+    (_PROBLEM, "self.heading_target = 0.0", 1):
+        "update() sets the heading target from the first observation, before any rollout",
     ("logmppi_gym/models/cartpole.py", "@cache", 0):
         "without the cache each call builds the same closures again: slower, the same numbers",
     ("logmppi_gym/agents/sampling.py", "_pool: ThreadPoolExecutor | None = None", 0):
@@ -161,6 +187,20 @@ EQUIVALENT = {
 def _key(context) -> tuple[str, str, int]:  # context: mutmut's Context
     return (context.filename.replace("\\", "/"), context.mutation_id.line.strip(),
             context.mutation_id.index)  # fmt: skip
+
+
+def init() -> None:
+    """mutmut 2.5.1 looks up which mutants to run by their line's text alone, so a mutant of
+    the second of two identical lines takes the first one's status and is never run again
+    (two ``self.key = iteration_key(...)`` lines in ``sampling.py``); look each up by its line
+    number too, as mutmut's worker does."""
+    import mutmut.cache
+
+    def statuses(filename: str, mutations: list, hash_of_tests: str) -> dict:
+        return {m: mutmut.cache.cached_mutation_status(filename, m, hash_of_tests)
+                for m in mutations}  # fmt: skip
+
+    mutmut.cache.get_cached_mutation_statuses = statuses
 
 
 def pre_mutation(context) -> None:  # context: mutmut's Context

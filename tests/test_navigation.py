@@ -376,7 +376,23 @@ def test_problem_rejects_a_desired_speed_outside_the_robots_range(v_des):
 def test_problem_defaults_and_its_state_size():
     p = NavigationProblem(2.0)  # the robot's top speed is allowed
     assert (p.name, p.use_kernel, p.state_dim, p.control_dim) == ("navigation", True, 3, 2)
+    assert p.v_des == 2.0 and p.use_kernel is True
     np.testing.assert_array_equal(p.control_low, [-2.0, -1.5])
     np.testing.assert_array_equal(p.control_high, [2.0, 1.5])
     states = p.rollout(torch.zeros(3), torch.zeros(4, 5, p.control_dim))
     assert states.shape == (4, 6, p.state_dim)
+
+
+@pytest.mark.parametrize("use_kernel", [True, False])
+def test_problem_keeps_its_costmap_through_a_new_binding(use_kernel):
+    # The controller binds the problem to its device and dtype after the first costmap may
+    # have arrived: the map must survive, for the kernel and for the torch path.
+    p = _problem_with_map(use_kernel)
+    x0 = torch.tensor([1.2, 1.02, 0.0])
+    controls = torch.full((3, 20, 2), 0.5)  # drives over the lethal cell
+    before = fused.evaluate(p, x0, controls).cost.clone()
+    assert before.min() >= 0.02 * 1e7  # at least one colliding step: the map counts
+    p.bind(torch.device("cpu"), torch.float64)
+    assert (p.lane_task(x0, np.float64) is not None) == use_kernel
+    after = fused.evaluate(p, x0.double(), controls.double()).cost
+    np.testing.assert_allclose(after.numpy(), before.numpy(), rtol=1e-5)

@@ -97,8 +97,9 @@ def test_noise_streams_state_round_trips_and_rejects_another_stream_count():
     assert torch.equal(a.normal(torch.empty(100, 3, 2)), first)
     with pytest.raises(ValueError):  # a state of 3 streams cannot restore 4
         a.set_state(state[:3])
-    few = a.normal(torch.empty(2, 3, 2))  # fewer samples than streams: fewer chunks
-    assert torch.isfinite(few).all() and few.std() > 0
+    for shape in ((2, 3, 2), (2, 20000, 2)):  # fewer samples than streams, serial and threaded
+        few = a.normal(torch.empty(shape))
+        assert torch.isfinite(few).all() and few.std() > 0
 
 
 def test_nln_pdf_is_a_density_matching_the_sampler():
@@ -171,3 +172,7 @@ def test_samplers_report_their_covariance_and_per_channel_rule():
     shared = NLNSampler([0.1, 0.3], 2, shared=True)
     np.testing.assert_allclose(shared.mu_ln, nln_parameters([0.2, 0.2])[0])
     np.testing.assert_allclose(own.covariance, np.diag(own.variance))
+    assert own.control_dim == 2 and GaussianSampler(cov, 2).control_dim == 2
+    # sigma_ln^2 = 0: a constant log-normal factor exp(mu_ln), allowed.
+    constant = NLNSampler(0.1, 2, mu_ln=[0.5, 0.0], sigma_ln_sq=[0.0, 0.0])
+    np.testing.assert_allclose(constant.variance, 0.01 * np.exp([1.0, 0.0]))
