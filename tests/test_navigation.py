@@ -396,3 +396,16 @@ def test_problem_keeps_its_costmap_through_a_new_binding(use_kernel):
     assert (p.lane_task(x0, np.float64) is not None) == use_kernel
     after = fused.evaluate(p, x0.double(), controls.double()).cost
     np.testing.assert_allclose(after.numpy(), before.numpy(), rtol=1e-5)
+
+
+@pytest.mark.parametrize("use_kernel", [True, False])
+def test_footprint_lookup_on_a_map_whose_origin_is_not_the_world_origin(use_kernel):
+    data = np.zeros((40, 40), dtype=np.uint8)
+    data[10, 20] = 254  # cell centre (2.0 + 20.5 * 0.05, -1.0 + 10.5 * 0.05) = (3.025, -0.475)
+    p = NavigationProblem(1.5, use_kernel=use_kernel)
+    p.set_costmap(Costmap(data, np.array([2.0, -1.0]), 0.05))
+    p.goal = np.array([3.0, 0.0, 0.0])
+    controls = torch.zeros(2, 1, 2)
+    poses = [(3.025 - 0.22, -0.475, 0.0), (3.025 - 0.22, 0.525, 0.0)]  # front point on it; not
+    costs = [float(fused.evaluate(p, torch.tensor(x), controls).cost[0]) for x in poses]
+    assert costs[0] > 0.02 * 1e7 > costs[1]

@@ -172,6 +172,7 @@ def test_samplers_report_their_covariance_and_per_channel_rule():
     shared = NLNSampler([0.1, 0.3], 2, shared=True)
     np.testing.assert_allclose(shared.mu_ln, nln_parameters([0.2, 0.2])[0])
     np.testing.assert_allclose(own.covariance, np.diag(own.variance))
+    np.testing.assert_allclose(own.std, np.sqrt(own.variance))
     assert own.control_dim == 2 and GaussianSampler(cov, 2).control_dim == 2
     # sigma_ln^2 = 0: a constant log-normal factor exp(mu_ln), allowed.
     constant = NLNSampler(0.1, 2, mu_ln=[0.5, 0.0], sigma_ln_sq=[0.0, 0.0])
