@@ -172,6 +172,10 @@ EQUIVALENT = {
         "update() sets the heading target from the first observation, before any rollout",
     (_PROBLEM, "self.heading_target = 0.0", 1):
         "update() sets the heading target from the first observation, before any rollout",
+    ("logmppi_gym/agents/backends.py", "self.controls = torch.empty(shape, **kw)", 0):
+        "torch.add(..., out=None) allocates the same sums: the buffer only saves page faults",
+    ("logmppi_gym/agents/backends.py", "self.r_diag = bool(np.allclose(R, np.diag(np.diag(R))))",
+     0): "a diagonal R through the matrix products gives the same costs, more slowly",
     ("logmppi_gym/models/cartpole.py", "@cache", 0):
         "without the cache each call builds the same closures again: slower, the same numbers",
     ("logmppi_gym/agents/sampling.py", "_pool: ThreadPoolExecutor | None = None", 0):

@@ -211,3 +211,11 @@ def test_is_success_says_whether_the_pole_is_up_and_the_cart_centred(state, up):
     assert info["is_success"] is up
     _, _, _, _, info = env.step(np.zeros(1, np.float32))
     assert isinstance(info["is_success"], bool)
+
+
+def test_tolerance_bounds_are_strict_at_the_exact_bound():
+    from logmppi_gym.envs.cartpole.cost import SwingUpTolerance, upright_error
+
+    exact = SwingUpTolerance(x=0.25, theta=abs(upright_error(3.0)))
+    assert not exact.holds(0.0, 3.0) and not exact.holds(0.25, math.pi)
+    assert exact.holds(0.0, math.pi) and exact.holds(0.2499, 3.0001)

@@ -290,11 +290,21 @@ def test_eq4_update_then_smoothing_then_the_shift():
     assert c.plan is None and not c.U.any()
 
 
-def test_control_cost_matrix_given_in_full():
-    full = ((2.0, 0.5), (0.5, 3.0))
-    cfg = MPPIConfig(num_samples=3, horizon=2, control_cost_R=full, sg_window=None,
-                     num_plot_rollouts=3)  # fmt: skip
-    np.testing.assert_array_equal(MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg).R, full)
+def test_eq3_with_a_full_control_cost_matrix():
+    # A non-diagonal R takes the torch backend's matrix products: Eq. 3 with e^T R e, u^T R e.
+    full = np.array([[2.0, 0.5], [0.5, 3.0]])
+    cfg = MPPIConfig(num_samples=3, horizon=2, lambda_=0.5, noise_sigma=(0.04, 0.09), nu=NU,
+                     control_cost_R=tuple(map(tuple, full)), sg_window=None,
+                     noise_free_sample=False, num_plot_rollouts=3, dtype="float64")  # fmt: skip
+    c = MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg, seed=3)
+    np.testing.assert_array_equal(c.R, full)
+    c.U.copy_(torch.as_tensor(U))
+    c.optimize(torch.zeros(1, dtype=torch.float64))
+    du = c.backend.noise.numpy()
+    a = (1.0 - 1.0 / NU) / 2.0
+    control = [DT * sum(a * e @ full @ e + u @ full @ e + 0.5 * u @ full @ u
+                        for u, e in zip(U, du[i], strict=True)) for i in range(3)]  # fmt: skip
+    assert c.plan.min_cost == pytest.approx(min(np.add([1.0, 2.0, 4.0], control)), rel=1e-12)
 
 
 @pytest.mark.parametrize(
