@@ -172,6 +172,22 @@ EQUIVALENT = {
         "update() sets the heading target from the first observation, before any rollout",
     (_PROBLEM, "self.heading_target = 0.0", 1):
         "update() sets the heading target from the first observation, before any rollout",
+    (_PROBLEM,
+     "dth = torch.remainder(th - self.heading_target + math.pi, 2 * math.pi).sub_(math.pi)", 1):
+        "- pi inside the remainder: it differs from + pi by the modulus 2 pi",
+    (_PROBLEM, 'resolution = float(np.asarray(obs["costmap_resolution"]).reshape(-1)[0])', 1):
+        "reshape(1) of the (1,) resolution is the same array",
+    (_PROBLEM, 'resolution = float(np.asarray(obs["costmap_resolution"]).reshape(-1)[0])', 2):
+        "reshape(-2): numpy takes any negative size as the rest of the array",
+    (_PROBLEM,
+     "self.set_costmap(Costmap(data.astype(np.uint8, copy=False), origin, resolution))", 0):
+        "copy=True: set_costmap reads the map once, a copy changes nothing",
+    ("logmppi_gym/agents/backends.py", "if cfg.overflow_scale == 1.0:", 1):
+        "folding with overflow_scale 1 puts an out-of-range control on its bound: the clamp",
+    ("logmppi_gym/agents/backends.py", "self.controls: torch.Tensor | None = None", 0):
+        "an annotation, not evaluated",
+    ("logmppi_gym/agents/backends.py", "self.noise: torch.Tensor | None = None", 0):
+        "an annotation, not evaluated",
     ("logmppi_gym/agents/backends.py", "self.controls = torch.empty(shape, **kw)", 0):
         "torch.add(..., out=None) allocates the same sums: the buffer only saves page faults",
     ("logmppi_gym/agents/backends.py", "self.r_diag = bool(np.allclose(R, np.diag(np.diag(R))))",

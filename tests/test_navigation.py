@@ -409,3 +409,20 @@ def test_footprint_lookup_on_a_map_whose_origin_is_not_the_world_origin(use_kern
     poses = [(3.025 - 0.22, -0.475, 0.0), (3.025 - 0.22, 0.525, 0.0)]  # front point on it; not
     costs = [float(fused.evaluate(p, torch.tensor(x), controls).cost[0]) for x in poses]
     assert costs[0] > 0.02 * 1e7 > costs[1]
+
+
+def test_heading_error_wraps_to_half_a_turn_and_switches_at_the_exact_distance():
+    # Eq. 12's heading term: the error wrapped to [-pi, pi); the goal's yaw becomes the target
+    # at heading_switch_distance (0.4 m) and closer.
+    p = NavigationProblem(1.0, use_kernel=False)
+    obs = {"pose": np.array([0.0, 0.0, 4.0]), "goal": np.array([0.4, 0.0, 0.0])}
+    x0 = p.update(obs)
+    assert p.heading_target == 0.0  # exactly 0.4 m away: the goal's yaw
+    cost = float(p.evaluate(x0.double(), torch.zeros(1, 1, 2, dtype=torch.float64)).cost[0])
+    wrapped = 4.0 - 2 * math.pi
+    assert cost == pytest.approx(0.02 * (5.0 * 0.4**2 + 2.0 * wrapped**2), rel=1e-9)
+
+
+def test_a_robot_that_cannot_reverse_has_zero_as_its_lowest_speed():
+    p = NavigationProblem(1.0, robot=unicycle.DiffDriveParams(allow_reverse=False))
+    np.testing.assert_array_equal(p.control_low, [0.0, -1.5])
