@@ -426,3 +426,17 @@ def test_heading_error_wraps_to_half_a_turn_and_switches_at_the_exact_distance()
 def test_a_robot_that_cannot_reverse_has_zero_as_its_lowest_speed():
     p = NavigationProblem(1.0, robot=unicycle.DiffDriveParams(allow_reverse=False))
     np.testing.assert_array_equal(p.control_low, [0.0, -1.5])
+
+
+@pytest.mark.parametrize("use_kernel", [True, False])
+@pytest.mark.parametrize("pose", [(-1.0, 1.0), (3.0, 1.0), (1.0, -1.0), (1.0, 3.0), (3.0, 3.0)])
+def test_points_off_the_map_are_free_beside_an_occupied_edge(use_kernel, pose):
+    # A lethal frame two cells wide: a lookup that clamps an off-map point onto the map's own
+    # edge, not onto the free padding around it, would find it.
+    data = np.zeros((40, 40), dtype=np.uint8)
+    data[:2, :] = data[-2:, :] = data[:, :2] = data[:, -2:] = 254
+    p = NavigationProblem(1.5, use_kernel=use_kernel)
+    p.set_costmap(Costmap(data, np.zeros(2), 0.05))
+    p.goal = np.array([1.0, 1.0, 0.0])
+    cost = float(fused.evaluate(p, torch.tensor([*pose, 0.0]), torch.zeros(1, 1, 2)).cost[0])
+    assert cost < 0.02 * 1e7
