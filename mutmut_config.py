@@ -76,137 +76,119 @@ _COMMAND = f"sh -c '{_PYTEST} {{tests}} || exit 1'"
 _MESSAGE_STARTS = ("raise ", 'f"', '"', "f'", "'")
 
 
-# Mutants that change no behaviour: (module, source line stripped, mutmut's index of the
-# mutation within the line) -> why. The line's text is the key, so an edit of the line drops
-# its entry (and mutmut tests the new line's mutants).
+_SMOOTHING = "logmppi_gym/agents/smoothing.py"
+_SAMPLING = "logmppi_gym/agents/sampling.py"
+_CONTROLLER = "logmppi_gym/agents/controller.py"
+_BACKENDS = "logmppi_gym/agents/backends.py"
+_CARTPOLE = "logmppi_gym/models/cartpole.py"
 _PROBLEM = "logmppi_gym/envs/navigation/problem.py"
-EQUIVALENT = {
-    ("logmppi_gym/agents/smoothing.py",
-     "t = np.arange(-half, half + 1, dtype=np.float64) / max(half, 1)", 4):
+# Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
+# mutations within the line, why). The line's text is the key, so an edit of the line drops its
+# entries (and mutmut tests the new line's mutants).
+_EQUIVALENT_LINES = [
+    (_SMOOTHING, "t = np.arange(-half, half + 1, dtype=np.float64) / max(half, 1)", (4,),
         "max(half, 2): any positive scale of the offsets leaves the least-squares weights "
-        "unchanged (row j of A gets a factor s^j, e_0 only row 0); the 1 only avoids 0 / 0",
-    ("logmppi_gym/agents/smoothing.py",
-     "cols = rows + np.arange(-half, half + 1)[None, :]", 0):
-        "rows - offsets: the centre-point weights are symmetric, so the window may run either "
-        "way",
-    ("logmppi_gym/agents/smoothing.py",
-     "cols = np.where(cols > horizon - 1, 2 * (horizon - 1) - cols, cols)  # and about N - 1",
-     0): ">= N - 1: reflecting N - 1 about N - 1 gives N - 1",
-    ("logmppi_gym/agents/smoothing.py",
-     "cols = np.where(cols > horizon - 1, 2 * (horizon - 1) - cols, cols)  # and about N - 1",
-     2): "> N - 2: the same as >= N - 1 on integers",
-    # NoiseStreams: which draws a seed gives is not a promise, only that a seed gives the same
-    # draws whatever the thread count and that they have the law asked for (tested).
-    ("logmppi_gym/agents/sampling.py",
-     "generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))", 0):
-        "generate_state(2)[0] is generate_state(1)[0]: SeedSequence words come in order",
-    ("logmppi_gym/agents/sampling.py",
-     "generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))", 2):
-        "<< 1: another seed per stream, the same law (the shift only keeps the seed in 63 bits)",
-    ("logmppi_gym/agents/sampling.py",
-     "generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))", 3):
-        ">> 2: another seed per stream, the same law",
-    ("logmppi_gym/agents/sampling.py",
-     "chunks = out.chunk(len(self.generators), dim=0)", 0):
-        "chunks along the horizon: other draws per seed, still independent of the thread count",
-    ("logmppi_gym/agents/sampling.py",
-     "for generator, child in zip(self.generators, children, strict=True):", 0):
-        "strict=False: the children are spawned one per generator, the lengths always match",
-    ("logmppi_gym/agents/sampling.py",
-     'if self.device.type != "cpu" or out.numel() < 1 << 16:', 0):
-        "the serial path on the CPU too: the same generators fill the same chunks, only slower",
-    ("logmppi_gym/agents/sampling.py",
-     'if self.device.type != "cpu" or out.numel() < 1 << 16:', 1):
-        "every device takes the serial path: the same draws",
-    ("logmppi_gym/agents/sampling.py",
-     'if self.device.type != "cpu" or out.numel() < 1 << 16:', 2):
-        "the size from which chunks fill in threads: the same draws either way",
-    ("logmppi_gym/agents/sampling.py",
-     'if self.device.type != "cpu" or out.numel() < 1 << 16:', 3):
-        "the size from which chunks fill in threads: the same draws either way",
-    ("logmppi_gym/agents/sampling.py",
-     "state = np.random.SeedSequence(seed).generate_state(1, dtype=np.uint64)[0]", 0):
-        "generate_state(2)[0] is generate_state(1)[0]: SeedSequence words come in order",
-    ("logmppi_gym/agents/sampling.py", 'if self.device.type != "cpu" or out.numel() < 1 << 16:', 4):
-        "the size from which chunks fill in threads: the same draws either way",
-    ("logmppi_gym/agents/sampling.py", 'if self.device.type != "cpu" or out.numel() < 1 << 16:', 5):
-        "the size from which chunks fill in threads: the same draws either way",
-    ("logmppi_gym/agents/sampling.py", 'if self.device.type != "cpu" or out.numel() < 1 << 16:', 6):
-        "threads for small CPU buffers too: the same generators fill the same chunks",
-    ("logmppi_gym/agents/sampling.py", "mu = np.asarray(mu_ln, dtype=np.float32).reshape(-1)", 1):
-        "reshape(-2): numpy takes any negative size as the rest of the array",
-    ("logmppi_gym/agents/sampling.py", "sl = np.asarray(std_ln, dtype=np.float32).reshape(-1)", 1):
-        "reshape(-2): numpy takes any negative size as the rest of the array",
-    ("logmppi_gym/agents/sampling.py", "ones = np.ones(out.shape[-1])", 0):
-        "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
-    ("logmppi_gym/agents/sampling.py", "ones = np.ones(out.shape[-1])", 1):
-        "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
-    ("logmppi_gym/agents/sampling.py", "ones = np.ones(out.shape[-1])", 2):
-        "placeholders of a Gaussian draw: every channel gets unit scale whatever their length",
-    ("logmppi_gym/agents/controller.py", "self.plan: Plan | None = None", 0):
-        "an annotation, not evaluated",
-    ("logmppi_gym/agents/controller.py", "self.plan: Plan | None = None", 1):
-        "reset(), at the end of __init__, sets the plan to None again",
+        "unchanged (row j of A gets a factor s^j, e_0 only row 0); the 1 only avoids 0 / 0"),
+    (_SMOOTHING, "cols = rows + np.arange(-half, half + 1)[None, :]", (0,),
+        "rows - offsets: the centre-point weights are symmetric, so the window may run either way"),
+    (_SMOOTHING,
+     "cols = np.where(cols > horizon - 1, 2 * (horizon - 1) - cols, cols)  # and about N - 1", (0,),
+        ">= N - 1: reflecting N - 1 about N - 1 gives N - 1"),
+    (_SMOOTHING,
+     "cols = np.where(cols > horizon - 1, 2 * (horizon - 1) - cols, cols)  # and about N - 1", (2,),
+        "> N - 2: the same as >= N - 1 on integers"),
+    # NoiseStreams and CounterNoise: which draws a seed gives is not a promise, only that a
+    # seed gives the same draws whatever the thread count, with the law asked for (tested).
+    (_SAMPLING,
+     "generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))", (0,),
+        "generate_state(2)[0] is generate_state(1)[0]: SeedSequence words come in order"),
+    (_SAMPLING,
+     "generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))", (2,),
+        "<< 1: another seed per stream, the same law (the shift only keeps the seed in 63 bits)"),
+    (_SAMPLING,
+     "generator.manual_seed(int(child.generate_state(1, dtype=np.uint64)[0] >> 1))", (3,),
+        ">> 2: another seed per stream, the same law"),
+    (_SAMPLING, "chunks = out.chunk(len(self.generators), dim=0)", (0,),
+        "chunks along the horizon: other draws per seed, still independent of the thread count"),
+    (_SAMPLING, "for generator, child in zip(self.generators, children, strict=True):", (0,),
+        "strict=False: the children are spawned one per generator, the lengths always match"),
+    (_SAMPLING, 'if self.device.type != "cpu" or out.numel() < 1 << 16:', (0,),
+        "the serial path on the CPU too: the same generators fill the same chunks, only slower"),
+    (_SAMPLING, 'if self.device.type != "cpu" or out.numel() < 1 << 16:', (1,),
+        "every device takes the serial path: the same draws"),
+    (_SAMPLING, 'if self.device.type != "cpu" or out.numel() < 1 << 16:', (2, 3, 4, 5),
+        "the size from which chunks fill in threads: the same draws either way"),
+    (_SAMPLING, "state = np.random.SeedSequence(seed).generate_state(1, dtype=np.uint64)[0]", (0,),
+        "generate_state(2)[0] is generate_state(1)[0]: SeedSequence words come in order"),
+    (_SAMPLING, 'if self.device.type != "cpu" or out.numel() < 1 << 16:', (6,),
+        "threads for small CPU buffers too: the same generators fill the same chunks"),
+    (_SAMPLING, "mu = np.asarray(mu_ln, dtype=np.float32).reshape(-1)", (1,),
+        "reshape(-2): numpy takes any negative size as the rest of the array"),
+    (_SAMPLING, "sl = np.asarray(std_ln, dtype=np.float32).reshape(-1)", (1,),
+        "reshape(-2): numpy takes any negative size as the rest of the array"),
+    (_SAMPLING, "ones = np.ones(out.shape[-1])", (0, 1, 2),
+        "placeholders of a Gaussian draw: every channel gets unit scale whatever their length"),
+    (_SAMPLING, "_pool: ThreadPoolExecutor | None = None", (0,),
+        "an annotation, not evaluated (from __future__ import annotations)"),
+    (_SAMPLING, "def __init__(self, device: torch.device, streams: int = 4) -> None:", (0,),
+        "five streams: other draws per seed, the same law, still free of the thread count"),
+    (_SAMPLING, "ArrayLike = float | Sequence[float] | np.ndarray", (2,),
+        "a type alias used only in annotations, which are not evaluated"),
+    (_CONTROLLER, "self.plan: Plan | None = None", (0,),
+        "an annotation, not evaluated"),
+    (_CONTROLLER, "self.plan: Plan | None = None", (1,),
+        "reset(), at the end of __init__, sets the plan to None again"),
+    (_BACKENDS, "if cfg.overflow_scale == 1.0:", (1,),
+        "folding with overflow_scale 1 puts an out-of-range control on its bound: the clamp"),
+    (_BACKENDS, "self.controls: torch.Tensor | None = None", (0,),
+        "an annotation, not evaluated"),
+    (_BACKENDS, "self.noise: torch.Tensor | None = None", (0,),
+        "an annotation, not evaluated"),
+    (_BACKENDS, "self.controls = torch.empty(shape, **kw)", (0,),
+        "torch.add(..., out=None) allocates the same sums: the buffer only saves page faults"),
+    (_BACKENDS, "self.r_diag = bool(np.allclose(R, np.diag(np.diag(R))))", (0,),
+        "a diagonal R through the matrix products gives the same costs, more slowly"),
+    (_CARTPOLE, "@cache", (0,),
+        "without the cache each call builds the same closures again: slower, the same numbers"),
     (_PROBLEM,
-     "occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION,", 0):
-        "257 matches no uint8 value either: unknown cells still count as obstacles",
-    (_PROBLEM, "self._mask_np: np.ndarray | None = None", 0):
-        "an annotation, not evaluated",
-    (_PROBLEM, "self._mask: torch.Tensor | None = None", 0):
-        "an annotation, not evaluated",
-    (_PROBLEM, "self._mask: torch.Tensor | None = None", 1):
-        "set_costmap, which any use of the mask needs first, sets it to None",
+     "occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION,", (0,),
+        "257 matches no uint8 value either: unknown cells still count as obstacles"),
+    (_PROBLEM, "self._mask_np: np.ndarray | None = None", (0,),
+        "an annotation, not evaluated"),
+    (_PROBLEM, "self._mask: torch.Tensor | None = None", (0,),
+        "an annotation, not evaluated"),
+    (_PROBLEM, "self._mask: torch.Tensor | None = None", (1,),
+        "set_costmap, which any use of the mask needs first, sets it to None"),
+    (_PROBLEM, "self._mask_np = np.empty((h + 2) * (w + 2), dtype=numpy_dtype(self.dtype))", (1, 4),
+        "a larger buffer: the padded map's cells are addressed row * (w + 2) + col, the rest is "
+        "never read"),
+    (_PROBLEM, "self.goal = np.zeros(3)", (0, 1),
+        "update() sets the goal from the first observation, before any rollout"),
+    (_PROBLEM, "self.heading_target = 0.0", (0, 1),
+        "update() sets the heading target from the first observation, before any rollout"),
     (_PROBLEM,
-     "self._mask_np = np.empty((h + 2) * (w + 2), dtype=numpy_dtype(self.dtype))", 1):
-        "a larger buffer: the padded map's cells are addressed row * (w + 2) + col, the rest "
-        "is never read",
+     "dth = torch.remainder(th - self.heading_target + math.pi, 2 * math.pi).sub_(math.pi)", (1,),
+        "- pi inside the remainder: it differs from + pi by the modulus 2 pi"),
+    (_PROBLEM, 'resolution = float(np.asarray(obs["costmap_resolution"]).reshape(-1)[0])', (1,),
+        "reshape(1) of the (1,) resolution is the same array"),
+    (_PROBLEM, 'resolution = float(np.asarray(obs["costmap_resolution"]).reshape(-1)[0])', (2,),
+        "reshape(-2): numpy takes any negative size as the rest of the array"),
     (_PROBLEM,
-     "self._mask_np = np.empty((h + 2) * (w + 2), dtype=numpy_dtype(self.dtype))", 4):
-        "a larger buffer: the padded map's cells are addressed row * (w + 2) + col, the rest "
-        "is never read",
-    (_PROBLEM, "self.goal = np.zeros(3)", 0):
-        "update() sets the goal from the first observation, before any rollout",
-    (_PROBLEM, "self.goal = np.zeros(3)", 1):
-        "update() sets the goal from the first observation, before any rollout",
-    (_PROBLEM, "self.heading_target = 0.0", 0):
-        "update() sets the heading target from the first observation, before any rollout",
-    (_PROBLEM, "self.heading_target = 0.0", 1):
-        "update() sets the heading target from the first observation, before any rollout",
-    (_PROBLEM,
-     "dth = torch.remainder(th - self.heading_target + math.pi, 2 * math.pi).sub_(math.pi)", 1):
-        "- pi inside the remainder: it differs from + pi by the modulus 2 pi",
-    (_PROBLEM, 'resolution = float(np.asarray(obs["costmap_resolution"]).reshape(-1)[0])', 1):
-        "reshape(1) of the (1,) resolution is the same array",
-    (_PROBLEM, 'resolution = float(np.asarray(obs["costmap_resolution"]).reshape(-1)[0])', 2):
-        "reshape(-2): numpy takes any negative size as the rest of the array",
-    (_PROBLEM,
-     "self.set_costmap(Costmap(data.astype(np.uint8, copy=False), origin, resolution))", 0):
-        "copy=True: set_costmap reads the map once, a copy changes nothing",
-    ("logmppi_gym/agents/backends.py", "if cfg.overflow_scale == 1.0:", 1):
-        "folding with overflow_scale 1 puts an out-of-range control on its bound: the clamp",
-    ("logmppi_gym/agents/backends.py", "self.controls: torch.Tensor | None = None", 0):
-        "an annotation, not evaluated",
-    ("logmppi_gym/agents/backends.py", "self.noise: torch.Tensor | None = None", 0):
-        "an annotation, not evaluated",
-    ("logmppi_gym/agents/backends.py", "self.controls = torch.empty(shape, **kw)", 0):
-        "torch.add(..., out=None) allocates the same sums: the buffer only saves page faults",
-    ("logmppi_gym/agents/backends.py", "self.r_diag = bool(np.allclose(R, np.diag(np.diag(R))))",
-     0): "a diagonal R through the matrix products gives the same costs, more slowly",
-    ("logmppi_gym/models/cartpole.py", "@cache", 0):
-        "without the cache each call builds the same closures again: slower, the same numbers",
-    ("logmppi_gym/agents/sampling.py", "_pool: ThreadPoolExecutor | None = None", 0):
-        "an annotation, not evaluated (from __future__ import annotations)",
-    ("logmppi_gym/agents/sampling.py",
-     "def __init__(self, device: torch.device, streams: int = 4) -> None:", 0):
-        "five streams: other draws per seed, the same law, still free of the thread count",
-    ("logmppi_gym/agents/sampling.py", "ArrayLike = float | Sequence[float] | np.ndarray", 2):
-        "a type alias used only in annotations, which are not evaluated",
-}  # fmt: skip
+     "self.set_costmap(Costmap(data.astype(np.uint8, copy=False), origin, resolution))", (0,),
+        "copy=True: set_costmap reads the map once, a copy changes nothing"),
+]  # fmt: skip
+EQUIVALENT = {(module, line, index): why for module, line, indices, why in _EQUIVALENT_LINES
+              for index in indices}  # fmt: skip
 
 
-def _key(context) -> tuple[str, str, int]:  # context: mutmut's Context
-    return (context.filename.replace("\\", "/"), context.mutation_id.line.strip(),
-            context.mutation_id.index)  # fmt: skip
+def _left_out(filename: str, line: str, index: int) -> str | None:
+    """``"message"`` or ``"equivalent"`` for a mutant the score leaves out, else ``None``."""
+    line = line.strip()
+    if line.startswith(_MESSAGE_STARTS):
+        return "message"
+    if (filename.replace("\\", "/"), line, index) in EQUIVALENT:
+        return "equivalent"
+    return None
 
 
 def init() -> None:
@@ -231,13 +213,16 @@ def pre_mutation(context) -> None:  # context: mutmut's Context
             f"mutmut_config.TESTS has no tests for {context.filename!r}; add the module there "
             "or leave it out of [tool.mutmut] paths_to_mutate"
         )
-    if (
-        context.current_source_line.strip().startswith(_MESSAGE_STARTS)
-        or _key(context) in EQUIVALENT
-    ):
+    mutation = context.mutation_id
+    if _left_out(context.filename, mutation.line, mutation.index):
         context.skip = True
         return
     context.config.test_command = _COMMAND.format(tests=" ".join(f"tests/{t}" for t in tests))
+
+
+# mutmut's statuses as the score counts them: a timeout or a slow failure is a caught mutant.
+_TESTED = {"ok_killed": "killed", "bad_timeout": "killed", "ok_suspicious": "killed",
+           "bad_survived": "survived"}  # fmt: skip
 
 
 def _report(cache: str = ".mutmut-cache") -> None:
@@ -246,7 +231,6 @@ def _report(cache: str = ".mutmut-cache") -> None:
     import difflib
     import sqlite3
     from pathlib import Path
-    from types import SimpleNamespace
 
     from mutmut import Context, RelativeMutationID, mutate
 
@@ -259,14 +243,7 @@ def _report(cache: str = ".mutmut-cache") -> None:
     survivors = []
     for filename, line, number, index, status in sorted(rows):
         mutation = RelativeMutationID(line, index, number)
-        context = SimpleNamespace(filename=filename, mutation_id=mutation)
-        if line.strip().startswith(_MESSAGE_STARTS):
-            kind = "message"
-        elif _key(context) in EQUIVALENT:
-            kind = "equivalent"
-        else:
-            kind = {"ok_killed": "killed", "bad_timeout": "killed", "ok_suspicious": "killed",
-                    "bad_survived": "survived"}.get(status, "untested")  # fmt: skip
+        kind = _left_out(filename, line, index) or _TESTED.get(status, "untested")
         counts[filename][kind] += 1
         if kind == "survived":
             survivors.append((filename, mutation))
