@@ -69,6 +69,12 @@ def _controller(fused: bool) -> MPPIController:
     return c
 
 
+def _toy(costs=(1.0, 2.0, 4.0), seed=0, **settings) -> MPPIController:
+    """A controller of three samples over two steps on given state costs, no smoothing."""
+    cfg = {"num_samples": 3, "horizon": 2, "sg_window": None, "num_plot_rollouts": 3} | settings
+    return MPPIController(_FixedCosts(list(costs)), MPPIConfig(**cfg), seed=seed)
+
+
 @pytest.mark.parametrize("fused", [False, True])
 def test_eq3_and_eq4_in_the_controller(fused):
     """Three samples: S = state cost + Eq. 3; w = exp(-(S - min S) / lambda) / sum;
@@ -251,18 +257,14 @@ def test_default_constants_are_the_papers_and_the_cited_codes():
 @pytest.mark.parametrize("sigma", [(0.04, 0.09), ((0.04, 0.0), (0.0, 0.09))])
 def test_nln_controller_takes_variances_as_a_vector_or_a_diagonal(sigma):
     # Sec. III-C: du_n ~ N(0, Sigma_u) with Sigma_u's diagonal as the normal factor's variances.
-    cfg = MPPIConfig(num_samples=3, horizon=2, sampler="nln", noise_sigma=sigma, sg_window=None,
-                     num_plot_rollouts=3)  # fmt: skip
-    c = MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg, seed=0)
+    c = _toy(sampler="nln", noise_sigma=sigma)
     np.testing.assert_allclose(c.sampler.std_n, [0.2, 0.3])
 
 
 @pytest.mark.parametrize("sigma", [(0.04, 0.0), (((0.04,),),)])
 def test_nln_controller_rejects_a_zero_or_misshapen_variance(sigma):
-    cfg = MPPIConfig(num_samples=3, horizon=2, sampler="nln", noise_sigma=sigma, sg_window=None,
-                     num_plot_rollouts=3)  # fmt: skip
     with pytest.raises(ValueError, match=r"noise_sigma for sampler='nln' must be positive"):
-        MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg, seed=0)
+        _toy(sampler="nln", noise_sigma=sigma)
 
 
 def test_eq4_update_then_smoothing_then_the_shift():
@@ -293,10 +295,8 @@ def test_eq4_update_then_smoothing_then_the_shift():
 def test_eq3_with_a_full_control_cost_matrix():
     # A non-diagonal R takes the torch backend's matrix products: Eq. 3 with e^T R e, u^T R e.
     full = np.array([[2.0, 0.5], [0.5, 3.0]])
-    cfg = MPPIConfig(num_samples=3, horizon=2, lambda_=0.5, noise_sigma=(0.04, 0.09), nu=NU,
-                     control_cost_R=tuple(map(tuple, full)), sg_window=None,
-                     noise_free_sample=False, num_plot_rollouts=3, dtype="float64")  # fmt: skip
-    c = MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg, seed=3)
+    c = _toy(seed=3, lambda_=0.5, noise_sigma=(0.04, 0.09), nu=NU, noise_free_sample=False,
+             control_cost_R=tuple(map(tuple, full)), dtype="float64")  # fmt: skip
     np.testing.assert_array_equal(c.R, full)
     c.U.copy_(torch.as_tensor(U))
     c.optimize(torch.zeros(1, dtype=torch.float64))
@@ -316,10 +316,8 @@ def test_eq3_with_a_full_control_cost_matrix():
     ],
 )
 def test_control_cost_matrix_rejections(r, message):
-    cfg = MPPIConfig(num_samples=3, horizon=2, control_cost_R=r, sg_window=None,
-                     num_plot_rollouts=3)  # fmt: skip
     with pytest.raises(ValueError, match=message):
-        MPPIController(_FixedCosts([1.0, 2.0, 4.0]), cfg)
+        _toy(control_cost_R=r)
 
 
 def test_plan_times_the_iteration_and_shows_the_best_sample(monkeypatch):
@@ -333,8 +331,7 @@ def test_plan_times_the_iteration_and_shows_the_best_sample(monkeypatch):
             return next(clock)
 
     monkeypatch.setattr(controller_module, "time", _Clock)
-    cfg = MPPIConfig(num_samples=3, horizon=2, sg_window=None, num_plot_rollouts=1)
-    c = MPPIController(_FixedCosts([4.0, 1.0, 2.0]), cfg, seed=0)
+    c = _toy((4.0, 1.0, 2.0), num_plot_rollouts=1)
     c.optimize(torch.zeros(1))
     assert c.plan.iteration_ms == pytest.approx(250.0)
     # One plotted rollout: the best sample's.
@@ -342,7 +339,6 @@ def test_plan_times_the_iteration_and_shows_the_best_sample(monkeypatch):
 
 
 def test_plan_without_plotted_rollouts():
-    cfg = MPPIConfig(num_samples=3, horizon=2, sg_window=None, num_plot_rollouts=0)
-    c = MPPIController(_FixedCosts([4.0, 1.0, 2.0]), cfg, seed=0)
+    c = _toy((4.0, 1.0, 2.0), num_plot_rollouts=0)
     c.optimize(torch.zeros(1))
     assert c.plan.sample_costs_t.numel() == 0
