@@ -40,3 +40,14 @@ def point_mass_problem(goal=(1.0, -0.5), bound=1.0) -> DynamicsProblem:
 @pytest.fixture
 def point_mass():
     return point_mass_problem()
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """With several xdist workers, compile the package's kernels once, in as many processes,
+    before the workers start: otherwise the compile time (about a minute of each core on a cold
+    cache) lands in whichever tests first call a kernel, and their durations say nothing."""
+    workers = getattr(config.option, "numprocesses", None) or 0
+    if workers >= 2 and not hasattr(config, "workerinput"):
+        from logmppi_gym.warmup import warm_up
+
+        warm_up(jobs=workers)
