@@ -62,7 +62,14 @@ TESTS = {
         _EQ,
         "test_validation.py",
     ],
-    "logmppi_gym/envs/navigation/costmap.py": ["test_navigation.py", "test_unknown_worlds.py"],
+    "logmppi_gym/envs/navigation/costmap.py": [
+        "test_unknown_worlds.py::test_inflation_at_the_authors_radius_reaches_five_cells",
+        "test_unknown_worlds.py::test_inflation_matches_a_port_of_costmap_2d",
+        "test_navigation.py::test_inflation_matches_costmap_2d_formula",
+        "test_navigation.py::test_cell_obstacles_are_one_costmap_cell_each",
+        "test_navigation.py",
+        "test_unknown_worlds.py",
+    ],
     "logmppi_gym/envs/navigation/problem.py": [_DEFAULTS, _FROZEN, _EQ, "test_navigation.py"],
     "logmppi_gym/envs/navigation/kernels.py": [_EQ, "test_fast_path.py"],
 }
