@@ -203,11 +203,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
     env_kwargs = _json_kwargs(args.env_kwargs, "--env-kwargs")
     rl_kwargs = _json_kwargs(args.rl_kwargs, "--rl-kwargs")
+    hyperparams = _json_kwargs(args.hyperparams, "--hyperparams")
     try:
         out = train(args.env, args.algo, args.out, timesteps=args.timesteps, seed=args.seed,
                     n_envs=args.n_envs, env_kwargs=env_kwargs, eval_episodes=args.eval_episodes,
                     eval_freq=args.eval_freq, progress=not args.quiet,
-                    rl_kwargs=rl_kwargs)  # fmt: skip
+                    rl_kwargs=rl_kwargs, hyperparams=hyperparams)  # fmt: skip
     except (ValueError, FileExistsError) as exc:
         raise SystemExit(str(exc)) from None
     print(f"wrote {out / 'model.zip'} and {out / 'logmppi_gym.json'}")
@@ -366,6 +367,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--rl-kwargs", default="",
                     help='JSON RL wrapper settings over the shipped ones, e.g. '
                     '\'{"success_bonus": 1.0}\' (the shaped reward)')  # fmt: skip
+    tr.add_argument("--hyperparams", default="",
+                    help="JSON algorithm settings over the shipped ones, e.g. "
+                    '\'{"gamma": 0.99}\'')  # fmt: skip
     tr.add_argument("--eval-episodes", type=int, default=5)
     tr.add_argument("--eval-freq", type=int, default=10_000, help="env steps between evaluations")
     tr.add_argument("--out", required=True, help="a new folder for the model")

@@ -85,6 +85,7 @@ def train(
     eval_freq: int = 10_000,
     progress: bool = True,
     rl_kwargs: dict[str, Any] | None = None,
+    hyperparams: dict[str, Any] | None = None,
 ) -> Path:
     """Train ``algo`` on ``env_id`` with the shipped hyperparameters; returns the folder.
 
@@ -101,12 +102,18 @@ def train(
         progress: SB3's progress bar (needs ``tqdm`` and ``rich``).
         rl_kwargs: :class:`~logmppi_gym.envs.rl.RLConfig` fields over the entry's wrapper
             settings (e.g. ``{"success_bonus": 1.0}``, the shaped reward).
+        hyperparams: entries over the shipped ones (e.g. ``{"gamma": 0.99}``), as rl-zoo3's
+            ``--hyperparams``; saved with the model.
+
+    Raises:
+        ValueError: a count below 1, or a hyperparameter the algorithm does not take.
+        FileExistsError: ``out`` holds a model already.
     """
     from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    entry = hyperparameters(algo, env_id)
+    entry = {**hyperparameters(algo, env_id), **(hyperparams or {})}
     rl = with_overrides(rl_config_of(entry), rl_kwargs or {})
     timesteps = int(timesteps if timesteps is not None else entry["n_timesteps"])
     n_envs = int(n_envs if n_envs is not None else entry.get("n_envs", 1))
@@ -138,8 +145,13 @@ def train(
 
     has_tb = importlib.util.find_spec("tensorboard") is not None
     tensorboard = str(out / "tb") if has_tb else None
-    model = algorithm_class(algo)(entry["policy"], venv, seed=seed, verbose=0, device="cpu",
-                                  tensorboard_log=tensorboard, **params)  # fmt: skip
+    try:
+        model = algorithm_class(algo)(entry["policy"], venv, seed=seed, verbose=0, device="cpu",
+                                      tensorboard_log=tensorboard, **params)  # fmt: skip
+    except TypeError as exc:  # an entry the algorithm's constructor does not take
+        venv.close()
+        eval_env.close()
+        raise ValueError(f"hyperparams: {algo} does not take {exc}") from None
     callback = EvalCallback(eval_env, n_eval_episodes=eval_episodes,
                             eval_freq=max(eval_freq // n_envs, 1), best_model_save_path=str(out),
                             log_path=str(out), deterministic=True, verbose=0)  # fmt: skip

@@ -161,6 +161,27 @@ def test_train_refuses_an_env_without_hyperparameters(tmp_path):
         main(["train", "--env", "logmppi_gym/IndoorNav-v0", "--out", str(tmp_path / "x")])
 
 
+@pytest.mark.parametrize(
+    ("hyperparams", "message"),
+    [('{"bogus_rate": 1}', "hyperparams: sac does not take .*bogus_rate"), ("[1", "--hyperparams")],
+)
+def test_train_names_a_hyperparameter_the_algorithm_does_not_take(tmp_path, hyperparams, message):
+    with pytest.raises(SystemExit, match=message):
+        main(["train", "--env", CARTPOLE, "--hyperparams", hyperparams, "--timesteps", "10",
+              "--out", str(tmp_path / "x"), "--quiet"])  # fmt: skip
+
+
+def test_train_records_the_hyperparameters_it_was_given(tmp_path):
+    main(["train", "--env", CARTPOLE, "--timesteps", "64", "--eval-freq", "1000", "--hyperparams",
+          '{"gamma": 0.995, "learning_starts": 32, "batch_size": 16, "policy_kwargs": '
+          '{"net_arch": [8]}}', "--out", str(tmp_path / "m"), "--quiet"])  # fmt: skip
+    meta = json.loads((tmp_path / "m" / "logmppi_gym.json").read_text())
+    assert meta["hyperparameters"]["gamma"] == 0.995
+    model = make_agent(f"sac:{tmp_path / 'm'}", gym.make(CARTPOLE))
+    assert model.model.gamma == 0.995
+    assert model.model.policy.net_arch == [8]
+
+
 @pytest.mark.slow
 def test_rl_zoo3_trains_an_env_id_and_its_log_folder_loads_as_an_agent(tmp_path):
     pytest.importorskip("rl_zoo3")
