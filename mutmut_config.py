@@ -151,6 +151,14 @@ _EQUIVALENT_LINES = [
         "an annotation, not evaluated"),
     (_BACKENDS, "self.noise: torch.Tensor | None = None", (0,),
         "an annotation, not evaluated"),
+    (_BACKENDS, "self.controls: torch.Tensor | None = None", (1,),
+        "perturb() sets the controls with the noise, the first time it needs either"),
+    (_BACKENDS, "self.block_updates: BlockUpdates | None = None", (0,),
+        "an annotation, not evaluated"),
+    (_BACKENDS, "self.recipe: Perturbations | None = None  # the last one, to draw the plan's "
+     "samples", (0,), "an annotation, not evaluated"),
+    (_BACKENDS, "self.recipe: Perturbations | None = None  # the last one, to draw the plan's "
+     "samples", (1,), "read only to draw again the samples of an iteration that set it"),
     (_BACKENDS, "self.controls = torch.empty(shape, **kw)", (0,),
         "torch.add(..., out=None) allocates the same sums: the buffer only saves page faults"),
     (_BACKENDS, "self.r_diag = bool(np.allclose(R, np.diag(np.diag(R))))", (0,),

@@ -419,3 +419,23 @@ def test_block_size_depends_on_the_sample_count_only(samples, max_block, tasks, 
     assert planning.sample_block_size(samples, max_block, tasks) == block
     with pytest.raises(ValueError, match="num_samples must be an integer >= 1, got 0"):
         planning.sample_block_size(0)
+
+
+@pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
+@pytest.mark.parametrize("dtype", ["float32", "float64"])
+def test_the_recipe_and_the_lane_context_are_in_the_controls_dtype(dtype, scheme):
+    """Perturbations and the navigation lane task promise their arrays in the controls' dtype:
+    a constant in another one would make numba compile the driver for mixed types."""
+    problem = _nav_problem()
+    cfg = {**preset("navigation", scheme), "num_samples": 64, "horizon": 8, "sg_window": 5,
+           "dtype": dtype}  # fmt: skip
+    controller = MPPIController(problem, MPPIConfig(**cfg), seed=0)
+    controller.command(bench._nav_obs(paper_costmap()))
+    recipe = controller.backend.recipe
+    arrays = {k: v for k, v in recipe._asdict().items() if isinstance(v, np.ndarray)}
+    assert sorted(arrays) == sorted(["nominal", "std", "mu_ln", "std_ln", "low", "high",
+                                     "fold_low", "fold_high", "r_diag", "r_quad"])  # fmt: skip
+    assert {k: v.dtype for k, v in arrays.items()} == dict.fromkeys(arrays, np.dtype(dtype))
+    for asked in (np.float32, np.float64):  # lane_task takes any dtype, not only the bound one
+        context = problem.lane_task(torch.zeros(3, dtype=torch.float64), np.dtype(asked)).context
+        assert [a.dtype for a in context[:3]] == [np.dtype(asked)] * 3  # pose, params, mask
