@@ -15,6 +15,7 @@ from logmppi_gym.envs.navigation import (
     ClutteredNavEnv,
     Costmap,
     Inflation,
+    NavigationCost,
     NavigationProblem,
     PoissonForestGenerator,
     inflate,
@@ -409,6 +410,26 @@ def test_footprint_lookup_on_a_map_whose_origin_is_not_the_world_origin(use_kern
     poses = [(3.025 - 0.22, -0.475, 0.0), (3.025 - 0.22, 0.525, 0.0)]  # front point on it; not
     costs = [float(fused.evaluate(p, torch.tensor(x), controls).cost[0]) for x in poses]
     assert costs[0] > 0.02 * 1e7 > costs[1]
+
+
+@pytest.mark.parametrize("unknown_is_obstacle", [False, True])
+def test_occupancy_is_the_grid_the_collision_cost_reads(unknown_is_obstacle):
+    p = NavigationProblem(1.0, cost=NavigationCost(unknown_is_obstacle=unknown_is_obstacle))
+    assert p.occupancy is None
+    data = np.zeros((3, 4), dtype=np.uint8)
+    data[0, 1], data[2, 3], data[1, 0], data[1, 2] = 254, 1, 255, 253
+    p.set_costmap(Costmap(data, np.array([2.0, -1.0]), 0.5))
+    grid = p.occupancy
+    assert (grid.height, grid.width, grid.origin, grid.resolution) == (3, 4, (2.0, -1.0), 0.5)
+    want = np.zeros((5, 6))
+    want[1, 2] = want[3, 4] = want[2, 3] = 1.0  # map row i, column j at padded (i + 1, j + 1)
+    want[2, 1] = 1.0 if unknown_is_obstacle else 0.0
+    np.testing.assert_array_equal(grid.mask.reshape(5, 6), want)
+    assert grid.mask.dtype == np.float32
+    # The collision cost reads that grid: a robot whose front point is on map cell (0, 1).
+    p.goal = np.array([0.0, 0.0, 0.0])
+    x0 = torch.tensor([2.75 - 0.22, -0.75, 0.0])
+    assert float(fused.evaluate(p, x0, torch.zeros(1, 1, 2)).cost[0]) > 0.02 * 1e7
 
 
 def test_heading_error_wraps_to_half_a_turn_and_switches_at_the_exact_distance():

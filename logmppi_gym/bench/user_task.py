@@ -1,15 +1,18 @@
-"""The navigation task written as lane kernels the way a user would, following the docs (the
-benchmark case ``user-numba-task``): the unicycle Euler step with the cosine and sine of the new
-heading at every step (:mod:`logmppi_gym.lane_math`'s, which vectorise, where libm's would not),
-kept for the footprint and the next step, the quadratic goal cost, and the four footprint
-points looked up on the costmap, lane by lane in one loop. It computes what
-:func:`~logmppi_gym.bench.peers.navigation_functions` computes in torch (tested), without the
-built-in kernel's tuning (the heading rotated by a series, the lookups in a loop of their own).
+"""The navigation task written as lane kernels the way a user would, following the README's
+guidance for lane loops (the benchmark case ``user-numba-task``): the unicycle Euler step with
+the cosine and sine of the new heading at every step (:mod:`logmppi_gym.lane_math`'s, which
+vectorise, where libm's would not), kept for the footprint and the next step, the quadratic goal
+cost, and the four footprint points looked up on the costmap. As the guidance says: every
+constant comes from the context in the lanes' dtype (a Python float would promote a float32
+loop to float64), the rows are taken as 1-D views before the loops, and the table lookups have
+a loop of their own (indirect loads in a loop keep LLVM from vectorising the arithmetic beside
+them). It computes what :func:`~logmppi_gym.bench.peers.navigation_functions` computes in torch
+(tested), without the built-in kernel's own tuning (the heading rotated by a series).
 
-Context ``(pose (3,), params (8,), mask, shape (5,))``: ``params = (dt, goal_x, goal_y,
-heading_target, q_xy, q_theta, collision_cost, footprint_cells)`` in the controls' dtype,
-``mask`` the problem's padded occupancy ``((H + 2) * (W + 2),)`` and ``shape = (H, W,
-origin_x, origin_y, 1 / resolution)`` float64.
+Context ``(pose (3,), params (17,), mask)``: ``params = (dt, goal_x, goal_y, heading_target,
+q_xy, q_theta, collision_cost, footprint_cells, origin_x, origin_y, 1 / resolution, 2 pi,
+1 / (2 pi), pi, W + 1, H + 1, W + 2)`` in the controls' dtype, and ``mask`` the problem's padded
+occupancy ``((H + 2) * (W + 2),)``, 1 on occupied cells.
 """
 
 from __future__ import annotations
@@ -29,57 +32,70 @@ _jit = numba.njit(fastmath=True, error_model="numpy", cache=True)
 
 @_jit
 def start(context, count):
-    """Lanes ``(7, count)``: x, y, theta, cos theta, sin theta, the summed cost and crashes."""
+    """Lanes: ``(6, count)`` x, y, theta, cos theta, sin theta, the summed cost; ``(4, count)``
+    the footprint points' cells of the last step."""
     pose, params = context[0], context[1]
-    lanes = np.zeros((7, count), params.dtype)
-    lanes[0] = pose[0]
-    lanes[1] = pose[1]
-    lanes[2] = pose[2]
-    lanes[3] = math.cos(pose[2])
-    lanes[4] = math.sin(pose[2])
-    return lanes
+    state = np.zeros((6, count), params.dtype)
+    state[0] = pose[0]
+    state[1] = pose[1]
+    state[2] = pose[2]
+    state[3] = math.cos(pose[2])  # once per block, outside the lane loop: libm's is fine
+    state[4] = math.sin(pose[2])
+    return state, np.empty((4, count), np.int64)
 
 
 @_jit
-def _occupancy(mask, fx, fy, height, width):
-    """The padded map's occupancy (0 or 1) under ``(fx, fy)`` [cells, border included]: points
-    off the map land on the free border."""
-    col = int(min(max(fx, 0.0), width + 1.0))
-    row = int(min(max(fy, 0.0), height + 1.0))
-    return mask[row * (width + 2) + col]
+def _cell(fx, fy, zero, max_col, max_row, padded_w):
+    """Flat index of the padded-map cell under ``(fx, fy)`` [cells]; points off the map land on
+    its free border."""
+    return int(min(max(fy, zero), max_row)) * padded_w + int(min(max(fx, zero), max_col))
 
 
 @_jit
 def advance(context, lanes, u, count):
-    _, params, mask, shape = context
-    dt, gx, gy, target = params[0], params[1], params[2], params[3]
-    q_xy, q_theta, r_cells = params[4], params[5], params[7]
-    height, width = int(shape[0]), int(shape[1])
-    ox, oy, inv_res = shape[2], shape[3], shape[4]
+    """One step with ``u`` ``(2, >= count)`` rows ``v``, ``w`` [m/s, rad/s], adding the goal
+    cost and the collision cost of the new pose."""
+    params, mask = context[1], context[2]
+    state, cells = lanes
+    dt, gx, gy, target, q_xy, q_theta = (
+        params[0],
+        params[1],
+        params[2],
+        params[3],
+        params[4],
+        params[5],
+    )
+    collision, r_cells, ox, oy, inv_res = params[6], params[7], params[8], params[9], params[10]
+    two_pi, inv_two_pi, pi = params[11], params[12], params[13]
+    max_col, max_row, padded_w = params[14], params[15], int(params[16])
+    zero = dt - dt
+    one = dt / dt
+    x, y, th, c, s, total = state[0], state[1], state[2], state[3], state[4], state[5]
+    ahead, behind, left, right = cells[0], cells[1], cells[2], cells[3]
+    v, w = u[0], u[1]
     for b in range(count):
-        v, w = u[0, b], u[1, b]
-        x = lanes[0, b] + dt * v * lanes[3, b]
-        y = lanes[1, b] + dt * v * lanes[4, b]
-        th = lanes[2, b] + dt * w
-        c, s = lane_math.cos(th), lane_math.sin(th)
-        lanes[0, b], lanes[1, b], lanes[2, b], lanes[3, b], lanes[4, b] = x, y, th, c, s
-        # floor, not %: Python's modulo branches on the sign.
-        err = th - target
-        err -= 2.0 * math.pi * math.floor((err + math.pi) / (2.0 * math.pi))
-        lanes[5, b] += q_xy * ((x - gx) ** 2 + (y - gy) ** 2) + q_theta * err * err
-        a, e = c * r_cells, s * r_cells
-        cx, cy = (x - ox) * inv_res + 1.0, (y - oy) * inv_res + 1.0
-        # max, not or: no branch in the lane loop.
-        lanes[6, b] += max(max(_occupancy(mask, cx + a, cy + e, height, width),
-                               _occupancy(mask, cx - a, cy - e, height, width)),
-                           max(_occupancy(mask, cx - e, cy + a, height, width),
-                               _occupancy(mask, cx + e, cy - a, height, width)))  # fmt: skip
+        xb = x[b] + dt * v[b] * c[b]
+        yb = y[b] + dt * v[b] * s[b]
+        thb = th[b] + dt * w[b]
+        cb, sb = lane_math.cos(thb), lane_math.sin(thb)
+        x[b], y[b], th[b], c[b], s[b] = xb, yb, thb, cb, sb
+        err = thb - target
+        err -= two_pi * np.floor((err + pi) * inv_two_pi)  # floor, not %: % branches on the sign
+        total[b] += q_xy * ((xb - gx) ** 2 + (yb - gy) ** 2) + q_theta * err * err
+        a, e = cb * r_cells, sb * r_cells
+        cx, cy = (xb - ox) * inv_res + one, (yb - oy) * inv_res + one
+        ahead[b] = _cell(cx + a, cy + e, zero, max_col, max_row, padded_w)
+        behind[b] = _cell(cx - a, cy - e, zero, max_col, max_row, padded_w)
+        left[b] = _cell(cx - e, cy + a, zero, max_col, max_row, padded_w)
+        right[b] = _cell(cx + e, cy - a, zero, max_col, max_row, padded_w)
+    for b in range(count):  # the lookups: max, not or, so that nothing branches
+        hits = max(max(mask[ahead[b]], mask[behind[b]]), max(mask[left[b]], mask[right[b]]))
+        total[b] += collision * hits
 
 
 @_jit
 def finish(context, lanes, count):
-    collision = context[1][6]
-    return lanes[5, :count] + collision * lanes[6, :count]
+    return lanes[0][5, :count].copy()
 
 
 @_jit
@@ -95,14 +111,13 @@ def user_problem(problem: NavigationProblem) -> DynamicsProblem:
     from logmppi_gym.bench.peers import generic_problem
 
     def context(x0: np.ndarray, dtype: np.dtype) -> tuple:
-        h, w = problem._map_shape
+        grid = problem.occupancy
         values = [problem.dt, *problem.goal[:2], problem.heading_target, problem.q_xy,
                   problem.q_theta, problem.cost.collision_cost,
-                  problem.robot.footprint_radius / problem._resolution]  # fmt: skip
-        params = np.array(values, dtype)
-        shape = np.array([h, w, *problem._origin, 1.0 / problem._resolution], np.float64)
-        mask = problem._mask_np
-        return (x0.astype(dtype), params, mask, shape)
+                  problem.robot.footprint_radius / grid.resolution, *grid.origin,
+                  1.0 / grid.resolution, 2.0 * math.pi, 0.5 / math.pi, math.pi, grid.width + 1.0,
+                  grid.height + 1.0, grid.width + 2.0]  # fmt: skip
+        return (x0.astype(dtype), np.array(values, dtype), np.asarray(grid.mask, dtype))
 
     return generic_problem(problem, lane_kernels=__name__, lane_context=context)
 

@@ -7,7 +7,7 @@ from logmppi_gym.envs.navigation.env import Mission, NavigationEnv, RewardConfig
 from logmppi_gym.envs.navigation.forest import ROUTES, ForestNavEnv
 from logmppi_gym.envs.navigation.indoor import IndoorNavEnv
 from logmppi_gym.envs.navigation.lidar import Lidar, LidarConfig, SpatialIndex
-from logmppi_gym.envs.navigation.problem import NavigationCost, NavigationProblem
+from logmppi_gym.envs.navigation.problem import NavigationCost, NavigationProblem, Occupancy
 from logmppi_gym.envs.navigation.rolling import RollingCostmap
 from logmppi_gym.envs.navigation.sensors import CostmapConfig, KnownMapSensor, LidarSensor
 from logmppi_gym.envs.navigation.worlds import (
@@ -36,6 +36,7 @@ __all__ = [
     "NavigationCost",
     "NavigationEnv",
     "NavigationProblem",
+    "Occupancy",
     "PoissonForestGenerator",
     "RewardConfig",
     "RollingCostmap",

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -25,6 +25,19 @@ from logmppi_gym.envs.navigation.costmap import NO_INFORMATION, Costmap
 from logmppi_gym.models import unicycle
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 from logmppi_gym.planning import LaneTask, Rollouts, numpy_dtype
+
+
+class Occupancy(NamedTuple):
+    """The grid that the collision cost reads, padded by a free one-cell border where footprint
+    points off the map land: the cell of map column ``j`` and row ``i`` (``i`` along +y) is
+    ``mask[(i + 1) * (width + 2) + j + 1]``, and a point ``(x, y)`` [m] lies in map column
+    ``floor((x - origin[0]) / resolution)``."""
+
+    mask: np.ndarray  # ((height + 2) * (width + 2),) in the problem's dtype: 1 occupied, 0 free
+    height: int  # map rows [cells]
+    width: int  # map columns [cells]
+    origin: tuple[float, float]  # the map's lower-left corner [m]
+    resolution: float  # [m per cell]
 
 
 @dataclass(frozen=True)
@@ -112,6 +125,14 @@ class NavigationProblem:
         self._map_shape = (h, w)
         self._origin = (float(costmap.origin[0]), float(costmap.origin[1]))
         self._resolution = float(costmap.resolution)
+
+    @property
+    def occupancy(self) -> Occupancy | None:
+        """The last costmap as the collision cost sees it (``None`` before one arrived), for a
+        task of one's own written against the same map (the benchmark's user task)."""
+        if self._mask_np is None:
+            return None
+        return Occupancy(self._mask_np, *self._map_shape, self._origin, self._resolution)
 
     def update(self, obs: dict[str, Any]) -> torch.Tensor:
         pose = np.asarray(obs["pose"], dtype=np.float64).reshape(3)
