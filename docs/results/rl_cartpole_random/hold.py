@@ -14,7 +14,11 @@ import numpy as np
 from logmppi_gym import make_agent
 
 START = {"start_low": [-0.5] * 4, "start_high": [0.5] * 4}
-MODELS = ("docs/results/rl_cartpole/sac", "docs/results/rl_cartpole_random/sac")
+MODELS = (
+    "docs/results/rl_cartpole/sac",
+    "docs/results/rl_cartpole_random/sac",
+    "docs/results/rl_cartpole_g99/sac",
+)
 LAST_STEPS = 100  # 2 s at 50 Hz
 
 
