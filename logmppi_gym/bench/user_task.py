@@ -6,7 +6,8 @@ cost, and the four footprint points looked up on the costmap. As the guidance sa
 constant comes from the context in the lanes' dtype (a Python float would promote a float32
 loop to float64), the rows are taken as 1-D views before the loops, and the table lookups have
 a loop of their own (indirect loads in a loop keep LLVM from vectorising the arithmetic beside
-them). It computes what :func:`~logmppi_gym.bench.peers.navigation_functions` computes in torch
+them), indexed by unsigned 32-bit integers (numba checks a signed index for a negative value).
+It computes what :func:`~logmppi_gym.bench.peers.navigation_functions` computes in torch
 (tested), without the built-in kernel's own tuning (the heading rotated by a series).
 
 Context ``(pose (3,), params (17,), mask)``: ``params = (dt, goal_x, goal_y, heading_target,
@@ -41,14 +42,14 @@ def start(context, count):
     state[2] = pose[2]
     state[3] = math.cos(pose[2])  # once per block, outside the lane loop: libm's is fine
     state[4] = math.sin(pose[2])
-    return state, np.empty((4, count), np.int64)
+    return state, np.empty((4, count), np.uint32)
 
 
 @_jit
 def _cell(fx, fy, zero, max_col, max_row, padded_w):
     """Flat index of the padded-map cell under ``(fx, fy)`` [cells]; points off the map land on
     its free border."""
-    return int(min(max(fy, zero), max_row)) * padded_w + int(min(max(fx, zero), max_col))
+    return np.uint32(int(min(max(fy, zero), max_row)) * padded_w + int(min(max(fx, zero), max_col)))
 
 
 @_jit
