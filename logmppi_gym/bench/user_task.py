@@ -58,14 +58,8 @@ def advance(context, lanes, u, count):
     cost and the collision cost of the new pose."""
     params, mask = context[1], context[2]
     state, cells = lanes
-    dt, gx, gy, target, q_xy, q_theta = (
-        params[0],
-        params[1],
-        params[2],
-        params[3],
-        params[4],
-        params[5],
-    )
+    dt, gx, gy, target = params[0], params[1], params[2], params[3]
+    q_xy, q_theta = params[4], params[5]
     collision, r_cells, ox, oy, inv_res = params[6], params[7], params[8], params[9], params[10]
     two_pi, inv_two_pi, pi = params[11], params[12], params[13]
     max_col, max_row, padded_w = params[14], params[15], int(params[16])
