@@ -1,9 +1,9 @@
 import os
 
 # The suite runs one process per core (pytest-xdist). OpenMP's idle threads (torch's and numba's
-# "omp" layer) spin before they sleep, so a worker's spinning threads take the core the other
-# worker's kernels wait for: a warm run took 220 s with spinning threads and 103 s with them
-# asleep. Read when the OpenMP runtimes load, hence before torch and numba are imported.
+# "omp" layer) spin before they sleep, so a worker's spinning threads would take the core the
+# other worker's kernels wait for (docs/testing.md). Read when the OpenMP runtimes load, hence
+# set before torch and numba are imported.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np
