@@ -63,6 +63,8 @@ TESTS = {
         "test_validation.py",
     ],
     "logmppi_gym/envs/navigation/costmap.py": [
+        "test_validation.py::test_costmap_and_inflation_name_what_is_wrong",
+        "test_validation.py::test_inflation_parameters_cannot_change_under_their_cached_distance_bins",
         "test_unknown_worlds.py::test_inflation_at_the_authors_radius_reaches_five_cells",
         "test_unknown_worlds.py::test_inflation_matches_a_port_of_costmap_2d",
         "test_navigation.py::test_inflation_matches_costmap_2d_formula",

@@ -1,5 +1,7 @@
 """Bad settings raise a ValueError that names the parameter, the value and what is allowed."""
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -7,6 +9,7 @@ import pytest
 from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.cli import main
 from logmppi_gym.envs.cartpole import SwingUpTolerance
+from logmppi_gym.envs.navigation.costmap import Costmap, Inflation
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, RewardConfig
 from logmppi_gym.evaluation import demo
 from logmppi_gym.models.unicycle import DiffDriveParams
@@ -220,3 +223,28 @@ def test_shared_defaults_cannot_be_changed_in_place(config):
     with pytest.raises(dataclasses.FrozenInstanceError):
         setattr(instance, field, getattr(instance, field))
     assert dataclasses.replace(instance) == instance
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: Costmap(np.zeros((2, 3), np.uint8), (0.0, 0.0), 0.0),
+         r"costmap resolution must be a finite number > 0 m, got 0\.0"),
+        (lambda: Inflation(-0.05, 0.1, 0.2, 10.0),
+         r"costmap resolution must be a finite number > 0 m, got -0\.05"),
+        (lambda: Costmap(np.zeros((2, 3), np.float32), (0.0, 0.0), 0.05),
+         r"costmap data must be \(H, W\) uint8, got \(2, 3\) float32"),
+        (lambda: Costmap(np.zeros((2, 3, 1), np.uint8), (0.0, 0.0), 0.05),
+         r"costmap data must be \(H, W\) uint8, got \(2, 3, 1\) uint8"),
+    ],
+)  # fmt: skip
+def test_costmap_and_inflation_name_what_is_wrong(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+def test_inflation_parameters_cannot_change_under_their_cached_distance_bins():
+    inflation = Inflation(0.05, 0.22, 0.23, 10.0)
+    assert inflation.distance_bins[0].shape == (7, 7)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        inflation.resolution = 0.1
