@@ -65,6 +65,7 @@ TESTS = {
     "logmppi_gym/envs/navigation/costmap.py": [
         "test_validation.py::test_costmap_and_inflation_name_what_is_wrong",
         "test_validation.py::test_inflation_parameters_cannot_change_under_their_cached_distance_bins",
+        "test_validation.py::test_an_inflation_radius_equal_to_the_inscribed_one_or_zero_is_allowed",
         "test_unknown_worlds.py::test_inflation_at_the_authors_radius_reaches_five_cells",
         "test_unknown_worlds.py::test_inflation_matches_a_port_of_costmap_2d",
         "test_navigation.py::test_inflation_matches_costmap_2d_formula",
