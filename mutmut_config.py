@@ -66,6 +66,7 @@ TESTS = {
         "test_validation.py::test_costmap_and_inflation_name_what_is_wrong",
         "test_validation.py::test_inflation_parameters_cannot_change_under_their_cached_distance_bins",
         "test_validation.py::test_an_inflation_radius_equal_to_the_inscribed_one_or_zero_is_allowed",
+        "test_validation.py::test_inflation_takes_maps_up_to_65535_cells_a_side",
         "test_unknown_worlds.py::test_inflation_at_the_authors_radius_reaches_five_cells",
         "test_unknown_worlds.py::test_inflation_matches_a_port_of_costmap_2d",
         "test_navigation.py::test_inflation_matches_costmap_2d_formula",
@@ -90,6 +91,7 @@ _SMOOTHING = "logmppi_gym/agents/smoothing.py"
 _SAMPLING = "logmppi_gym/agents/sampling.py"
 _CONTROLLER = "logmppi_gym/agents/controller.py"
 _BACKENDS = "logmppi_gym/agents/backends.py"
+_COSTMAP = "logmppi_gym/envs/navigation/costmap.py"
 _CARTPOLE = "logmppi_gym/models/cartpole.py"
 _PROBLEM = "logmppi_gym/envs/navigation/problem.py"
 # Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
@@ -194,6 +196,11 @@ _EQUIVALENT_LINES = [
     (_PROBLEM,
      "self.set_costmap(Costmap(data.astype(np.uint8, copy=False), origin, resolution))", (0,),
         "copy=True: set_costmap reads the map once, a copy changes nothing"),
+    (_COSTMAP, "lethal = int(np.count_nonzero(obstacles == LETHAL))", (0,),
+        "only the queue's first size: a queue too small runs the wavefront again with twice the "
+        "room, to the same costs"),
+    (_COSTMAP, "@numba.njit(cache=True)", (0, 1),
+        "not cached, or not compiled: the same wavefront, slower"),
 ]  # fmt: skip
 EQUIVALENT = {(module, line, index): why for module, line, indices, why in _EQUIVALENT_LINES
               for index in indices}  # fmt: skip

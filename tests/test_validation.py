@@ -9,7 +9,7 @@ import pytest
 from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.cli import main
 from logmppi_gym.envs.cartpole import SwingUpTolerance
-from logmppi_gym.envs.navigation.costmap import Costmap, Inflation
+from logmppi_gym.envs.navigation.costmap import Costmap, Inflation, inflate_layer
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, RewardConfig
 from logmppi_gym.evaluation import demo
 from logmppi_gym.models.unicycle import DiffDriveParams
@@ -257,3 +257,15 @@ def test_inflation_parameters_cannot_change_under_their_cached_distance_bins():
     assert inflation.distance_bins[0].shape == (7, 7)
     with pytest.raises(dataclasses.FrozenInstanceError):
         inflation.resolution = 0.1
+
+
+def test_inflation_takes_maps_up_to_65535_cells_a_side():
+    # The wavefront packs a cell's row and column into 16 bits each.
+    inflation = Inflation(0.05, 0.1, 0.2, 10.0)
+    grid = np.zeros((1, 0xFFFF), np.uint8)
+    grid[0, 7] = 254
+    out = np.empty_like(grid)
+    inflate_layer(grid, inflation, out)
+    assert out[0, 7] == 254 and out[0, 8] == 253 and out[0, 100] == 0
+    with pytest.raises(ValueError, match=r"at most 65535 cells a side, got \(1, 65536\)"):
+        inflate_layer(np.zeros((1, 0x10000), np.uint8), inflation, np.empty((1, 0x10000), np.uint8))
