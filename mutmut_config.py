@@ -67,6 +67,7 @@ TESTS = {
         "test_validation.py::test_inflation_parameters_cannot_change_under_their_cached_distance_bins",
         "test_validation.py::test_an_inflation_radius_equal_to_the_inscribed_one_or_zero_is_allowed",
         "test_validation.py::test_inflation_takes_maps_up_to_65535_cells_a_side",
+        "test_unknown_worlds.py::test_a_wavefront_queue_too_small_runs_again_with_twice_the_room",
         "test_unknown_worlds.py::test_inflation_at_the_authors_radius_reaches_five_cells",
         "test_unknown_worlds.py::test_inflation_matches_a_port_of_costmap_2d",
         "test_navigation.py::test_inflation_matches_costmap_2d_formula",
@@ -199,6 +200,8 @@ _EQUIVALENT_LINES = [
     (_COSTMAP, "lethal = int(np.count_nonzero(obstacles == LETHAL))", (0,),
         "only the queue's first size: a queue too small runs the wavefront again with twice the "
         "room, to the same costs"),
+    (_COSTMAP, "capacity = 8 * lethal + 1024", (0, 3),
+        "a larger first size of the queue: the same costs"),
     (_COSTMAP, "@numba.njit(cache=True)", (0, 1),
         "not cached, or not compiled: the same wavefront, slower"),
 ]  # fmt: skip

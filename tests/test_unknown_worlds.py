@@ -22,6 +22,7 @@ from logmppi_gym.envs.navigation import (
     LidarConfig,
     RollingCostmap,
     World,
+    costmap,
     inflate_layer,
 )
 from logmppi_gym.envs.navigation.costmap import FREE, LETHAL, NO_INFORMATION
@@ -141,7 +142,13 @@ def test_inflation_at_the_authors_radius_reaches_five_cells():
     density=st.sampled_from([0.003, 0.02, 0.08]),
     background=st.sampled_from([FREE, NO_INFORMATION]),
     params=st.sampled_from(
-        [(0.05, 0.22, 0.23, 10.0), (0.05, 0.1, 0.5, 3.0), (0.1, 0.0, 0.35, 5.0)]
+        # The authors', two wider ones, and a one-cell radius (its diagonal is beyond it).
+        [
+            (0.05, 0.22, 0.23, 10.0),
+            (0.05, 0.1, 0.5, 3.0),
+            (0.1, 0.0, 0.35, 5.0),
+            (0.1, 0.05, 0.1, 5.0),
+        ]
     ),
 )
 def test_inflation_matches_a_port_of_costmap_2d(seed, density, background, params):
@@ -154,6 +161,25 @@ def test_inflation_matches_a_port_of_costmap_2d(seed, density, background, param
     out = np.empty_like(grid)
     inflate_layer(grid, Inflation(*params), out)
     np.testing.assert_array_equal(out, costmap2d_inflate(grid, *params))
+
+
+def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch):
+    grid = np.zeros((20, 30), np.uint8)
+    grid[5, 7] = grid[12, 20] = LETHAL
+    want = np.empty_like(grid)
+    inflate_layer(grid, AUTHORS, want)
+    real, capacities = costmap._wavefront, []
+
+    def too_small_at_first(obstacles, index, costs, out, capacity):
+        capacities.append(capacity)
+        return len(capacities) > 2 and real(obstacles, index, costs, out, capacity)
+
+    monkeypatch.setattr(costmap, "_wavefront", too_small_at_first)
+    out = np.zeros_like(grid)
+    inflate_layer(grid, AUTHORS, out)
+    assert capacities[1:] == [2 * capacities[0], 4 * capacities[0]]
+    assert capacities[0] >= 2  # room for the lethal cells at least
+    np.testing.assert_array_equal(out, want)
 
 
 def _rolling(cells=80, **kwargs) -> RollingCostmap:
