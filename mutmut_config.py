@@ -200,6 +200,8 @@ _EQUIVALENT_LINES = [
     (_COSTMAP, "lethal = int(np.count_nonzero(obstacles == LETHAL))", (0,),
         "only the queue's first size: a queue too small runs the wavefront again with twice the "
         "room, to the same costs"),
+    (_COSTMAP, "index = np.where(d <= c, np.searchsorted(values, d), -1).astype(np.int64)", (2,),
+        "-2: the wavefront takes any negative index as beyond the radius (nb < b)"),
     (_COSTMAP, "capacity = 8 * lethal + 1024", (0, 3),
         "a larger first size of the queue: the same costs"),
     (_COSTMAP, "@numba.njit(cache=True)", (0, 1),
