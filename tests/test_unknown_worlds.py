@@ -182,6 +182,15 @@ def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch)
     np.testing.assert_array_equal(out, want)
 
 
+def test_the_wavefront_reports_a_queue_too_small_for_the_lethal_cells():
+    grid = np.zeros((4, 5), np.uint8)
+    grid[1, 1] = grid[2, 3] = grid[3, 4] = LETHAL
+    index, costs = AUTHORS.distance_bins
+    out = np.empty_like(grid)
+    assert not costmap._wavefront(grid, index, costs, out, 2)
+    assert costmap._wavefront(grid, index, costs, out, 64)
+
+
 def _rolling(cells=80, **kwargs) -> RollingCostmap:
     rc = RollingCostmap(cells, AUTHORS, **kwargs)
     rc.reset((0.0, 0.0))
