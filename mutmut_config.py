@@ -63,7 +63,7 @@ TESTS = {
         "test_validation.py",
     ],
     "logmppi_gym/envs/navigation/costmap.py": [
-        "test_validation.py::test_costmap_and_inflation_name_what_is_wrong",
+        "test_validation.py::test_bad_settings_name_themselves",
         "test_validation.py::test_inflation_parameters_cannot_change_under_their_cached_distance_bins",
         "test_validation.py::test_an_inflation_radius_equal_to_the_inscribed_one_or_zero_is_allowed",
         "test_validation.py::test_inflation_takes_maps_up_to_65535_cells_a_side",

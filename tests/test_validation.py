@@ -51,6 +51,18 @@ CARTPOLE = "logmppi_gym/CartPoleSwingUp-v0"
         (lambda: SwingUpTolerance(x=0.0), "tolerance x must be a finite number > 0 m, got 0.0"),
         (lambda: SwingUpTolerance(theta=-1.0),
          r"tolerance theta must be a finite number > 0 rad, got -1.0"),
+        (lambda: Costmap(np.zeros((2, 3), np.uint8), (0.0, 0.0), 0.0),
+         r"costmap resolution must be a finite number > 0 m, got 0\.0"),
+        (lambda: Inflation(-0.05, 0.1, 0.2, 10.0),
+         r"costmap resolution must be a finite number > 0 m, got -0\.05"),
+        (lambda: Inflation(0.05, 0.1, 0.2, 0.0),
+         r"cost_scaling_factor must be a finite number > 0 1/m, got 0\.0"),
+        (lambda: Inflation(0.05, 0.3, 0.2, 10.0),
+         r"inflation_radius 0\.2 must be >= inscribed_radius 0\.3 >= 0"),
+        (lambda: Costmap(np.zeros((2, 3), np.float32), (0.0, 0.0), 0.05),
+         r"costmap data must be \(H, W\) uint8, got \(2, 3\) float32"),
+        (lambda: Costmap(np.zeros((2, 3, 1), np.uint8), (0.0, 0.0), 0.05),
+         r"costmap data must be \(H, W\) uint8, got \(2, 3, 1\) uint8"),
     ],
 )  # fmt: skip
 def test_bad_settings_name_themselves(make, message):
@@ -223,28 +235,6 @@ def test_shared_defaults_cannot_be_changed_in_place(config):
     with pytest.raises(dataclasses.FrozenInstanceError):
         setattr(instance, field, getattr(instance, field))
     assert dataclasses.replace(instance) == instance
-
-
-@pytest.mark.parametrize(
-    ("make", "message"),
-    [
-        (lambda: Costmap(np.zeros((2, 3), np.uint8), (0.0, 0.0), 0.0),
-         r"costmap resolution must be a finite number > 0 m, got 0\.0"),
-        (lambda: Inflation(-0.05, 0.1, 0.2, 10.0),
-         r"costmap resolution must be a finite number > 0 m, got -0\.05"),
-        (lambda: Inflation(0.05, 0.1, 0.2, 0.0),
-         r"cost_scaling_factor must be a finite number > 0 1/m, got 0\.0"),
-        (lambda: Inflation(0.05, 0.3, 0.2, 10.0),
-         r"inflation_radius 0\.2 must be >= inscribed_radius 0\.3 >= 0"),
-        (lambda: Costmap(np.zeros((2, 3), np.float32), (0.0, 0.0), 0.05),
-         r"costmap data must be \(H, W\) uint8, got \(2, 3\) float32"),
-        (lambda: Costmap(np.zeros((2, 3, 1), np.uint8), (0.0, 0.0), 0.05),
-         r"costmap data must be \(H, W\) uint8, got \(2, 3, 1\) uint8"),
-    ],
-)  # fmt: skip
-def test_costmap_and_inflation_name_what_is_wrong(make, message):
-    with pytest.raises(ValueError, match=message):
-        make()
 
 
 def test_an_inflation_radius_equal_to_the_inscribed_one_or_zero_is_allowed():
