@@ -76,7 +76,13 @@ TESTS = {
         "test_navigation.py",
         "test_unknown_worlds.py",
     ],
-    "logmppi_gym/envs/navigation/problem.py": [_DEFAULTS, _FROZEN, _EQ, "test_navigation.py"],
+    "logmppi_gym/envs/navigation/problem.py": [
+        _DEFAULTS,
+        _FROZEN,
+        _EQ,
+        "test_fast_path.py::test_the_recipe_and_the_lane_context_are_in_the_controls_dtype",
+        "test_navigation.py",
+    ],
     "logmppi_gym/envs/navigation/kernels.py": [_EQ, "test_fast_path.py"],
 }
 

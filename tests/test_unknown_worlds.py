@@ -172,6 +172,7 @@ def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch)
 
     def too_small_at_first(obstacles, index, costs, out, capacity):
         capacities.append(capacity)
+        assert len(capacities) <= 3, f"reran with {capacities}"  # room that never grows
         return len(capacities) > 2 and real(obstacles, index, costs, out, capacity)
 
     monkeypatch.setattr(costmap, "_wavefront", too_small_at_first)
