@@ -79,14 +79,12 @@ def _double_integrator(lanes: bool) -> None:
 def _sensing() -> None:
     import gymnasium as gym
 
+    from logmppi_gym.envs import ENV_IDS
     from logmppi_gym.envs.rl import make_rl_env
 
-    for env_id, kwargs in (
-        ("logmppi_gym/ClutteredNav-v0", {"costmap": "lidar"}),
-        ("logmppi_gym/ForestNav-v0", {}),
-        ("logmppi_gym/IndoorNav-v0", {}),
-        ("logmppi_gym/PedestrianCorridor-v0", {}),
-    ):
+    # Every registered id, so that a new env is covered; the known-map world with a lidar too.
+    settings = [(env_id, {}) for env_id in ENV_IDS]
+    for env_id, kwargs in [*settings, ("logmppi_gym/ClutteredNav-v0", {"costmap": "lidar"})]:
         env = gym.make(env_id, **kwargs)
         env.reset(seed=0)
         for _ in range(2):
@@ -97,7 +95,6 @@ def _sensing() -> None:
     env.close()
 
 
-# In the order warm_up deals them out.
 GROUPS: dict[str, Callable[[], None]] = {
     "navigation": _navigation,
     "cartpole": _cartpole,
