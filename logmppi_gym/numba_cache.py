@@ -27,21 +27,24 @@ def kernel_sources(module: types.ModuleType) -> list[Path]:
     """The source files whose code the module's jitted functions reach, its own first."""
     own = Path(module.__file__).resolve()
     files = {own}
-    stack: list[Any] = list(vars(module).values())
+    # (object, whether a kernel names it)
+    stack: list[tuple[Any, bool]] = [(v, False) for v in vars(module).values()]
     seen: set[int] = set()
     while stack:
-        obj = stack.pop()
+        obj, from_kernel = stack.pop()
         if id(obj) in seen:
             continue
         seen.add(id(obj))
-        if isinstance(obj, Dispatcher):
-            fn = obj.py_func
+        if isinstance(obj, Dispatcher) or (from_kernel and isinstance(obj, types.FunctionType)):
+            # A plain function that a kernel calls is one numba compiles in through an
+            # ``overload`` or ``register_jitable`` (lane_math's sin and cos): its file counts.
+            fn = obj.py_func if isinstance(obj, Dispatcher) else obj
             files.add(Path(fn.__code__.co_filename).resolve())
-            stack.extend(_referenced(fn))
+            stack.extend((v, True) for v in _referenced(fn))
         elif isinstance(obj, types.ModuleType):
             # A kernel may read any attribute of a module it holds (numba resolves them when it
             # compiles): every jitted function there counts.
-            stack.extend(v for v in vars(obj).values() if isinstance(v, Dispatcher))
+            stack.extend((v, True) for v in vars(obj).values() if isinstance(v, Dispatcher))
     # Not numba's or numpy's own jitted helpers, which change only with a version. A user's
     # task and the driver generated for it live outside this package and count.
     return [own, *sorted(f for f in files - {own} if not _library(f))]

@@ -3,6 +3,7 @@ generic path against the built-in one."""
 
 import math
 
+import numba
 import numpy as np
 import pytest
 import torch
@@ -10,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from logmppi_gym import planning
+from logmppi_gym import lane_math, planning
 from logmppi_gym.agents import NLNSampler, fused
 from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.agents.controller import MPPIController
@@ -150,6 +151,43 @@ def test_perturbation_kernel_applies_bounds_and_cost():
 def test_polynomial_sin_cos(x):
     assert PolynomialMath.sin(x) == pytest.approx(math.sin(x), abs=1e-13)
     assert PolynomialMath.cos(x) == pytest.approx(math.cos(x), abs=1e-13)
+
+
+@numba.njit(fastmath=True, error_model="numpy")
+def _lane_sin_cos(x, sin_out, cos_out):
+    # Compiled as a task's lane loop is (fastmath, vectorised): what LLVM may reorder there is
+    # what the accuracy must survive.
+    for i in range(x.size):
+        sin_out[i] = lane_math.sin(x[i])
+        cos_out[i] = lane_math.cos(x[i])
+
+
+@pytest.mark.parametrize(("dtype", "bound", "tolerance"), [
+    (np.float32, 1e4, 1.5e-7), (np.float32, 1.0, 1.5e-7), (np.float64, 1e3, 5e-14),
+])  # fmt: skip
+def test_lane_sin_cos_in_a_vectorised_loop_keep_the_argument_precision(dtype, bound, tolerance):
+    x = np.random.default_rng(0).uniform(-bound, bound, 100_000).astype(dtype)
+    x[:4] = (0.0, np.pi / 4, -np.pi / 2, np.pi)
+    sin_out, cos_out = np.empty_like(x), np.empty_like(x)
+    _lane_sin_cos(x, sin_out, cos_out)
+    exact = x.astype(np.float64)  # the argument as given: its own rounding is not the error
+    assert np.abs(sin_out - np.sin(exact)).max() <= tolerance
+    assert np.abs(cos_out - np.cos(exact)).max() <= tolerance
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_lane_sin_cos_compile_in_the_argument_dtype(dtype):
+    @numba.njit(fastmath=True)
+    def both(x):
+        return lane_math.sin(x), lane_math.cos(x)
+
+    x = dtype(0.7)
+    both(x)
+    (signature,) = both.nopython_signatures
+    assert str(signature.return_type) == f"UniTuple({np.dtype(dtype).name} x 2)"
+    assert type(lane_math.sin(x)) is (np.float32 if dtype is np.float32 else float)
+    assert lane_math.sin(x) == pytest.approx(math.sin(0.7), abs=1.5e-7)
+    assert lane_math.cos(x) == pytest.approx(math.cos(0.7), abs=1.5e-7)
 
 
 def _nav_problem():

@@ -11,6 +11,7 @@ import pytest
 
 import logmppi_gym.envs.cartpole.kernels as cartpole_kernels
 from logmppi_gym.agents.fused import lane_driver
+from logmppi_gym.bench import user_task
 from logmppi_gym.numba_cache import kernel_sources
 
 CALLEE = """
@@ -67,6 +68,33 @@ def test_the_generated_driver_reaches_the_task_and_the_lanes():
     assert files[0] == Path(driver.__file__).resolve()
     assert sorted(p.name for p in files[1:]) == ["cartpole.py", "cost.py", "kernels.py",
                                                   "lane_math.py", "sample_kernels.py"]  # fmt: skip
+
+
+def test_a_kernel_calling_lane_math_by_name_reaches_it_and_plain_helpers_do_not_count(tmp_path):
+    # lane_math's sin and cos are plain functions with numba overloads: reached only through a
+    # kernel's globals, and the module's own Python helpers (which call the package) add nothing.
+    (tmp_path / "named_cos.py").write_text(
+        textwrap.dedent("""
+        import numba
+
+        from logmppi_gym.lane_math import cos
+        from logmppi_gym.planning import DynamicsProblem
+
+        @numba.njit(cache=True)
+        def turned(x):
+            return cos(x)
+
+        def helper():
+            return DynamicsProblem
+    """)
+    )
+    sys.path.insert(0, str(tmp_path))
+    try:
+        import named_cos
+    finally:
+        sys.path.remove(str(tmp_path))
+    assert [p.name for p in kernel_sources(named_cos)] == ["named_cos.py", "lane_math.py"]
+    assert [p.name for p in kernel_sources(user_task)] == ["user_task.py", "lane_math.py"]
 
 
 TASK = """

@@ -1,12 +1,14 @@
 """The navigation task written as lane kernels the way a user would, following the README's
 guidance for lane loops (the benchmark case ``user-numba-task``): the unicycle Euler step with
 the cosine and sine of the new heading at every step (:mod:`logmppi_gym.lane_math`'s, which
-vectorise, where libm's would not), kept for the footprint and the next step, the quadratic goal
-cost, and the four footprint points looked up on the costmap. As the guidance says: every
-constant comes from the context in the lanes' dtype (a Python float would promote a float32
-loop to float64), the rows are taken as 1-D views before the loops, and the table lookups have
-a loop of their own (indirect loads in a loop keep LLVM from vectorising the arithmetic beside
-them), indexed by unsigned 32-bit integers (numba checks a signed index for a negative value).
+vectorise in the lanes' dtype, where libm's would not), kept for the footprint and the next
+step, the quadratic goal cost, and the four footprint points looked up on the costmap. As the
+guidance says: every constant comes from the context in the lanes' dtype (a Python float would
+promote a float32 loop to float64), the rows are taken as 1-D views before the loops, the cells'
+coordinates become ``np.int32`` (a float's conversion to int64, as ``int()`` does, has no AVX2
+instruction and keeps the loop scalar), and the table lookups have a loop of their own
+(indirect loads in a loop keep LLVM from vectorising the arithmetic beside them), indexed by
+unsigned 32-bit integers (numba checks a signed index for a negative value).
 It computes what :func:`~logmppi_gym.bench.peers.navigation_functions` computes in torch
 (tested), without the built-in kernel's own tuning (the heading rotated by a series).
 
@@ -49,7 +51,8 @@ def start(context, count):
 def _cell(fx, fy, zero, max_col, max_row, padded_w):
     """Flat index of the padded-map cell under ``(fx, fy)`` [cells]; points off the map land on
     its free border."""
-    return np.uint32(int(min(max(fy, zero), max_row)) * padded_w + int(min(max(fx, zero), max_col)))
+    row = np.int32(min(max(fy, zero), max_row))
+    return np.uint32(row * padded_w + np.int32(min(max(fx, zero), max_col)))
 
 
 @_jit
@@ -62,7 +65,7 @@ def advance(context, lanes, u, count):
     q_xy, q_theta = params[4], params[5]
     collision, r_cells, ox, oy, inv_res = params[6], params[7], params[8], params[9], params[10]
     two_pi, inv_two_pi, pi = params[11], params[12], params[13]
-    max_col, max_row, padded_w = params[14], params[15], int(params[16])
+    max_col, max_row, padded_w = params[14], params[15], np.int32(params[16])
     zero = dt - dt
     one = dt / dt
     x, y, th, c, s, total = state[0], state[1], state[2], state[3], state[4], state[5]
