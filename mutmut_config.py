@@ -18,6 +18,17 @@ import sys
 _EQ = "test_equations.py"
 _FROZEN = "test_validation.py::test_shared_defaults_cannot_be_changed_in_place"
 _DEFAULTS = f"{_EQ}::test_default_constants_are_the_papers_and_the_cited_codes"
+_KERNEL_ORACLES = [
+    f"test_fast_path.py::{name}"
+    for name in (
+        "test_standard_normals_are_standard_normal",
+        "test_kernel_nln_draw_has_the_formula_moments",
+        "test_perturbation_kernel_applies_bounds_and_cost",
+        "test_block_updates_combine_to_the_single_pass_update",
+        "test_weights_below_the_floor_are_zero_and_above_it_kept",
+        "test_sample_controls_draws_again_what_the_pass_drew",
+    )
+]
 TESTS = {
     "logmppi_gym/agents/smoothing.py": ["test_smoothing.py", "test_mppi.py"],
     "logmppi_gym/agents/sampling.py": [
@@ -33,8 +44,16 @@ TESTS = {
         "test_agents.py",
     ],
     "logmppi_gym/agents/backends.py": [_EQ, "test_mppi.py", "test_fast_path.py"],
-    "logmppi_gym/agents/kernels.py": [_EQ, "test_fast_path.py"],
-    "logmppi_gym/agents/fused/sample_kernels.py": [_EQ, "test_sampling.py", "test_fast_path.py"],
+    # The kernels' own oracles first: they compile one kernel each, where most other tests
+    # compile a whole fused driver (10-20 s a mutant).
+    "logmppi_gym/agents/kernels.py": [*_KERNEL_ORACLES, _EQ, "test_fast_path.py", "test_mppi.py"],
+    "logmppi_gym/agents/fused/sample_kernels.py": [
+        *_KERNEL_ORACLES,
+        f"{_EQ}::test_eq3_in_the_kernels_lane_arithmetic",
+        _EQ,
+        "test_sampling.py",
+        "test_fast_path.py",
+    ],
     "logmppi_gym/models/unicycle.py": [
         f"{_EQ}::test_eq11_unicycle_by_hand",
         _DEFAULTS,
@@ -83,12 +102,26 @@ TESTS = {
         "test_fast_path.py::test_the_recipe_and_the_lane_context_are_in_the_controls_dtype",
         "test_navigation.py",
     ],
-    "logmppi_gym/envs/navigation/kernels.py": [_EQ, "test_fast_path.py"],
+    "logmppi_gym/envs/navigation/kernels.py": [
+        f"{_EQ}::test_eq12_navigation_cost",
+        f"{_EQ}::test_eq12_counts_each_colliding_step",
+        "test_fast_path.py::test_navigation_kernel_takes_both_turn_branches",
+        "test_fast_path.py::test_navigation_kernel_reads_samples_last_views",
+        _EQ,
+        "test_fast_path.py",
+        "test_navigation.py",
+    ],
 }
 
 # pytest exits 2 when a mutant breaks the import of a test module, and mutmut 2 counts every
 # exit status but 1 as a surviving mutant: any failure is made status 1.
-_PYTEST = 'python -m pytest -x -q -n 0 -p no:cacheprovider -m "not slow"'
+# A mutant may loop forever inside a kernel, where pytest-timeout's default (a signal) is
+# never handled: its thread method ends the process, which counts as a kill (mutmut's own
+# timeout, ten times the run without mutants, would take half an hour).
+_PYTEST = (
+    'python -m pytest -x -q -n 0 -p no:cacheprovider -m "not slow" --timeout 120 '
+    "--timeout-method thread"
+)
 _COMMAND = f"sh -c '{_PYTEST} {{tests}} || exit 1'"
 
 # Source lines that only build an error message (its text, or the raise that carries it).
