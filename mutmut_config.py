@@ -115,13 +115,11 @@ TESTS = {
 
 # pytest exits 2 when a mutant breaks the import of a test module, and mutmut 2 counts every
 # exit status but 1 as a surviving mutant: any failure is made status 1.
-# A mutant may loop forever inside a kernel, where pytest-timeout's default (a signal) is
-# never handled: its thread method ends the process, which counts as a kill (mutmut's own
-# timeout, ten times the run without mutants, would take half an hour).
-_PYTEST = (
-    'python -m pytest -x -q -n 0 -p no:cacheprovider -m "not slow" --timeout 120 '
-    "--timeout-method thread"
-)
+# A mutant may loop forever inside a kernel, which holds the GIL: pytest-timeout's signal is
+# never handled and its timer thread never runs. coreutils' timeout ends the process after 8
+# minutes (a survivor's whole list takes 1-3), which counts as a kill; mutmut's own timeout,
+# ten times the run without mutants, would take half an hour.
+_PYTEST = 'timeout 480 python -m pytest -x -q -n 0 -p no:cacheprovider -m "not slow"'
 _COMMAND = f"sh -c '{_PYTEST} {{tests}} || exit 1'"
 
 # Source lines that only build an error message (its text, or the raise that carries it).
