@@ -117,8 +117,8 @@ TESTS = {
 # exit status but 1 as a surviving mutant: any failure is made status 1.
 # A mutant may loop forever inside a kernel, which holds the GIL: pytest-timeout's signal is
 # never handled and its timer thread never runs. coreutils' timeout ends the process after 8
-# minutes (a survivor's whole list takes 1-3), which counts as a kill; mutmut's own timeout,
-# ten times the run without mutants, would take half an hour.
+# minutes (well over what a surviving mutant's whole list of tests takes), which counts as a
+# kill; mutmut's own timeout, ten times the run without mutants, would take half an hour.
 _PYTEST = 'timeout 480 python -m pytest -x -q -n 0 -p no:cacheprovider -m "not slow"'
 _COMMAND = f"sh -c '{_PYTEST} {{tests}} || exit 1'"
 
