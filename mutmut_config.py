@@ -244,6 +244,11 @@ _EQUIVALENT_LINES = [
         "a larger first size of the queue: the same costs"),
     (_COSTMAP, "@numba.njit(cache=True)", (0, 1),
         "not cached, or not compiled: the same wavefront, slower"),
+    (_COSTMAP, "elif new > old:", (0,),
+        ">=: writing a cost equal to the cell's own changes nothing"),
+    (_COSTMAP, "for k in range(4):", (0,),
+        "range(5): the fifth turn takes the last branch and queues the cell above again, which "
+        "is skipped as seen when read (a fuller queue only reruns with more room)"),
 ]  # fmt: skip
 EQUIVALENT = {(module, line, index): why for module, line, indices, why in _EQUIVALENT_LINES
               for index in indices}  # fmt: skip
