@@ -89,6 +89,7 @@ TESTS = {
         "test_unknown_worlds.py::test_a_wavefront_queue_too_small_runs_again_with_twice_the_room",
         "test_unknown_worlds.py::test_the_lethal_cells_take_no_room_in_the_wavefronts_queue",
         "test_unknown_worlds.py::test_inflation_at_the_authors_radius_reaches_five_cells",
+        "test_unknown_worlds.py::test_a_cell_at_the_waves_edge_still_spreads_to_its_other_neighbours",
         "test_unknown_worlds.py::test_inflation_matches_a_port_of_costmap_2d",
         "test_navigation.py::test_inflation_matches_costmap_2d_formula",
         "test_navigation.py::test_cell_obstacles_are_one_costmap_cell_each",
@@ -246,6 +247,12 @@ _EQUIVALENT_LINES = [
         "not cached, or not compiled: the same wavefront, slower"),
     (_COSTMAP, "elif new > old:", (0,),
         ">=: writing a cost equal to the cell's own changes nothing"),
+    (_COSTMAP, "elif k == 2:", (0, 1),
+        "k != 2 or k == 3: a cell queues its upper neighbour before its right one; the two are "
+        "of one wave (one source) and queued together, so their waves stay runs of that source "
+        "in every later bin and no other source's claim on a cell changes (none in 3000 maps)"),
+    (_COSTMAP, "if nb < b:", (0,),
+        "<=: a neighbour is never in the cell's own bin (one step changes d^2 by 2|d| + 1)"),
     (_COSTMAP, "for k in range(4):", (0,),
         "range(5): the fifth turn takes the last branch and queues the cell above again, which "
         "is skipped as seen when read (a fuller queue only reruns with more room)"),

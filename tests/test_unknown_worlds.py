@@ -163,6 +163,18 @@ def test_inflation_matches_a_port_of_costmap_2d(seed, density, background, param
     np.testing.assert_array_equal(out, costmap2d_inflate(grid, *params))
 
 
+def test_a_cell_at_the_waves_edge_still_spreads_to_its_other_neighbours():
+    # (1, 3) is (4, 3) cells, 0.25 m, from the obstacle at (5, 0): inflated as at 5 cells. The
+    # wave gets there through cells one of whose neighbours lies beyond the radius (or is the
+    # other obstacle's); they must still pass it on through the others.
+    grid = np.zeros((8, 4), np.uint8)
+    grid[5, 0] = grid[6, 2] = LETHAL
+    out = np.empty_like(grid)
+    inflate_layer(grid, AUTHORS, out)
+    assert out[1, 3] == int(252 * math.exp(-10 * (0.25 - 0.22))) == 186
+    np.testing.assert_array_equal(out, costmap2d_inflate(grid, 0.05, 0.22, 0.23, 10.0))
+
+
 def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch):
     grid = np.zeros((20, 30), np.uint8)
     grid[5, 7] = grid[12, 20] = LETHAL
