@@ -25,7 +25,7 @@ from logmppi_gym.envs.navigation import (
     costmap,
     inflate_layer,
 )
-from logmppi_gym.envs.navigation.costmap import FREE, LETHAL, NO_INFORMATION
+from logmppi_gym.envs.navigation.costmap import FREE, LETHAL, NO_INFORMATION, rasterize_circles
 from logmppi_gym.envs.navigation.indoor import INDOOR_HORIZON_S
 from logmppi_gym.envs.navigation.rolling import _clear_and_mark
 from logmppi_gym.envs.navigation.worlds import footprint_hits_boxes
@@ -173,6 +173,26 @@ def test_a_cell_at_the_waves_edge_still_spreads_to_its_other_neighbours():
     inflate_layer(grid, AUTHORS, out)
     assert out[1, 3] == int(252 * math.exp(-10 * (0.25 - 0.22))) == 186
     np.testing.assert_array_equal(out, costmap2d_inflate(grid, 0.05, 0.22, 0.23, 10.0))
+
+
+def _cells(mask):
+    return {tuple(int(i) for i in rc) for rc in np.argwhere(mask)}
+
+
+def test_rasterized_circles_take_the_cells_whose_centres_lie_inside_or_on_them():
+    origin = np.zeros(2)
+    # 1 m cells: a unit circle at a cell's centre has its 4 neighbours' centres on its edge.
+    one = rasterize_circles(np.array([[2.5, 2.5]]), np.array([1.0]), (5, 5), origin, 1.0)
+    assert _cells(one) == {(2, 2), (1, 2), (3, 2), (2, 1), (2, 3)}
+    # A circle off the map, then two that overlap: the second's window covers cells of the
+    # first that it does not contain, which stay marked.
+    centers = np.array([[-10.0, -10.0], [1.5, 1.5], [2.5, 1.5]])
+    both = rasterize_circles(centers, np.ones(3), (6, 6), origin, 1.0)
+    first = {(1, 1), (0, 1), (2, 1), (1, 0), (1, 2)}
+    second = {(1, 2), (0, 2), (2, 2), (1, 1), (1, 3)}
+    assert _cells(both) == first | second
+    with pytest.raises(ValueError, match=r"^radii: one per circle, got 2 for 3 centers"):
+        rasterize_circles(centers, np.ones(2), (6, 6), origin, 1.0)
 
 
 def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch):

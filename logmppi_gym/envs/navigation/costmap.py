@@ -227,6 +227,8 @@ def rasterize_circles(
     mask = np.zeros(shape, dtype=bool)
     centers = np.asarray(centers, dtype=np.float64).reshape(-1, 2)
     radii = np.asarray(radii, dtype=np.float64).reshape(-1)
+    if len(radii) != len(centers):
+        raise ValueError(f"radii: one per circle, got {len(radii)} for {len(centers)} centers")
     for (cx, cy), r in zip(centers, radii, strict=True):
         near = _cells_near(cx, cy, r, shape, origin, resolution)
         if near is None:
