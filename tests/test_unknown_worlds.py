@@ -193,6 +193,13 @@ def test_rasterized_circles_take_the_cells_whose_centres_lie_inside_or_on_them()
     assert _cells(both) == first | second
     with pytest.raises(ValueError, match=r"^radii: one per circle, got 2 for 3 centers"):
         rasterize_circles(centers, np.ones(2), (6, 6), origin, 1.0)
+    # A map whose origin is (2, 3) m, 0.5 m cells: cell (row 2, col 3) is centred at
+    # (3.75, 4.25); and 2 m cells: cell (1, 4) at (9, 3).
+    shifted = rasterize_circles(np.array([[3.75, 4.25]]), np.array([0.5]), (6, 8),
+                                np.array([2.0, 3.0]), 0.5)  # fmt: skip
+    assert _cells(shifted) == {(2, 3), (1, 3), (3, 3), (2, 2), (2, 4)}
+    coarse = rasterize_circles(np.array([[9.0, 3.0]]), np.array([2.0]), (4, 6), origin, 2.0)
+    assert _cells(coarse) == {(1, 4), (0, 4), (2, 4), (1, 3), (1, 5)}
 
 
 def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch):
