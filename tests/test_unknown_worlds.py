@@ -25,7 +25,13 @@ from logmppi_gym.envs.navigation import (
     costmap,
     inflate_layer,
 )
-from logmppi_gym.envs.navigation.costmap import FREE, LETHAL, NO_INFORMATION, rasterize_circles
+from logmppi_gym.envs.navigation.costmap import (
+    FREE,
+    LETHAL,
+    NO_INFORMATION,
+    rasterize_boxes,
+    rasterize_circles,
+)
 from logmppi_gym.envs.navigation.indoor import INDOOR_HORIZON_S
 from logmppi_gym.envs.navigation.rolling import _clear_and_mark
 from logmppi_gym.envs.navigation.worlds import footprint_hits_boxes
@@ -200,6 +206,16 @@ def test_rasterized_circles_take_the_cells_whose_centres_lie_inside_or_on_them()
     assert _cells(shifted) == {(2, 3), (1, 3), (3, 3), (2, 2), (2, 4)}
     coarse = rasterize_circles(np.array([[9.0, 3.0]]), np.array([2.0]), (4, 6), origin, 2.0)
     assert _cells(coarse) == {(1, 4), (0, 4), (2, 4), (1, 3), (1, 5)}
+
+
+def test_rasterized_boxes_take_the_cells_whose_centres_lie_inside_them():
+    # 1 m cells from (0, 0); boxes (x, y, half length, half width, yaw): one off the map, a
+    # thin one at 45 deg over the centres (5 + k, 5 + k) for |k| sqrt(2) <= 2.2, and an
+    # axis-aligned one three cells long.
+    boxes = np.array([[-50.0, -50.0, 1.0, 1.0, 0.0], [5.5, 5.5, 2.2, 0.3, math.pi / 4],
+                      [1.5, 8.5, 1.0, 0.5, 0.0]])  # fmt: skip
+    mask = rasterize_boxes(boxes, (10, 10), np.zeros(2), 1.0)
+    assert _cells(mask) == {(4, 4), (5, 5), (6, 6), (8, 0), (8, 1), (8, 2)}
 
 
 def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch):
