@@ -210,12 +210,15 @@ def test_rasterized_circles_take_the_cells_whose_centres_lie_inside_or_on_them()
 
 def test_rasterized_boxes_take_the_cells_whose_centres_lie_inside_them():
     # 1 m cells from (0, 0); boxes (x, y, half length, half width, yaw): one off the map, a
-    # thin one at 45 deg over the centres (5 + k, 5 + k) for |k| sqrt(2) <= 2.2, and an
-    # axis-aligned one three cells long.
+    # thin one at 45 deg over the centres (5 + k, 5 + k) for |k| sqrt(2) <= 2.2, an
+    # axis-aligned one three cells long (the end cells' centres on its ends), one three cells
+    # wide (on its sides), and one cell beside the thin box, whose window covers (6, 6).
     boxes = np.array([[-50.0, -50.0, 1.0, 1.0, 0.0], [5.5, 5.5, 2.2, 0.3, math.pi / 4],
-                      [1.5, 8.5, 1.0, 0.5, 0.0]])  # fmt: skip
+                      [1.5, 8.5, 1.0, 0.5, 0.0], [8.5, 1.5, 0.5, 1.0, 0.0],
+                      [7.5, 6.5, 0.4, 0.4, 0.0]])  # fmt: skip
     mask = rasterize_boxes(boxes, (10, 10), np.zeros(2), 1.0)
-    assert _cells(mask) == {(4, 4), (5, 5), (6, 6), (8, 0), (8, 1), (8, 2)}
+    assert _cells(mask) == {(4, 4), (5, 5), (6, 6), (8, 0), (8, 1), (8, 2), (0, 8), (1, 8),
+                            (2, 8), (6, 7)}  # fmt: skip
 
 
 def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch):
