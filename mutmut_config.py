@@ -208,6 +208,8 @@ _EQUIVALENT_LINES = [
      "samples", (1,), "read only to draw again the samples of an iteration that set it"),
     (_BACKENDS, "self.controls = torch.empty(shape, **kw)", (0,),
         "torch.add(..., out=None) allocates the same sums: the buffer only saves page faults"),
+    (_BACKENDS, "out = self.block_updates", (0,),
+        "None: the block buffers made again at every iteration, the same numbers"),
     (_BACKENDS, "self.r_diag = bool(np.allclose(R, np.diag(np.diag(R))))", (0,),
         "a diagonal R through the matrix products gives the same costs, more slowly"),
     (_CARTPOLE, "@cache", (0,),

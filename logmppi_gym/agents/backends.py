@@ -220,7 +220,7 @@ class FusedCPUBackend:
         recipe = self.recipe_for(U, source, sample_block_size(cfg.num_samples))
         blocks = -(-cfg.num_samples // recipe.block)
         out = self.block_updates
-        if out is None or out.shifts.shape[0] != blocks:
+        if out is None:  # made once: the sample count, and so the blocks, are the config's
             rows = cfg.horizon * self.problem.control_dim
             out = self.block_updates = BlockUpdates(
                 cost=np.empty(cfg.num_samples, numpy_dtype(self.dtype)),
