@@ -466,9 +466,11 @@ def test_the_recipe_and_the_lane_context_are_in_the_controls_dtype(dtype, scheme
     a constant in another one would make numba compile the driver for mixed types."""
     problem = _nav_problem()
     cfg = {**preset("navigation", scheme), "num_samples": 64, "horizon": 8, "sg_window": 5,
-           "dtype": dtype}  # fmt: skip
+           "dtype": dtype, "num_plot_rollouts": 4}  # fmt: skip
     controller = MPPIController(problem, MPPIConfig(**cfg), seed=0)
     controller.command(bench._nav_obs(paper_costmap()))
+    drawn_again = controller.plan.sample_controls  # the plan's samples, drawn from the recipe
+    assert drawn_again.shape == (4, 8, 2) and drawn_again.dtype == np.dtype(dtype)
     recipe = controller.backend.recipe
     arrays = {k: v for k, v in recipe._asdict().items() if isinstance(v, np.ndarray)}
     assert sorted(arrays) == sorted(["nominal", "std", "mu_ln", "std_ln", "low", "high",
