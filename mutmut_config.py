@@ -87,7 +87,7 @@ TESTS = {
         "test_validation.py::test_an_inflation_radius_equal_to_the_inscribed_one_or_zero_is_allowed",
         "test_validation.py::test_inflation_takes_maps_up_to_65535_cells_a_side",
         "test_unknown_worlds.py::test_a_wavefront_queue_too_small_runs_again_with_twice_the_room",
-        "test_unknown_worlds.py::test_the_lethal_cells_take_no_room_in_the_wavefronts_queue",
+        "test_unknown_worlds.py::test_the_wavefront_reports_a_queue_too_small_for_the_lethal_cells",
         "test_unknown_worlds.py::test_inflation_at_the_authors_radius_reaches_five_cells",
         "test_unknown_worlds.py::test_a_cell_at_the_waves_edge_still_spreads_to_its_other_neighbours",
         "test_unknown_worlds.py::test_rasterized_circles_take_the_cells_whose_centres_lie_inside_or_on_them",

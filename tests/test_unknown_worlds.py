@@ -237,21 +237,17 @@ def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch)
     out = np.zeros_like(grid)
     inflate_layer(grid, AUTHORS, out)
     assert capacities[1:] == [2 * capacities[0], 4 * capacities[0]]
-    assert capacities[0] >= 2  # a queue with room to start
+    assert capacities[0] >= 2  # room for the lethal cells at least
     np.testing.assert_array_equal(out, want)
 
 
-def test_the_lethal_cells_take_no_room_in_the_wavefronts_queue():
+def test_the_wavefront_reports_a_queue_too_small_for_the_lethal_cells():
+    grid = np.zeros((4, 5), np.uint8)
+    grid[1, 1] = grid[2, 3] = grid[3, 4] = LETHAL
     index, costs = AUTHORS.distance_bins
-    # A row of 30 lethal cells: its only wave is each cell's right-hand neighbour, queued once
-    # (unseen when its left neighbour spreads, as in costmap_2d) and skipped; 29 entries.
-    row = np.full((1, 30), LETHAL, np.uint8)
-    out = np.zeros_like(row)
-    assert costmap._wavefront(row, index, costs, out, 29)
-    np.testing.assert_array_equal(out, row)
-    assert not costmap._wavefront(row, index, costs, out, 28)
-    free = np.zeros((3, 4), np.uint8)
-    assert costmap._wavefront(free, index, costs, np.empty_like(free), 0)
+    out = np.empty_like(grid)
+    assert not costmap._wavefront(grid, index, costs, out, 2)
+    assert costmap._wavefront(grid, index, costs, out, 64)
 
 
 def _rolling(cells=80, **kwargs) -> RollingCostmap:

@@ -140,33 +140,30 @@ def inflate_layer(obstacles: np.ndarray, inflation: Inflation, out: np.ndarray) 
 
 @numba.njit(cache=True)
 def _wavefront(obstacles, index, costs, out, capacity):
-    """``False`` when a distance bin needs more than ``capacity`` entries (``out`` is then
-    unfinished); the lethal cells take none."""
+    """``False`` when a bin needs more than ``capacity`` entries (``out`` is then unfinished)."""
     height, width = obstacles.shape
     out[:] = obstacles
     bins = costs.shape[0]
-    # One FIFO array per distance bin; an entry packs (row, col, source row, source col) in 16
-    # bits each. The first bin is the lethal cells in row-major order (each at distance 0 from
-    # itself only), an array of their number; the others are rows of ``queue``. Entries only
-    # ever go to the bin being read or a later one, so each bin is read front to back once.
-    lethal = np.count_nonzero(obstacles == LETHAL)
-    if lethal == 0:
-        return True
-    seeds = np.empty(lethal, np.int64)
-    k = 0
+    # One FIFO array per distance bin, rows of ``queue``; an entry packs (row, col, source row,
+    # source col) in 16 bits each. Entries only ever go to the bin being read or a later one, so
+    # each bin is read front to back once.
+    count = np.zeros(bins, np.int64)
+    queue = np.empty((bins, capacity), np.int64)
     for r in range(height):
         for c in range(width):
             if obstacles[r, c] == LETHAL:
-                seeds[k] = (r << 48) | (c << 32) | (r << 16) | c
-                k += 1
-    count = np.zeros(bins, np.int64)
-    queue = np.empty((bins, capacity), np.int64)  # the first bin's row stays empty
+                if count[0] == capacity:
+                    return False
+                queue[0, count[0]] = (r << 48) | (c << 32) | (r << 16) | c
+                count[0] += 1
+    if count[0] == 0:
+        return True
     seen = np.zeros((height, width), np.bool_)
     mask = np.int64(0xFFFF)
     for b in range(bins):
         q = 0
-        while q < (lethal if b == 0 else count[b]):
-            entry = seeds[q] if b == 0 else queue[b, q]
+        while q < count[b]:
+            entry = queue[b, q]
             q += 1
             row = (entry >> 48) & mask
             col = (entry >> 32) & mask
