@@ -218,9 +218,9 @@ class FusedCPUBackend:
 
         cfg = self.config
         recipe = self.recipe_for(U, source, sample_block_size(cfg.num_samples))
-        blocks = -(-cfg.num_samples // recipe.block)
         out = self.block_updates
         if out is None:  # made once: the sample count, and so the blocks, are the config's
+            blocks = -(-cfg.num_samples // recipe.block)
             rows = cfg.horizon * self.problem.control_dim
             out = self.block_updates = BlockUpdates(
                 cost=np.empty(cfg.num_samples, numpy_dtype(self.dtype)),
