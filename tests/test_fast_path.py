@@ -56,6 +56,39 @@ def test_standard_normals_are_standard_normal():
     assert stats.kstest(x[:, 7], "norm").pvalue > 1e-3
 
 
+def splitmix64_box_muller(key: int, counter: int) -> tuple[float, float]:
+    """The documented pair number ``counter`` in Python integers and libm: SplitMix64's output
+    of ``key + counter * golden``; u1 from its top 24 bits, the angle from bits 10-31 and its
+    quadrant from bits 0 and 1 (the module docstring's recipe)."""
+    mask = (1 << 64) - 1
+    z = (key + counter * 0x9E3779B97F4A7C15) & mask
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+    z ^= z >> 31
+    radius = math.sqrt(-2.0 * math.log(((z >> 40) + 0.5) / 2**24))
+    low = z & 0xFFFFFFFF
+    angle = (low >> 10) * (math.pi / 2) / 2**22
+    sign_c = -1.0 if low & 1 else 1.0
+    sign_s = -1.0 if low & 2 else 1.0
+    return sign_c * radius * math.cos(angle), sign_s * radius * math.sin(angle)
+
+
+@pytest.mark.parametrize("seed", [0, 12345, 2**63 + 5])
+def test_gaussian_draws_are_splitmix64_box_muller(seed):
+    # An oracle of the generator's integer part and its Box-Muller transform, independent of
+    # the kernel: rows 2q and 2q + 1 of sample i are pair q M + i.
+    key, rows, samples = iteration_key(seed, 7), 6, 40
+    x = draw(key, rows, samples)
+    expected = np.empty_like(x, dtype=np.float64)
+    for q in range(rows // 2):
+        for i in range(samples):
+            expected[2 * q, i], expected[2 * q + 1, i] = splitmix64_box_muller(
+                int(key), q * samples + i
+            )
+    # float32 polynomials: within 1e-5 relative (a wrong bit in the mixing is far off).
+    np.testing.assert_allclose(x, expected, rtol=1e-5, atol=2e-6)
+
+
 def test_draws_are_uncorrelated_across_rows_samples_and_iterations():
     a = draw(iteration_key(5, 0), 200, 4000).astype(np.float64)
     b = draw(iteration_key(5, 1), 200, 4000).astype(np.float64)

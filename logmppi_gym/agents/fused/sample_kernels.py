@@ -43,6 +43,10 @@ _LOW32 = np.uint64(0xFFFFFFFF)
 _MANTISSA = np.uint32(0x7FFFFF)
 _ONE_BITS = np.uint32(0x3F800000)
 _MASK64 = (1 << 64) - 1
+# The 64-bit multipliers as 32-bit halves, for the vectorised mixing (_mixed_counters).
+_MIX1_HI, _MIX1_LO = np.uint32(int(_MIX1) >> 32), np.uint32(int(_MIX1) & 0xFFFFFFFF)
+_MIX2_HI, _MIX2_LO = np.uint32(int(_MIX2) >> 32), np.uint32(int(_MIX2) & 0xFFFFFFFF)
+_u32 = np.uint32
 _LN2 = math.log(2.0)
 _LOG2E = 1.0 / _LN2
 # Importance weights exp(-(S - min S) / lambda) below exp(WEIGHT_FLOOR) are set to 0: next to
@@ -77,18 +81,56 @@ def iteration_key(seed: int, iteration: int) -> np.uint64:
 
 
 @_jit
+def _times_halves(hi, lo, m_hi, m_lo):
+    """``(hi, lo) * (m_hi, m_lo)`` modulo 2^64, each 64-bit word as two uint32 halves."""
+    wide = np.uint64(lo) * np.uint64(m_lo)
+    low = _u32(wide & _LOW32)
+    high = _u32(_u32(wide >> np.uint64(32)) + _u32(hi * m_lo) + _u32(lo * m_hi))
+    return high, low
+
+
+@_jit
+def _mixed_counters(key, first, count, high, low, u1_bits, low_bits):
+    """``u1_bits[b]`` (the top 24 bits of ``mix64(key + (first + b) golden)``, plus 1/2, as a
+    float32's bits) and ``low_bits[b]`` (its low 32 bits) for ``b < count``; ``high`` and
+    ``low`` (uint32) are scratch.
+
+    :func:`mix64` with each word as two uint32 halves, the same bits: x86 has no vector 64 x
+    64-bit multiply below AVX-512, and LLVM's emulation of it took a third longer than these
+    halves (docs/performance.md). A function of its own: written inside
+    :func:`_gaussian_pairs`, on views of its scratch, or with the xor-shift as a helper taking
+    the shift as an argument, the loop ran slower than the 64-bit one."""
+    as_float = u1_bits.view(np.float32)
+    for b in range(count):
+        z = key + (first + np.uint64(b)) * _GOLDEN
+        high[b] = _u32(z >> np.uint64(32))
+        low[b] = _u32(z & _LOW32)
+    for b in range(count):
+        hi, lo = high[b], low[b]
+        # z ^= z >> 30; z *= MIX1; z ^= z >> 27; z *= MIX2; z ^= z >> 31
+        lo = _u32(lo ^ ((lo >> _u32(30)) | _u32(hi << _u32(2))))
+        hi = _u32(hi ^ (hi >> _u32(30)))
+        hi, lo = _times_halves(hi, lo, _MIX1_HI, _MIX1_LO)
+        lo = _u32(lo ^ ((lo >> _u32(27)) | _u32(hi << _u32(5))))
+        hi = _u32(hi ^ (hi >> _u32(27)))
+        hi, lo = _times_halves(hi, lo, _MIX2_HI, _MIX2_LO)
+        lo = _u32(lo ^ ((lo >> _u32(31)) | _u32(hi << _u32(1))))
+        hi = _u32(hi ^ (hi >> _u32(31)))
+        # u1 = (k + 1/2) 2^-24 in (0, 1); k + 1/2 is stored as a float to read its exponent.
+        as_float[b] = _f32(hi >> _u32(8)) + _f32(0.5)
+        low_bits[b] = lo
+
+
+@_jit
 def _gaussian_pairs(key, first, count, cos_out, sin_out, bits, low_bits, expo):
     """Fill ``cos_out[:count]``, ``sin_out[:count]`` with the pairs ``first .. first + count``.
 
     ``bits``, ``low_bits`` (uint32) and ``expo`` (float32) are scratch of at least ``count``.
     Written as separate simple loops so that each one vectorises.
     """
+    _mixed_counters(key, first, count, cos_out.view(np.uint32), sin_out.view(np.uint32), bits,
+                    low_bits)  # fmt: skip
     as_float = bits.view(np.float32)
-    for b in range(count):
-        z = mix64(key + (first + np.uint64(b)) * _GOLDEN)
-        # u1 = (k + 1/2) 2^-24 in (0, 1); k + 1/2 is stored as a float to read its exponent.
-        as_float[b] = _f32(np.uint32(z >> np.uint64(40))) + _f32(0.5)
-        low_bits[b] = np.uint32(z & _LOW32)
     for b in range(count):
         word = bits[b]
         expo[b] = _f32(np.int32(word >> np.uint32(23)) - 127)
@@ -111,7 +153,8 @@ def _gaussian_pairs(key, first, count, cos_out, sin_out, bits, low_bits, expo):
         radius = np.sqrt(_f32(-2.0) * log_u)
         word = low_bits[b]
         # Angle: a in [0, pi/2) from 22 bits; two more bits pick the quadrant by signs.
-        a = _f32(word >> np.uint32(10)) * _f32(math.pi / 2 / 4194304.0)
+        # (numba shifts a uint32 in 64 bits; narrowed again, the loop skips a widening.)
+        a = _f32(_u32(word >> _u32(10))) * _f32(math.pi / 2 / 4194304.0)
         a2 = a * a
         sin_a = a * (
             _f32(1.0)
@@ -138,7 +181,7 @@ def _gaussian_pairs(key, first, count, cos_out, sin_out, bits, low_bits, expo):
             )
         )
         sign_c = _f32(1.0) - _f32(2.0) * _f32(word & np.uint32(1))
-        sign_s = _f32(1.0) - _f32(2.0) * _f32((word >> np.uint32(1)) & np.uint32(1))
+        sign_s = _f32(1.0) - _f32(2.0) * _f32(_u32(word >> _u32(1)) & _u32(1))
         cos_out[b] = sign_c * radius * cos_a
         sin_out[b] = sign_s * radius * sin_a
 
