@@ -21,6 +21,8 @@ _DEFAULTS = f"{_EQ}::test_default_constants_are_the_papers_and_the_cited_codes"
 _KERNEL_ORACLES = [
     f"test_fast_path.py::{name}"
     for name in (
+        "test_gaussian_draws_are_splitmix64_box_muller",
+        "test_iteration_key_mixes_the_seed_with_the_mixed_iteration",
         "test_standard_normals_are_standard_normal",
         "test_kernel_nln_draw_has_the_formula_moments",
         "test_perturbation_kernel_applies_bounds_and_cost",

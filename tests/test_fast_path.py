@@ -56,15 +56,22 @@ def test_standard_normals_are_standard_normal():
     assert stats.kstest(x[:, 7], "norm").pvalue > 1e-3
 
 
+MASK64 = (1 << 64) - 1
+GOLDEN = 0x9E3779B97F4A7C15
+
+
+def splitmix64_output(z: int) -> int:
+    """SplitMix64's output function (Steele et al. 2014) in Python integers."""
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
+    return z ^ (z >> 31)
+
+
 def splitmix64_box_muller(key: int, counter: int) -> tuple[float, float]:
     """The documented pair number ``counter`` in Python integers and libm: SplitMix64's output
     of ``key + counter * golden``; u1 from its top 24 bits, the angle from bits 10-31 and its
     quadrant from bits 0 and 1 (the module docstring's recipe)."""
-    mask = (1 << 64) - 1
-    z = (key + counter * 0x9E3779B97F4A7C15) & mask
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
-    z ^= z >> 31
+    z = splitmix64_output((key + counter * GOLDEN) & MASK64)
     radius = math.sqrt(-2.0 * math.log(((z >> 40) + 0.5) / 2**24))
     low = z & 0xFFFFFFFF
     angle = (low >> 10) * (math.pi / 2) / 2**22
@@ -87,6 +94,13 @@ def test_gaussian_draws_are_splitmix64_box_muller(seed):
             )
     # float32 polynomials: within 1e-5 relative (a wrong bit in the mixing is far off).
     np.testing.assert_allclose(x, expected, rtol=1e-5, atol=2e-6)
+
+
+@pytest.mark.parametrize(("seed", "iteration"), [(0, 0), (7, 1), (2**64 - 1, 2**40 + 3)])
+def test_iteration_key_mixes_the_seed_with_the_mixed_iteration(seed, iteration):
+    # A regression pin as much as an oracle: every recorded seeded episode drew from these keys.
+    expected = splitmix64_output(seed ^ splitmix64_output((iteration * GOLDEN + 1) & MASK64))
+    assert int(iteration_key(seed, iteration)) == expected
 
 
 def test_draws_are_uncorrelated_across_rows_samples_and_iterations():
