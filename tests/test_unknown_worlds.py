@@ -248,6 +248,11 @@ def test_the_wavefront_reports_a_queue_too_small_for_the_lethal_cells():
     out = np.empty_like(grid)
     assert not costmap._wavefront(grid, index, costs, out, 2)
     assert costmap._wavefront(grid, index, costs, out, 64)
+    # Lethal cells only: no wave would fill a queue, so only the seeding's own check can tell
+    # that the third lethal cell found no room.
+    wall = np.full((1, 3), LETHAL, np.uint8)
+    assert not costmap._wavefront(wall, index, costs, np.empty_like(wall), 2)
+    assert costmap._wavefront(wall, index, costs, np.empty_like(wall), 3)
 
 
 def _rolling(cells=80, **kwargs) -> RollingCostmap:
