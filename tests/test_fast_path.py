@@ -101,6 +101,9 @@ def test_iteration_key_mixes_the_seed_with_the_mixed_iteration(seed, iteration):
     # A regression pin as much as an oracle: every recorded seeded episode drew from these keys.
     expected = splitmix64_output(seed ^ splitmix64_output((iteration * GOLDEN + 1) & MASK64))
     assert int(iteration_key(seed, iteration)) == expected
+    # Both taken modulo 2^64, as documented: a negative seed or one of 65 bits is no error.
+    key = iteration_key(seed - 2**64, iteration + 2**64)
+    assert key == iteration_key(seed + 2**64, iteration - 2**64) == expected
 
 
 def test_draws_are_uncorrelated_across_rows_samples_and_iterations():
