@@ -72,7 +72,8 @@ def splitmix64_box_muller(key: int, counter: int) -> tuple[float, float]:
     of ``key + counter * golden``; u1 from its top 24 bits, the angle from bits 10-31 and its
     quadrant from bits 0 and 1 (the module docstring's recipe)."""
     z = splitmix64_output((key + counter * GOLDEN) & MASK64)
-    radius = math.sqrt(-2.0 * math.log(((z >> 40) + 0.5) / 2**24))
+    # k + 1/2 as the float32 the kernel stores (from k = 2^23 on, rounded to an even integer).
+    radius = math.sqrt(-2.0 * math.log(float(np.float32((z >> 40) + 0.5)) / 2**24))
     low = z & 0xFFFFFFFF
     angle = (low >> 10) * (math.pi / 2) / 2**22
     sign_c = -1.0 if low & 1 else 1.0
@@ -84,7 +85,7 @@ def splitmix64_box_muller(key: int, counter: int) -> tuple[float, float]:
 def test_gaussian_draws_are_splitmix64_box_muller(seed):
     # An oracle of the generator's integer part and its Box-Muller transform, independent of
     # the kernel: rows 2q and 2q + 1 of sample i are pair q M + i.
-    key, rows, samples = iteration_key(seed, 7), 6, 40
+    key, rows, samples = iteration_key(seed, 7), 4, 1000
     x = draw(key, rows, samples)
     expected = np.empty_like(x, dtype=np.float64)
     for q in range(rows // 2):
@@ -92,8 +93,29 @@ def test_gaussian_draws_are_splitmix64_box_muller(seed):
             expected[2 * q, i], expected[2 * q + 1, i] = splitmix64_box_muller(
                 int(key), q * samples + i
             )
-    # float32 polynomials: within 1e-5 relative (a wrong bit in the mixing is far off).
-    np.testing.assert_allclose(x, expected, rtol=1e-5, atol=2e-6)
+    # The float32 polynomials are within 2.5e-6 of libm on 20,000 pairs (the largest errors
+    # at the largest radii); a wrong bit in the mixing is far off, and a log without its range
+    # reduction to [1/sqrt 2, sqrt 2) 10 times as far.
+    np.testing.assert_allclose(x, expected, rtol=0, atol=5e-6)
+
+
+@pytest.mark.parametrize(
+    ("key", "cos_half"),
+    [
+        # mix64(0) = 0: u1 = 2^-25, the largest radius the generator can draw, at angle 0.
+        (0, math.sqrt(50 * math.log(2))),
+        # The first word of key 4375518 has its top 24 bits set (found by a search over keys):
+        # u1 = fl32(2^24 - 1/2) 2^-24 = 1, radius 0.
+        (4375518, 0.0),
+    ],
+)
+def test_the_extreme_uniforms_give_the_documented_tails(key, cos_half):
+    z = splitmix64_output(key)
+    assert z >> 40 in (0, 2**24 - 1)  # the premise: an extreme top word
+    x = draw(key, 2, 1)
+    assert x[0, 0] == pytest.approx(cos_half, abs=5e-6)
+    assert abs(x[1, 0]) <= 5e-6  # at angle 0, or of radius 0
+    assert (x[0, 0], x[1, 0]) == pytest.approx(splitmix64_box_muller(key, 0), abs=5e-6)
 
 
 @pytest.mark.parametrize(("seed", "iteration"), [(0, 0), (7, 1), (2**64 - 1, 2**40 + 3)])

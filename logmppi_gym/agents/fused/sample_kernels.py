@@ -13,7 +13,7 @@ of threads or on the blocking. Gaussian noise takes one pair for the rows ``2q``
 of a sample (rows are the flattened ``(N, m)``); NLN takes one pair per element: the cosine half
 is the normal factor, the sine half the exponent of the log-normal factor. The log, sine,
 cosine and exp are float32 polynomials (errors below 4e-7), and the uniforms have 24 and 22
-bits, so the normals are cut off at 5.9 standard deviations (probability 4e-9).
+bits, so the normals are cut off at 5.89 standard deviations (probability 4e-9).
 
 Why numba: its default error model checks every division for zero, which keeps LLVM from
 vectorising the loops; ``error_model="numpy"`` lifts that, and then this generator draws normals
@@ -115,8 +115,11 @@ def _mixed_counters(key, first, count, high, low, u1_bits, low_bits):
         hi = _u32(hi ^ (hi >> _u32(27)))
         hi, lo = _times_halves(hi, lo, _MIX2_HI, _MIX2_LO)
         lo = _u32(lo ^ ((lo >> _u32(31)) | _u32(hi << _u32(1))))
-        hi = _u32(hi ^ (hi >> _u32(31)))
-        # u1 = (k + 1/2) 2^-24 in (0, 1); k + 1/2 is stored as a float to read its exponent.
+        # (The high half's own last xor-shift, hi ^= hi >> 31, changes only its bit 0, which
+        # u1 leaves out.)
+        # u1 = fl32(k + 1/2) 2^-24 from the top 24 bits k, in (0, 1]: k + 1/2 is stored as a
+        # float32 to read its exponent, and from k = 2^23 on it rounds to an even integer
+        # (k = 2^24 - 1 gives u1 = 1, a normal of 0).
         as_float[b] = _f32(hi >> _u32(8)) + _f32(0.5)
         low_bits[b] = lo
 
