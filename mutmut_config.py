@@ -22,6 +22,7 @@ _KERNEL_ORACLES = [
     f"test_fast_path.py::{name}"
     for name in (
         "test_gaussian_draws_are_splitmix64_box_muller",
+        "test_the_extreme_uniforms_give_the_documented_tails",
         "test_iteration_key_mixes_the_seed_with_the_mixed_iteration",
         "test_standard_normals_are_standard_normal",
         "test_kernel_nln_draw_has_the_formula_moments",
