@@ -139,6 +139,7 @@ _BACKENDS = "logmppi_gym/agents/backends.py"
 _COSTMAP = "logmppi_gym/envs/navigation/costmap.py"
 _CARTPOLE = "logmppi_gym/models/cartpole.py"
 _PROBLEM = "logmppi_gym/envs/navigation/problem.py"
+_SAMPLE_KERNELS = "logmppi_gym/agents/fused/sample_kernels.py"
 # Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
 # mutations within the line, why). The line's text is the key, so an edit of the line drops its
 # entries (and mutmut tests the new line's mutants).
@@ -277,6 +278,17 @@ _EQUIVALENT_LINES = [
     (_COSTMAP, "for k in range(4):", (0,),
         "range(5): the fifth turn takes the last branch and queues the cell above again, which "
         "is skipped as seen when read (a fuller queue only reruns with more room)"),
+    (_SAMPLE_KERNELS, "WEIGHT_FLOOR = -600.0", (1,),
+        "-601: weights between exp(-601) and exp(-600) are 1e-261 of the best sample's 1, "
+        "nothing in a float64 sum; the floor only has to keep the products above -708"),
+    (_SAMPLE_KERNELS, '_jit = numba.njit(fastmath=True, error_model="numpy", cache=True)', (0,),
+        "fastmath=False: the same formulas in strict IEEE order (no fused multiply-adds or "
+        "reordering), equal to float32 rounding, only slower"),
+    (_SAMPLE_KERNELS, '_jit = numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,),
+        "cache=False: compiled in every process instead of loaded from disk, the same code"),
+    (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
+        ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
+        "reduction, whose log agrees to float32 rounding"),
 ]  # fmt: skip
 EQUIVALENT = {(module, line, index): why for module, line, indices, why in _EQUIVALENT_LINES
               for index in indices}  # fmt: skip

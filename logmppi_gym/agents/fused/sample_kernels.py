@@ -60,24 +60,18 @@ _jit = numba.njit(fastmath=True, error_model="numpy", cache=True)
 _f32 = np.float32
 
 
-@_jit
-def mix64(z: np.uint64) -> np.uint64:
-    """The SplitMix64 output function (a bijection of 64-bit words)."""
-    z = (z ^ (z >> np.uint64(30))) * _MIX1
-    z = (z ^ (z >> np.uint64(27))) * _MIX2
-    return z ^ (z >> np.uint64(31))
-
-
-@_jit
-def _iteration_key(seed: np.uint64, iteration: np.uint64) -> np.uint64:
-    return mix64(seed ^ mix64(iteration * _GOLDEN + np.uint64(1)))
+def mix64(z: int) -> int:
+    """The SplitMix64 output function (a bijection of 64-bit words), on Python integers."""
+    z = ((z ^ (z >> 30)) * int(_MIX1)) & _MASK64
+    z = ((z ^ (z >> 27)) * int(_MIX2)) & _MASK64
+    return z ^ (z >> 31)
 
 
 def iteration_key(seed: int, iteration: int) -> np.uint64:
     """The generator key of iteration ``iteration`` of a controller seeded with ``seed``
-    (both taken modulo 2^64)."""
-    # numba returns a Python int; the kernels want it typed as uint64 again.
-    return np.uint64(_iteration_key(np.uint64(seed & _MASK64), np.uint64(iteration & _MASK64)))
+    (both taken modulo 2^64): ``mix64(seed ^ mix64(iteration golden + 1))``."""
+    mixed = mix64((int(iteration) * int(_GOLDEN) + 1) & _MASK64)
+    return np.uint64(mix64((int(seed) & _MASK64) ^ mixed))
 
 
 @_jit
