@@ -48,10 +48,11 @@ def _draw_blocks(key, rows, samples, block, nln, mu_ln, std_ln, sink):
 
 
 @numba.njit
-def _draw_one_block(calls, count, scratch):
+def _draw_one_block(calls, count, scratch, unit):
+    """``calls`` Gaussian blocks of ``count`` pairs into ``scratch``, one thread."""
     for c in range(calls):
-        sample_kernels.standard_rows(np.uint64(c), 0, count, 0, count, False, scratch[4],
-                                     scratch[4], scratch)  # fmt: skip
+        sample_kernels.standard_rows(np.uint64(c), 0, count, 0, count, False, unit, unit,
+                                     scratch)  # fmt: skip
 
 
 def main() -> None:
@@ -94,11 +95,11 @@ def main() -> None:
 
     count, calls = 625, 2000
     scratch = sample_kernels.scratch_buffers(count)
-    _draw_one_block(10, count, scratch)
+    _draw_one_block(10, count, scratch, ones)
     per_pair = []
     for _ in range(9):
         start = time.perf_counter()
-        _draw_one_block(calls, count, scratch)
+        _draw_one_block(calls, count, scratch, ones)
         per_pair.append((time.perf_counter() - start) / (calls * count) * 1e9)
     print(json.dumps({"case": "noise-pair", "block": count, "threads": 1,
                       "ns_per_pair_median": round(float(np.median(per_pair)), 3)}))  # fmt: skip
