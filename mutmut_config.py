@@ -23,6 +23,7 @@ _KERNEL_ORACLES = [
     for name in (
         "test_gaussian_draws_are_splitmix64_box_muller",
         "test_the_extreme_uniforms_give_the_documented_tails",
+        "test_the_polynomials_at_their_worst_points",
         "test_iteration_key_mixes_the_seed_with_the_mixed_iteration",
         "test_standard_normals_are_standard_normal",
         "test_kernel_nln_draw_has_the_formula_moments",
@@ -286,6 +287,12 @@ _EQUIVALENT_LINES = [
         "reordering), equal to float32 rounding, only slower"),
     (_SAMPLE_KERNELS, '_jit = numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,),
         "cache=False: compiled in every process instead of loaded from disk, the same code"),
+    (_SAMPLE_KERNELS,
+     "+ t2 * (_f32(1 / 3) + t2 * (_f32(1 / 5) + t2 * (_f32(1 / 7) + t2 * _f32(1 / 9))))",
+     (14, 15, 17, 19),
+        "1/7 -> 1/8, the last term's sign, 1/9 -> 2/9 or 1/10: log u moves by at most 1.6e-7 "
+        "and a normal by 2e-7 (three float32 ulps at the series' worst point), below float32 "
+        "rounding's reach of a tolerance; the larger changes of this line are killed"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

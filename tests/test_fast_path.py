@@ -118,6 +118,26 @@ def test_the_extreme_uniforms_give_the_documented_tails(key, cos_half):
     assert (x[0, 0], x[1, 0]) == pytest.approx(splitmix64_box_muller(key, 0), abs=5e-6)
 
 
+@pytest.mark.parametrize(
+    ("key", "tolerance"),
+    [
+        # u1 within 40 / 2^24 of 1/sqrt 2 (found by a search over keys), on both sides of the
+        # log's range reduction: there its series runs at its largest |t| and the radius is
+        # small (0.83), so an error in a high-order term is least hidden.
+        (444708, 4e-7),
+        (867581, 4e-7),
+        (896367, 4e-7),
+        (1192602, 4e-7),
+        # A radius of 5.43 at an angle of 1.5525 rad: the sine's series at its largest angle.
+        (2312420, 2e-6),
+    ],
+)
+def test_the_polynomials_at_their_worst_points(key, tolerance):
+    # The kernel is within 6e-8 of libm at the first four and 7.5e-7 at the last.
+    x = draw(key, 2, 1)[:, 0]
+    assert tuple(x) == pytest.approx(splitmix64_box_muller(key, 0), abs=tolerance)
+
+
 @pytest.mark.parametrize(("seed", "iteration"), [(0, 0), (7, 1), (2**64 - 1, 2**40 + 3)])
 def test_iteration_key_mixes_the_seed_with_the_mixed_iteration(seed, iteration):
     # A regression pin as much as an oracle: every recorded seeded episode drew from these keys.
