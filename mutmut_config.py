@@ -24,6 +24,8 @@ _KERNEL_ORACLES = [
         "test_gaussian_draws_are_splitmix64_box_muller",
         "test_the_extreme_uniforms_give_the_documented_tails",
         "test_the_polynomials_at_their_worst_points",
+        "test_the_exp_polynomial_is_libms_exp_to_its_documented_error",
+        "test_the_exp_saturates_at_float32s_normal_range",
         "test_iteration_key_mixes_the_seed_with_the_mixed_iteration",
         "test_standard_normals_are_standard_normal",
         "test_kernel_nln_draw_has_the_formula_moments",

@@ -15,7 +15,7 @@ from logmppi_gym import lane_math, planning
 from logmppi_gym.agents import NLNSampler, fused
 from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.agents.controller import MPPIController
-from logmppi_gym.agents.fused.sample_kernels import iteration_key
+from logmppi_gym.agents.fused.sample_kernels import _exp_inplace, iteration_key
 from logmppi_gym.agents.kernels import sample_perturbations, standard_noise
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.agents.sampling import CounterNoise
@@ -136,6 +136,27 @@ def test_the_polynomials_at_their_worst_points(key, tolerance):
     # The kernel is within 6e-8 of libm at the first four and 7.5e-7 at the last.
     x = draw(key, 2, 1)[:, 0]
     assert tuple(x) == pytest.approx(splitmix64_box_muller(key, 0), abs=tolerance)
+
+
+def exp_kernel(x: np.ndarray) -> np.ndarray:
+    out = np.array(x, np.float32)
+    _exp_inplace(out, out.size, np.empty(out.size, np.uint32))
+    return out
+
+
+@pytest.mark.parametrize("bound", [1.0, 87.33])
+def test_the_exp_polynomial_is_libms_exp_to_its_documented_error(bound):
+    # A dense grid: every reduced argument f = x log2(e) - n in [-1/2, 1/2] ln 2 is met, so a
+    # wrong term of the series shows where it is largest. The bound is the docstring's.
+    x = np.linspace(-bound, bound, 400_001).astype(np.float32)
+    exact = np.exp(x.astype(np.float64))
+    error = np.abs(exp_kernel(x) / exact - 1)
+    assert np.all(error <= 1.3e-7 + 2.0**-23 * np.abs(x))
+
+
+def test_the_exp_saturates_at_float32s_normal_range():
+    x = np.array([-1e4, -90.0, -87.34, 87.34, 88.7, 1e4], np.float32)
+    assert list(exp_kernel(x)) == [2.0**-126] * 3 + [2.0**126] * 3
 
 
 @pytest.mark.parametrize(("seed", "iteration"), [(0, 0), (7, 1), (2**64 - 1, 2**40 + 3)])

@@ -12,8 +12,9 @@ Steele et al. 2014), so any sample can be drawn alone and the draws do not depen
 of threads or on the blocking. Gaussian noise takes one pair for the rows ``2q`` and ``2q + 1``
 of a sample (rows are the flattened ``(N, m)``); NLN takes one pair per element: the cosine half
 is the normal factor, the sine half the exponent of the log-normal factor. The log, sine,
-cosine and exp are float32 polynomials (errors below 4e-7), and the uniforms have 24 and 22
-bits, so the normals are cut off at 5.89 standard deviations (probability 4e-9).
+cosine and exp are float32 polynomials (errors below 4e-7; the exp's relative error grows by up
+to 1.2e-7 per unit of its argument), and the uniforms have 24 and 22 bits, so the normals are cut
+off at 5.89 standard deviations (probability 4e-9).
 
 Why numba: its default error model checks every division for zero, which keeps LLVM from
 vectorising the loops; ``error_model="numpy"`` lifts that, and then this generator draws normals
@@ -185,8 +186,11 @@ def _gaussian_pairs(key, first, count, cos_out, sin_out, bits, low_bits, expo):
 
 @_jit
 def _exp_inplace(values, count, bits):
-    """``values[:count] = exp(values[:count])`` in float32 (relative error < 2e-7); ``bits``
-    (uint32) is scratch. Arguments beyond +-87 saturate at float32's range."""
+    """``values[:count] = exp(values[:count])`` in float32, to a relative error below
+    ``1.3e-7 + 2^-23 |x|`` (the last term from rounding ``log2(e)`` and ``x log2(e)`` to float32);
+    ``bits`` (uint32) is scratch.
+    From ``|x| >= 126 ln 2`` (87.34) the result is ``2^126`` or ``2^-126``, float32's smallest
+    normal."""
     scale = bits.view(np.float32)
     for b in range(count):
         y = min(max(values[b] * _f32(_LOG2E), _f32(-126.0)), _f32(126.0))
