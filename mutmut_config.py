@@ -22,11 +22,6 @@ _KERNEL_ORACLES = [
     f"test_fast_path.py::{name}"
     for name in (
         "test_gaussian_draws_are_splitmix64_box_muller",
-        "test_the_extreme_uniforms_give_the_documented_tails",
-        "test_the_polynomials_at_their_worst_points",
-        "test_the_exp_polynomial_is_libms_exp_to_its_documented_error",
-        "test_the_exp_saturates_at_float32s_normal_range",
-        "test_iteration_key_mixes_the_seed_with_the_mixed_iteration",
         "test_standard_normals_are_standard_normal",
         "test_kernel_nln_draw_has_the_formula_moments",
         "test_perturbation_kernel_applies_bounds_and_cost",
@@ -53,7 +48,9 @@ TESTS = {
     # The kernels' own oracles first: they compile one kernel each, where most other tests
     # compile a whole fused driver (10-20 s a mutant).
     "logmppi_gym/agents/kernels.py": [*_KERNEL_ORACLES, _EQ, "test_fast_path.py", "test_mppi.py"],
+    # Each building block alone against its formula, one small kernel compiled per test.
     "logmppi_gym/agents/fused/sample_kernels.py": [
+        "test_sample_kernels.py",
         *_KERNEL_ORACLES,
         f"{_EQ}::test_eq3_in_the_kernels_lane_arithmetic",
         _EQ,

@@ -1,5 +1,6 @@
-"""Independent references for the tests: ports of ROS costmap_2d's rules, written apart from the
-package's kernels (plain Python, costmap_2d's own data structures)."""
+"""Independent references for the tests, written apart from the package's kernels: ports of ROS
+costmap_2d's rules (plain Python, costmap_2d's own data structures) and the counter noise's
+documented recipe in Python integers and libm."""
 
 from __future__ import annotations
 
@@ -153,3 +154,28 @@ def costmap2d_clip_endpoint(ox, oy, wx, wy, origin_x, origin_y, end_x, end_y):
         t = (end_y - oy) / b
         wx, wy = ox + a * t, end_y - 0.001
     return wx, wy
+
+
+MASK64 = (1 << 64) - 1
+GOLDEN = 0x9E3779B97F4A7C15
+
+
+def splitmix64_output(z: int) -> int:
+    """SplitMix64's output function (Steele et al. 2014) in Python integers."""
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
+    return z ^ (z >> 31)
+
+
+def splitmix64_box_muller(key: int, counter: int) -> tuple[float, float]:
+    """The documented pair number ``counter`` in Python integers and libm: SplitMix64's output
+    of ``key + counter * golden``; u1 from its top 24 bits, the angle from bits 10-31 and its
+    quadrant from bits 0 and 1 (the module docstring's recipe)."""
+    z = splitmix64_output((key + counter * GOLDEN) & MASK64)
+    # k + 1/2 as the float32 the kernel stores (from k = 2^23 on, rounded to an even integer).
+    radius = math.sqrt(-2.0 * math.log(float(np.float32((z >> 40) + 0.5)) / 2**24))
+    low = z & 0xFFFFFFFF
+    angle = (low >> 10) * (math.pi / 2) / 2**22
+    sign_c = -1.0 if low & 1 else 1.0
+    sign_s = -1.0 if low & 2 else 1.0
+    return sign_c * radius * math.cos(angle), sign_s * radius * math.sin(angle)

@@ -9,13 +9,14 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from oracles import splitmix64_box_muller
 from scipy import stats
 
 from logmppi_gym import lane_math, planning
 from logmppi_gym.agents import NLNSampler, fused
 from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.agents.controller import MPPIController
-from logmppi_gym.agents.fused.sample_kernels import _exp_inplace, iteration_key
+from logmppi_gym.agents.fused.sample_kernels import iteration_key
 from logmppi_gym.agents.kernels import sample_perturbations, standard_noise
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.agents.sampling import CounterNoise
@@ -56,31 +57,6 @@ def test_standard_normals_are_standard_normal():
     assert stats.kstest(x[:, 7], "norm").pvalue > 1e-3
 
 
-MASK64 = (1 << 64) - 1
-GOLDEN = 0x9E3779B97F4A7C15
-
-
-def splitmix64_output(z: int) -> int:
-    """SplitMix64's output function (Steele et al. 2014) in Python integers."""
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
-    return z ^ (z >> 31)
-
-
-def splitmix64_box_muller(key: int, counter: int) -> tuple[float, float]:
-    """The documented pair number ``counter`` in Python integers and libm: SplitMix64's output
-    of ``key + counter * golden``; u1 from its top 24 bits, the angle from bits 10-31 and its
-    quadrant from bits 0 and 1 (the module docstring's recipe)."""
-    z = splitmix64_output((key + counter * GOLDEN) & MASK64)
-    # k + 1/2 as the float32 the kernel stores (from k = 2^23 on, rounded to an even integer).
-    radius = math.sqrt(-2.0 * math.log(float(np.float32((z >> 40) + 0.5)) / 2**24))
-    low = z & 0xFFFFFFFF
-    angle = (low >> 10) * (math.pi / 2) / 2**22
-    sign_c = -1.0 if low & 1 else 1.0
-    sign_s = -1.0 if low & 2 else 1.0
-    return sign_c * radius * math.cos(angle), sign_s * radius * math.sin(angle)
-
-
 @pytest.mark.parametrize("seed", [0, 12345, 2**63 + 5])
 def test_gaussian_draws_are_splitmix64_box_muller(seed):
     # An oracle of the generator's integer part and its Box-Muller transform, independent of
@@ -97,76 +73,6 @@ def test_gaussian_draws_are_splitmix64_box_muller(seed):
     # at the largest radii); a wrong bit in the mixing is far off, and a log without its range
     # reduction to [1/sqrt 2, sqrt 2) 10 times as far.
     np.testing.assert_allclose(x, expected, rtol=0, atol=5e-6)
-
-
-@pytest.mark.parametrize(
-    ("key", "cos_half"),
-    [
-        # mix64(0) = 0: u1 = 2^-25, the largest radius the generator can draw, at angle 0.
-        (0, math.sqrt(50 * math.log(2))),
-        # The first word of key 4375518 has its top 24 bits set (found by a search over keys):
-        # u1 = fl32(2^24 - 1/2) 2^-24 = 1, radius 0.
-        (4375518, 0.0),
-    ],
-)
-def test_the_extreme_uniforms_give_the_documented_tails(key, cos_half):
-    z = splitmix64_output(key)
-    assert z >> 40 in (0, 2**24 - 1)  # the premise: an extreme top word
-    x = draw(key, 2, 1)
-    assert x[0, 0] == pytest.approx(cos_half, abs=5e-6)
-    assert abs(x[1, 0]) <= 5e-6  # at angle 0, or of radius 0
-    assert (x[0, 0], x[1, 0]) == pytest.approx(splitmix64_box_muller(key, 0), abs=5e-6)
-
-
-@pytest.mark.parametrize(
-    ("key", "tolerance"),
-    [
-        # u1 within 40 / 2^24 of 1/sqrt 2 (found by a search over keys), on both sides of the
-        # log's range reduction: there its series runs at its largest |t| and the radius is
-        # small (0.83), so an error in a high-order term is least hidden.
-        (444708, 4e-7),
-        (867581, 4e-7),
-        (896367, 4e-7),
-        (1192602, 4e-7),
-        # A radius of 5.43 at an angle of 1.5525 rad: the sine's series at its largest angle.
-        (2312420, 2e-6),
-    ],
-)
-def test_the_polynomials_at_their_worst_points(key, tolerance):
-    # The kernel is within 6e-8 of libm at the first four and 7.5e-7 at the last.
-    x = draw(key, 2, 1)[:, 0]
-    assert tuple(x) == pytest.approx(splitmix64_box_muller(key, 0), abs=tolerance)
-
-
-def exp_kernel(x: np.ndarray) -> np.ndarray:
-    out = np.array(x, np.float32)
-    _exp_inplace(out, out.size, np.empty(out.size, np.uint32))
-    return out
-
-
-@pytest.mark.parametrize("bound", [1.0, 87.33])
-def test_the_exp_polynomial_is_libms_exp_to_its_documented_error(bound):
-    # A dense grid: every reduced argument f = x log2(e) - n in [-1/2, 1/2] ln 2 is met, so a
-    # wrong term of the series shows where it is largest. The bound is the docstring's.
-    x = np.linspace(-bound, bound, 400_001).astype(np.float32)
-    exact = np.exp(x.astype(np.float64))
-    error = np.abs(exp_kernel(x) / exact - 1)
-    assert np.all(error <= 1.3e-7 + 2.0**-23 * np.abs(x))
-
-
-def test_the_exp_saturates_at_float32s_normal_range():
-    x = np.array([-1e4, -90.0, -87.34, 87.34, 88.7, 1e4], np.float32)
-    assert list(exp_kernel(x)) == [2.0**-126] * 3 + [2.0**126] * 3
-
-
-@pytest.mark.parametrize(("seed", "iteration"), [(0, 0), (7, 1), (2**64 - 1, 2**40 + 3)])
-def test_iteration_key_mixes_the_seed_with_the_mixed_iteration(seed, iteration):
-    # A regression pin as much as an oracle: every recorded seeded episode drew from these keys.
-    expected = splitmix64_output(seed ^ splitmix64_output((iteration * GOLDEN + 1) & MASK64))
-    assert int(iteration_key(seed, iteration)) == expected
-    # Both taken modulo 2^64, as documented: a negative seed or one of 65 bits is no error.
-    key = iteration_key(seed - 2**64, iteration + 2**64)
-    assert key == iteration_key(seed + 2**64, iteration - 2**64) == expected
 
 
 def test_draws_are_uncorrelated_across_rows_samples_and_iterations():

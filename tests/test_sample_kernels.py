@@ -1,0 +1,294 @@
+"""The building blocks of the controller's per-sample work (``agents/fused/sample_kernels.py``),
+each called alone against an oracle of its documented formula: the counter noise in Python
+integers and libm (:mod:`oracles`), the exp against libm, the perturbation, the control cost
+and a block's share of the update in numpy float64. Each test compiles one small kernel, so
+that these also are the quick first tests of that module's mutation run (mutmut_config.py)."""
+
+import math
+
+import numpy as np
+import pytest
+from oracles import GOLDEN, MASK64, splitmix64_box_muller, splitmix64_output
+
+from logmppi_gym.agents.fused.sample_kernels import (
+    WEIGHT_FLOOR,
+    _exp_inplace,
+    _gaussian_pairs,
+    block_update,
+    iteration_key,
+    perturb_block,
+    perturb_lanes,
+    sample_controls,
+    scratch_buffers,
+    standard_rows,
+)
+from logmppi_gym.planning import Perturbations
+
+
+def pairs(key: int, first: int, count: int) -> np.ndarray:
+    """``(2, count)``: the cosine and sine halves of pairs ``first .. first + count``."""
+    out = np.empty((2, count), np.float32)
+    scratch = [np.empty(count, t) for t in (np.uint32, np.uint32, np.float32)]
+    _gaussian_pairs(np.uint64(key), np.uint64(first), count, out[0], out[1], *scratch)
+    return out
+
+
+def oracle_pairs(key: int, first: int, count: int) -> np.ndarray:
+    return np.array([splitmix64_box_muller(key, first + b) for b in range(count)]).T
+
+
+@pytest.mark.parametrize(("seed", "first"), [(0, 0), (12345, 7), (2**63 + 5, 2**40 - 3)])
+def test_pairs_are_splitmix64_box_muller(seed, first):
+    # The float32 polynomials are within 2.5e-6 of libm on 20,000 pairs (the largest errors
+    # at the largest radii); a wrong bit in the mixing is far off, and a log without its range
+    # reduction to [1/sqrt 2, sqrt 2) 10 times as far.
+    key = int(iteration_key(seed, 3))
+    np.testing.assert_allclose(pairs(key, first, 2000), oracle_pairs(key, first, 2000), atol=5e-6)
+
+
+@pytest.mark.parametrize(
+    ("key", "cos_half"),
+    [
+        # mix64(0) = 0: u1 = 2^-25, the largest radius the generator can draw, at angle 0.
+        (0, math.sqrt(50 * math.log(2))),
+        # The first word of key 4375518 has its top 24 bits set (found by a search over keys):
+        # u1 = fl32(2^24 - 1/2) 2^-24 = 1, radius 0.
+        (4375518, 0.0),
+    ],
+)
+def test_the_extreme_uniforms_give_the_documented_tails(key, cos_half):
+    assert splitmix64_output(key) >> 40 in (0, 2**24 - 1)  # the premise: an extreme top word
+    x = pairs(key, 0, 1)[:, 0]
+    assert x[0] == pytest.approx(cos_half, abs=5e-6)
+    assert abs(x[1]) <= 5e-6  # at angle 0, or of radius 0
+    assert tuple(x) == pytest.approx(splitmix64_box_muller(key, 0), abs=5e-6)
+
+
+@pytest.mark.parametrize(
+    ("key", "tolerance"),
+    [
+        # u1 within 40 / 2^24 of 1/sqrt 2 (found by a search over keys), on both sides of the
+        # log's range reduction: there its series runs at its largest |t| and the radius is
+        # small (0.83), so an error in a high-order term is least hidden.
+        (444708, 4e-7),
+        (867581, 4e-7),
+        (896367, 4e-7),
+        (1192602, 4e-7),
+        # A radius of 5.43 at an angle of 1.5525 rad: the sine's series at its largest angle.
+        (2312420, 2e-6),
+    ],
+)
+def test_the_polynomials_at_their_worst_points(key, tolerance):
+    # The kernel is within 6e-8 of libm at the first four and 7.5e-7 at the last.
+    x = pairs(key, 0, 1)[:, 0]
+    assert tuple(x) == pytest.approx(splitmix64_box_muller(key, 0), abs=tolerance)
+
+
+@pytest.mark.parametrize(("seed", "iteration"), [(0, 0), (7, 1), (2**64 - 1, 2**40 + 3)])
+def test_iteration_key_mixes_the_seed_with_the_mixed_iteration(seed, iteration):
+    # A regression pin as much as an oracle: every recorded seeded episode drew from these keys.
+    expected = splitmix64_output(seed ^ splitmix64_output((iteration * GOLDEN + 1) & MASK64))
+    assert int(iteration_key(seed, iteration)) == expected
+    # Both taken modulo 2^64, as documented: a negative seed or one of 65 bits is no error.
+    key = iteration_key(seed - 2**64, iteration + 2**64)
+    assert key == iteration_key(seed + 2**64, iteration - 2**64) == expected
+
+
+def exp_kernel(x: np.ndarray) -> np.ndarray:
+    out = np.array(x, np.float32)
+    _exp_inplace(out, out.size, np.empty(out.size, np.uint32))
+    return out
+
+
+@pytest.mark.parametrize("bound", [1.0, 87.33])
+def test_the_exp_polynomial_is_libms_exp_to_its_documented_error(bound):
+    # A dense grid: every reduced argument f = x log2(e) - n in [-1/2, 1/2] ln 2 is met, so a
+    # wrong term of the series shows where it is largest. The bound is the docstring's.
+    x = np.linspace(-bound, bound, 400_001).astype(np.float32)
+    exact = np.exp(x.astype(np.float64))
+    error = np.abs(exp_kernel(x) / exact - 1)
+    assert np.all(error <= 1.3e-7 + 2.0**-23 * np.abs(x))
+
+
+def test_the_exp_saturates_at_float32s_normal_range():
+    x = np.array([-1e4, -90.0, -87.34, 87.34, 88.7, 1e4], np.float32)
+    assert list(exp_kernel(x)) == [2.0**-126] * 3 + [2.0**126] * 3
+
+
+MU_LN = np.array([0.1, -0.3], np.float32)
+STD_LN = np.array([0.3, 0.5], np.float32)
+
+
+def oracle_noise(key: int, row: int, samples: np.ndarray, num_samples: int, nln: bool):
+    """The unscaled noise of ``row`` of the flattened ``(N, m)`` for ``samples``, by the module
+    docstring: Gaussian rows 2q and 2q + 1 are the halves of pair ``q M + i``; NLN row ``r``
+    takes pair ``r M + i``, ``cos_half exp(mu_ln + std_ln sin_half)`` of channel ``r % m``."""
+    if nln:
+        cos, sin = oracle_pairs_at(key, row * num_samples + samples)
+        j = row % len(MU_LN)
+        return cos * np.exp(np.float64(MU_LN[j]) + np.float64(STD_LN[j]) * sin)
+    halves = oracle_pairs_at(key, (row // 2) * num_samples + samples)
+    return halves[row % 2]
+
+
+def oracle_pairs_at(key: int, counters: np.ndarray) -> np.ndarray:
+    return np.array([splitmix64_box_muller(key, int(c)) for c in counters]).T
+
+
+@pytest.mark.parametrize("nln", [False, True])
+@pytest.mark.parametrize("q", [0, 3])
+def test_standard_rows_are_the_documented_noise(nln, q):
+    key, num_samples, first, count = int(iteration_key(4, 2)), 50, 7, 20
+    scratch = scratch_buffers(count)
+    standard_rows(np.uint64(key), q, num_samples, first, count, nln, MU_LN, STD_LN, scratch)
+    samples = np.arange(first, first + count)
+    rows = [q] if nln else [2 * q, 2 * q + 1]
+    for got, row in zip(scratch, rows, strict=False):
+        expected = oracle_noise(key, row, samples, num_samples, nln)
+        np.testing.assert_allclose(got[:count], expected, rtol=2e-5, atol=1e-5)
+
+
+# Per channel: std, bounds, what a control beyond a bound becomes (the authors' 0.6 x the bound
+# where clamping would be the bound itself), R's diagonal and R (1 - 1/nu) / 2.
+STD = np.array([0.8, 0.3], np.float32)
+LOW, HIGH = np.array([-1.0, -0.2], np.float32), np.array([1.0, 0.25], np.float32)
+FOLD_LOW, FOLD_HIGH = (0.6 * LOW).astype(np.float32), (0.6 * HIGH).astype(np.float32)
+R_DIAG = np.array([3.0, 5.0], np.float32)
+R_QUAD = np.array([1.25, -0.5], np.float32)
+
+
+def oracle_perturbation(u: float, j: int, z: np.ndarray, clip: bool):
+    """``e``, ``v`` and the control cost ``(r_quad e + R U) e`` of channel ``j`` at nominal
+    ``u`` for noise ``z`` (float64)."""
+    d = np.float64(STD[j]) * z
+    raw = u + d
+    v = np.where(raw > HIGH[j], FOLD_HIGH[j], np.where(raw < LOW[j], FOLD_LOW[j], raw))
+    e = v - u if clip else d
+    return e, v, (np.float64(R_QUAD[j]) * e + np.float64(R_DIAG[j]) * u) * e
+
+
+@pytest.mark.parametrize("clip", [False, True])
+@pytest.mark.parametrize("noise_free", [False, True])
+@pytest.mark.parametrize("first", [0, 5])
+def test_perturb_lanes_by_the_formula(clip, noise_free, first):
+    count, row, u = 400, 3, np.float32(0.15)  # row 3: channel 1; U + 0.3 z crosses both bounds
+    z = np.random.default_rng(1).normal(size=count).astype(np.float32)
+    acc0 = np.linspace(-1.0, 1.0, count).astype(np.float32)
+    nominal = np.zeros(6, np.float32)
+    nominal[row] = u
+    e, v, acc = np.empty(count + 3, np.float32), np.empty(count + 3, np.float32), acc0.copy()
+    perturb_lanes(z.copy(), row, first, count, nominal, STD, LOW, HIGH, FOLD_LOW, FOLD_HIGH,
+                  R_DIAG, R_QUAD, clip, noise_free, e, v, acc)  # fmt: skip
+    if noise_free and first == 0:
+        z[0] = 0.0  # the noise-free sample, only when the block starts at sample 0
+    e_ref, v_ref, cost = oracle_perturbation(float(u), 1, z.astype(np.float64), clip)
+    assert (v_ref == FOLD_HIGH[1]).sum() > 20 and (v_ref == FOLD_LOW[1]).sum() > 20
+    np.testing.assert_allclose(e[:count], e_ref, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(v[:count], v_ref, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(acc, acc0 + cost, rtol=1e-6, atol=1e-6)
+
+
+def oracle_block(key, nominal, nln, clip, noise_free, num_samples, samples):
+    """``e``, ``v`` ``(R, K)`` and control costs ``(K,)`` of ``samples`` by the formulas."""
+    rows = len(nominal)
+    e, v = np.empty((rows, len(samples))), np.empty((rows, len(samples)))
+    cost = np.zeros(len(samples))
+    for r in range(rows):
+        z = oracle_noise(key, r, samples, num_samples, nln)
+        if noise_free:
+            z = np.where(samples == 0, 0.0, z)
+        e[r], v[r], c = oracle_perturbation(float(nominal[r]), r % 2, z, clip)
+        cost += c
+    return e, v, cost
+
+
+# An odd number of rows: a Gaussian draw's last pair has only its cosine half used. Some
+# nominal controls lie beyond the bounds, so the noise-free sample is folded too.
+NOMINAL = np.array([0.2, -0.1, 1.3, 0.3, -0.5, -0.4, 0.9], np.float32)
+
+
+def recipe(key: int, nln: bool, clip: bool, noise_free: bool) -> Perturbations:
+    return Perturbations(
+        key=np.uint64(key), nominal=NOMINAL, nln=nln, std=STD, mu_ln=MU_LN, std_ln=STD_LN,
+        low=LOW, high=HIGH, fold_low=FOLD_LOW, fold_high=FOLD_HIGH, r_diag=R_DIAG,
+        r_quad=R_QUAD, clip=clip, noise_free=noise_free, control_constant=0.0, lambda_=1.0,
+        block=16,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("nln", [False, True])
+@pytest.mark.parametrize("clip", [False, True])
+@pytest.mark.parametrize("first", [0, 13])
+def test_perturb_block_by_the_formula(nln, clip, first):
+    key, num_samples, count, column = int(iteration_key(6, 1)), 40, 9, 3
+    rows = len(NOMINAL)
+    e, v = np.full((rows, 15), 7.0, np.float32), np.full((rows, 15), 7.0, np.float32)
+    acc = np.zeros(count, np.float32)
+    p = recipe(key, nln, clip, True)
+    perturb_block(p.key, p.nominal, nln, STD, MU_LN, STD_LN, LOW, HIGH, FOLD_LOW, FOLD_HIGH,
+                  R_DIAG, R_QUAD, clip, True, num_samples, first, count, scratch_buffers(count),
+                  e, v, column, acc)  # fmt: skip
+    samples = np.arange(first, first + count)
+    e_ref, v_ref, cost = oracle_block(key, NOMINAL, nln, clip, True, num_samples, samples)
+    block = slice(column, column + count)
+    np.testing.assert_allclose(e[:, block], e_ref, rtol=2e-5, atol=2e-5)
+    np.testing.assert_allclose(v[:, block], v_ref, rtol=2e-5, atol=2e-5)
+    np.testing.assert_allclose(acc, cost, rtol=1e-4, atol=1e-4)
+    # Only the block's columns are written.
+    outside = np.ones(15, bool)
+    outside[block] = False
+    assert np.all(e[:, outside] == 7.0) and np.all(v[:, outside] == 7.0)
+
+
+@pytest.mark.parametrize("nln", [False, True])
+def test_sample_controls_are_the_documented_controls(nln):
+    key, num_samples = int(iteration_key(8, 5)), 60
+    picked = np.array([0, 17, 30, 31, 32, 59], np.int64)  # singles and a run
+    out = np.empty((len(picked), len(NOMINAL)), np.float32)
+    sample_controls(recipe(key, nln, True, True), num_samples, picked, out)
+    _, v_ref, _ = oracle_block(key, NOMINAL, nln, True, True, num_samples, picked)
+    np.testing.assert_allclose(out, v_ref.T, rtol=2e-5, atol=2e-5)
+
+
+def share(costs, count: int, lambda_: float, index: int = 1, rows: int = 5):
+    """Block ``index``'s share from ``block_update`` (of 3 blocks), and its perturbations
+    ``(rows, count + 2)``: only the first ``count`` costs and columns belong to the block."""
+    e = np.random.default_rng(len(costs)).normal(size=(rows, count + 2))
+    shifts, norms, sums = np.full(3, 9.0), np.full(3, 9.0), np.full((3, rows), 9.0)
+    block_update(np.asarray(costs), e, count, lambda_, index, shifts, norms, sums)
+    others = [b for b in range(3) if b != index]
+    # The other blocks' entries are left alone.
+    assert np.all(shifts[others] == 9.0) and np.all(norms[others] == 9.0)
+    assert np.all(sums[others] == 9.0)
+    return shifts[index], norms[index], sums[index], e[:, :count]
+
+
+@pytest.mark.parametrize("lambda_", [0.5, 3.0, 40.0])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_block_update_by_the_formula(lambda_, dtype):
+    costs = np.array([2.0, 0.5, 1.75, 3e4, -0.25, 0.9, 60.0, 99.0], dtype)
+    costs[5] = -0.25 + 0.99 * -WEIGHT_FLOOR * lambda_  # just above the floor: kept
+    costs[6] = -0.25 + 1.01 * -WEIGHT_FLOOR * lambda_  # just below: 0
+    shift, norm, sums, e = share(costs, 7, lambda_)
+    c = costs[:7].astype(np.float64)
+    w = np.exp(-(c - c.min()) / lambda_)
+    w[6] = 0.0
+    assert w[5] > 0 and shift == -0.25
+    assert norm == pytest.approx(w.sum(), rel=1e-12)
+    np.testing.assert_allclose(sums, e @ w, rtol=1e-12, atol=1e-300)
+
+
+def test_block_update_counts_nan_and_inf_as_the_largest_finite_cost():
+    shift, norm, sums, e = share([np.nan, np.inf, np.nan], 3, 1.0)
+    assert shift == np.finfo(np.float64).max  # all equal: each weighs 1
+    assert norm == 3.0
+    np.testing.assert_allclose(sums, e.sum(axis=1), rtol=1e-12)
+    shift, norm, sums, e = share([np.nan, 1.0, np.inf, 1.5], 4, 2.0)
+    assert shift == 1.0 and norm == pytest.approx(1 + math.exp(-0.25), rel=1e-12)
+    np.testing.assert_allclose(sums, e[:, 1] + math.exp(-0.25) * e[:, 3], rtol=1e-12)
+
+
+def test_block_update_counts_minus_inf_as_the_lowest_finite_cost():
+    shift, norm, sums, e = share([2.0, -np.inf, 1.0, -np.inf], 4, 1.0, index=0)
+    assert shift == -np.finfo(np.float64).max and norm == 2.0
+    np.testing.assert_allclose(sums, e[:, 1] + e[:, 3], rtol=1e-12)
