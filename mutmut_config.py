@@ -45,12 +45,18 @@ TESTS = {
         "test_agents.py",
     ],
     "logmppi_gym/agents/backends.py": [_EQ, "test_mppi.py", "test_fast_path.py"],
-    # The kernels' own oracles first: they compile one kernel each, where most other tests
-    # compile a whole fused driver (10-20 s a mutant).
-    "logmppi_gym/agents/kernels.py": [*_KERNEL_ORACLES, _EQ, "test_fast_path.py", "test_mppi.py"],
-    # Each building block alone against its formula, one small kernel compiled per test.
+    # The kernels' own oracles first: they compile one kernel each (the first module alone
+    # against its formula, without torch), where most other tests compile a whole fused driver
+    # (10-20 s a mutant).
+    "logmppi_gym/agents/kernels.py": [
+        "test_kernel_oracles.py",
+        *_KERNEL_ORACLES,
+        _EQ,
+        "test_fast_path.py",
+        "test_mppi.py",
+    ],
     "logmppi_gym/agents/fused/sample_kernels.py": [
-        "test_sample_kernels.py",
+        "test_kernel_oracles.py",
         *_KERNEL_ORACLES,
         f"{_EQ}::test_eq3_in_the_kernels_lane_arithmetic",
         _EQ,

@@ -1,8 +1,9 @@
-"""The building blocks of the controller's per-sample work (``agents/fused/sample_kernels.py``),
-each called alone against an oracle of its documented formula: the counter noise in Python
-integers and libm (:mod:`oracles`), the exp against libm, the perturbation, the control cost
-and a block's share of the update in numpy float64. Each test compiles one small kernel, so
-that these also are the quick first tests of that module's mutation run (mutmut_config.py)."""
+"""The controller's CPU kernels, each called alone against an oracle of its documented formula:
+the building blocks of ``agents/fused/sample_kernels.py`` (the counter noise in Python integers
+and libm, :mod:`oracles`; the exp against libm; the perturbation, the control cost and a block's
+share of the update in numpy float64) and ``agents/kernels.py``'s whole pass, weights and
+update. Each test compiles one small kernel, so that these are also the quick first tests of
+the two modules' mutation runs (mutmut_config.py)."""
 
 import math
 
@@ -21,6 +22,12 @@ from logmppi_gym.agents.fused.sample_kernels import (
     sample_controls,
     scratch_buffers,
     standard_rows,
+)
+from logmppi_gym.agents.kernels import (
+    combine_block_updates,
+    importance_weights_into,
+    sample_perturbations,
+    weighted_sum,
 )
 from logmppi_gym.planning import Perturbations
 
@@ -292,3 +299,78 @@ def test_block_update_counts_minus_inf_as_the_lowest_finite_cost():
     shift, norm, sums, e = share([2.0, -np.inf, 1.0, -np.inf], 4, 1.0, index=0)
     assert shift == -np.finfo(np.float64).max and norm == 2.0
     np.testing.assert_allclose(sums, e[:, 1] + e[:, 3], rtol=1e-12)
+
+
+# agents/kernels.py: the pass over all samples, the weights, the update.
+
+
+@pytest.mark.parametrize("nln", [False, True])
+@pytest.mark.parametrize("clip", [False, True])
+@pytest.mark.parametrize("noise_free", [False, True])
+def test_sample_perturbations_by_the_formula(nln, clip, noise_free):
+    # 40 samples in blocks of 16: two whole blocks and a part one, drawn in parallel tasks.
+    key, num_samples, rows = int(iteration_key(2, 9)), 40, len(NOMINAL)
+    e, v = np.empty((rows, num_samples), np.float32), np.empty((rows, num_samples), np.float32)
+    cost = np.full(num_samples, 7.0, np.float32)
+    sample_perturbations(recipe(key, nln, clip, noise_free), e, v, cost)
+    samples = np.arange(num_samples)
+    e_ref, v_ref, c_ref = oracle_block(key, NOMINAL, nln, clip, noise_free, num_samples, samples)
+    np.testing.assert_allclose(e, e_ref, rtol=2e-5, atol=2e-5)
+    np.testing.assert_allclose(v, v_ref, rtol=2e-5, atol=2e-5)
+    np.testing.assert_allclose(cost, c_ref, rtol=1e-4, atol=1e-4)
+
+
+def oracle_weights(costs: np.ndarray, lambda_: float) -> np.ndarray:
+    """Eq. 4's normalised weights in float64, NaN and +inf as the largest finite cost and -inf
+    as the lowest; weights under ``exp(WEIGHT_FLOOR)`` before normalising are 0."""
+    big = np.finfo(np.float64).max
+    c = np.nan_to_num(np.asarray(costs, np.float64), nan=big, posinf=big, neginf=-big)
+    with np.errstate(over="ignore"):
+        exponent = -(c - c.min()) / lambda_
+    w = np.where(exponent > WEIGHT_FLOOR, np.exp(np.maximum(exponent, WEIGHT_FLOOR)), 0.0)
+    return w / w.sum()
+
+
+@pytest.mark.parametrize(
+    ("costs", "lambda_", "best"),
+    [
+        ([3.0, 1.0, 2.5, 1.0, 40.0], 0.8, 1),  # a tie: the first of the lowest
+        ([3.0, np.nan, 2.0, np.inf, 2.0 + 0.99 * 600 * 0.5, 2.0 + 1.01 * 600 * 0.5], 0.5, 2),
+        ([np.nan, np.inf, np.nan], 1.0, 0),  # all the largest finite cost: equal weights
+        ([5.0, -np.inf, 1.0, -np.inf], 2.0, 1),  # -inf as the lowest finite cost
+        ([-1e300, 1e300], 1e-3, 0),
+    ],
+)
+def test_importance_weights_by_the_formula(costs, lambda_, best):
+    out = np.full(len(costs), 9.0)
+    ess, index = importance_weights_into(np.array(costs), lambda_, out)
+    w = oracle_weights(costs, lambda_)
+    np.testing.assert_allclose(out, w, rtol=1e-12, atol=0)
+    assert index == best
+    assert ess == pytest.approx(1.0 / np.sum(w**2), rel=1e-12)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_weighted_sum_by_the_formula(dtype):
+    rng = np.random.default_rng(5)
+    rows = rng.normal(size=(9, 300)).astype(dtype)
+    # Weights far below float32's smallest normal must still count: the sum is in float64.
+    weights = np.exp(rng.uniform(-120.0, 0.0, 300))
+    out = np.full(9, 7.0)
+    weighted_sum(rows, weights, out)
+    np.testing.assert_allclose(out, rows.astype(np.float64) @ weights, rtol=1e-12)
+
+
+@pytest.mark.parametrize("lambda_", [0.5, 4.0])
+def test_combine_block_updates_by_the_formula(lambda_):
+    # Block j's shares were weighed from its own lowest cost shift_j: rescaled by
+    # exp(-(shift_j - min shift) / lambda), the sum of all w_i e_i over the sum of all w_i.
+    shifts = np.array([2.0, 0.5, 1.25, 0.5 + 1.01 * 600 * lambda_])
+    norms = np.array([1.5, 2.25, 1.0, 3.0])
+    sums = np.random.default_rng(7).normal(size=(4, 6))
+    out = np.full(6, 9.0)
+    combine_block_updates(shifts, norms, sums, lambda_, out)
+    scale = np.exp(-(shifts - shifts.min()) / lambda_)
+    scale[3] = 0.0  # under the floor
+    expected = scale @ sums / (scale @ norms)
+    np.testing.assert_allclose(out, expected, rtol=1e-12)
