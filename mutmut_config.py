@@ -115,6 +115,7 @@ TESTS = {
         "test_navigation.py",
     ],
     "logmppi_gym/envs/navigation/kernels.py": [
+        "test_kernel_oracles.py::test_navigation_lanes_by_eq11_and_eq12",
         f"{_EQ}::test_eq12_navigation_cost",
         f"{_EQ}::test_eq12_counts_each_colliding_step",
         "test_fast_path.py::test_navigation_kernel_takes_both_turn_branches",

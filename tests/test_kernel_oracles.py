@@ -1,9 +1,10 @@
-"""The controller's CPU kernels, each called alone against an oracle of its documented formula:
-the building blocks of ``agents/fused/sample_kernels.py`` (the counter noise in Python integers
-and libm, :mod:`oracles`; the exp against libm; the perturbation, the control cost and a block's
-share of the update in numpy float64) and ``agents/kernels.py``'s whole pass, weights and
-update. Each test compiles one small kernel, so that these are also the quick first tests of
-the two modules' mutation runs (mutmut_config.py)."""
+"""The CPU kernels, each called alone against an oracle of its documented formula: the building
+blocks of ``agents/fused/sample_kernels.py`` (the counter noise in Python integers and libm,
+:mod:`oracles`; the exp against libm; the perturbation, the control cost and a block's share of
+the update in numpy float64), ``agents/kernels.py``'s whole pass, weights and update, and the
+navigation rollout's lanes of ``envs/navigation/kernels.py`` (Eq. 11 and Eq. 12 in Python
+floats). Each test compiles one small kernel, so that these are also the quick first tests of
+those modules' mutation runs (mutmut_config.py)."""
 
 import math
 
@@ -374,3 +375,72 @@ def test_combine_block_updates_by_the_formula(lambda_):
     scale[3] = 0.0  # under the floor
     expected = scale @ sums / (scale @ norms)
     np.testing.assert_allclose(out, expected, rtol=1e-12)
+
+
+# envs/navigation/kernels.py: the navigation rollout in lanes (Eq. 11 and Eq. 12).
+
+DT, GOAL, TARGET, Q_XY, Q_THETA, COLLISION = 0.05, (1.5, -0.4), -2.9, 2.0, 0.7, 100.0
+ORIGIN, RES, FOOTPRINT = (-1.0, -1.5), 0.1, 0.22
+
+
+def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
+    """The lane context ``(pose, params, mask, constants, padded width)`` of a costmap, float64."""
+    from logmppi_gym.envs.navigation import kernels as nav
+
+    h, w = data.shape
+    mask = np.empty((h + 2) * (w + 2))
+    nav.occupancy_mask(data, unknown, mask)
+    params = np.array([DT, *GOAL, TARGET, Q_XY, Q_THETA, *ORIGIN, 1 / RES, FOOTPRINT / RES,
+                       COLLISION])  # fmt: skip
+    return (np.array(pose), params, mask, nav.lane_constants(w, h, params), np.int32(w + 2))
+
+
+def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
+    """``sum_k q(x_k)`` and the crash count of each sample by Eq. 11 (Euler) and Eq. 12: the
+    goal cost with the heading error wrapped to [-pi, pi), a crash where a footprint point
+    (ahead, behind, left, right at the footprint radius) lies on a cell of cost > 0 (unknown
+    cells by the flag); points off the map are free."""
+    h, w = data.shape
+    totals, crashes = [], []
+    for sample in controls:
+        x, y, th = pose
+        total, crash = 0.0, 0
+        for v, om in sample:
+            x, y, th = x + DT * v * math.cos(th), y + DT * v * math.sin(th), th + DT * om
+            d = (th - TARGET + math.pi) % (2 * math.pi) - math.pi
+            total += Q_XY * ((x - GOAL[0]) ** 2 + (y - GOAL[1]) ** 2) + Q_THETA * d * d
+            c, s = FOOTPRINT * math.cos(th), FOOTPRINT * math.sin(th)
+            hit = False
+            for px, py in ((x + c, y + s), (x - c, y - s), (x - s, y + c), (x + s, y - c)):
+                col, row = math.floor((px - ORIGIN[0]) / RES), math.floor((py - ORIGIN[1]) / RES)
+                if 0 <= col < w and 0 <= row < h:
+                    value = data[row, col]
+                    hit |= bool(value > 0 and (value != 255 or unknown_is_obstacle))
+            total, crash = total, crash + hit
+        totals.append(total)
+        crashes.append(crash)
+    return np.array(totals), np.array(crashes)
+
+
+@pytest.mark.parametrize("max_turn", [1.5, 4.0])  # below and above TAYLOR_LIMIT / dt = 2 rad/s
+@pytest.mark.parametrize("unknown_is_obstacle", [False, True])
+def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle):
+    from logmppi_gym.envs.navigation import kernels as nav
+
+    rng = np.random.default_rng(11)
+    data = rng.choice(np.array([0, 0, 0, 0, 0, 0, 50, 253, 254, 255], np.uint8), size=(30, 40))
+    pose, count, steps = (0.2, 0.1, 0.3), 37, 25
+    controls = np.stack(
+        [rng.uniform(0.0, 2.0, (count, steps)), rng.uniform(-max_turn, max_turn, (count, steps))],
+        axis=-1,
+    )
+    context = nav_context(data, pose, 256 if unknown_is_obstacle else 255)
+    lanes = nav.start(context, count)
+    for k in range(steps):
+        nav.advance(context, lanes, np.ascontiguousarray(controls[:, k].T), count)
+    costs = nav.finish(context, lanes, count)
+    totals, crashes = oracle_nav_cost(data, pose, controls, unknown_is_obstacle)
+    assert 0 < crashes.sum() < count * steps  # the premise: some steps crash, not all
+    np.testing.assert_array_equal(lanes[0][6], crashes)
+    np.testing.assert_allclose(costs, totals + COLLISION * crashes, rtol=1e-9)
+    assert nav.time_step(context) == DT
