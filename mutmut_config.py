@@ -126,6 +126,61 @@ TESTS = {
     ],
 }
 
+# Within those modules, the tests of the function a mutant is in, run first by themselves: a
+# kernel's oracle then compiles that kernel alone, not every kernel that the module's earlier
+# tests compile (their collection still takes a pytest start, ~5 s).
+_ORACLES = "test_kernel_oracles.py"
+
+
+def _oracles(*names: str) -> list[str]:
+    return [f"{_ORACLES}::test_{name}" for name in names]
+
+
+_PAIRS = _oracles("pairs_are_splitmix64_box_muller", "the_polynomials_at_their_worst_points")
+_BLOCK_UPDATE = _oracles(
+    "block_update_by_the_formula",
+    "block_update_counts_nan_and_inf_as_the_largest_finite_cost",
+    "block_update_counts_minus_inf_as_the_lowest_finite_cost",
+)
+FIRST_TESTS = {
+    "logmppi_gym/agents/fused/sample_kernels.py": {
+        "mix64": _oracles("iteration_key_mixes_the_seed_with_the_mixed_iteration"),
+        "iteration_key": _oracles("iteration_key_mixes_the_seed_with_the_mixed_iteration"),
+        "_times_halves": _PAIRS,
+        "_mixed_counters": _PAIRS,
+        "_gaussian_pairs": _PAIRS,
+        "_exp_inplace": _oracles(
+            "the_exp_polynomial_is_libms_exp_to_its_documented_error",
+            "the_exp_saturates_at_float32s_normal_range",
+        ),
+        "standard_rows": _oracles("standard_rows_are_the_documented_noise"),
+        "scratch_buffers": _oracles("standard_rows_are_the_documented_noise"),
+        "perturb_lanes": _oracles("perturb_lanes_by_the_formula"),
+        "perturb_block": _oracles("perturb_block_by_the_formula"),
+        "block_update": _BLOCK_UPDATE,
+        "_weighted_rows": _BLOCK_UPDATE,
+        "sample_controls": _oracles("sample_controls_are_the_documented_controls"),
+    },
+    "logmppi_gym/agents/kernels.py": {
+        "sample_perturbations": _oracles("sample_perturbations_by_the_formula"),
+        "standard_noise": _oracles("sample_perturbations_by_the_formula"),
+        "importance_weights_into": _oracles("importance_weights_by_the_formula"),
+        "weighted_sum": _oracles("weighted_sum_by_the_formula"),
+        "combine_block_updates": _oracles("combine_block_updates_by_the_formula"),
+    },
+}
+
+
+def _enclosing_function(source: str, line_number: int) -> str | None:
+    """The name of the top-level function around 0-based ``line_number`` of ``source``."""
+    import ast
+
+    for node in ast.parse(source).body:
+        if isinstance(node, ast.FunctionDef) and node.lineno <= line_number + 1 <= node.end_lineno:
+            return node.name
+    return None
+
+
 # pytest exits 2 when a mutant breaks the import of a test module, and mutmut 2 counts every
 # exit status but 1 as a surviving mutant: any failure is made status 1.
 # A mutant may loop forever inside a kernel, which holds the GIL: pytest-timeout's signal is
@@ -134,6 +189,7 @@ TESTS = {
 # kill; mutmut's own timeout, ten times the run without mutants, would take half an hour.
 _PYTEST = 'timeout 480 python -m pytest -x -q -n 0 -p no:cacheprovider -m "not slow"'
 _COMMAND = f"sh -c '{_PYTEST} {{tests}} || exit 1'"
+_TWO_STAGES = f"sh -c '{_PYTEST} {{first}} || exit 1; {_PYTEST} {{tests}} || exit 1'"
 
 # Source lines that only build an error message (its text, or the raise that carries it).
 _MESSAGE_STARTS = ("raise ", 'f"', '"', "f'", "'")
@@ -332,7 +388,8 @@ def init() -> None:
 
 
 def pre_mutation(context) -> None:  # context: mutmut's Context
-    """Pick the module's tests; skip mutants of message text and equivalent ones."""
+    """Pick the module's tests (the mutated function's own first, in a pytest run of their own,
+    where ``FIRST_TESTS`` names them); skip mutants of message text and equivalent ones."""
     tests = TESTS.get(context.filename.replace("\\", "/"))
     if tests is None:
         raise ValueError(
@@ -343,7 +400,17 @@ def pre_mutation(context) -> None:  # context: mutmut's Context
     if _left_out(context.filename, mutation.line, mutation.index):
         context.skip = True
         return
-    context.config.test_command = _COMMAND.format(tests=" ".join(f"tests/{t}" for t in tests))
+    filename = context.filename.replace("\\", "/")
+    first = FIRST_TESTS.get(filename, {}).get(
+        _enclosing_function(context.source, mutation.line_number), []
+    )
+    listed = " ".join(f"tests/{t}" for t in tests)
+    if first:
+        context.config.test_command = _TWO_STAGES.format(
+            first=" ".join(f"tests/{t}" for t in first), tests=listed
+        )
+    else:
+        context.config.test_command = _COMMAND.format(tests=listed)
 
 
 # mutmut's statuses as the score counts them: a timeout or a slow failure is a caught mutant.
