@@ -355,6 +355,20 @@ _EQUIVALENT_LINES = [
         "1/7 -> 1/8, the last term's sign, 1/9 -> 2/9 or 1/10: log u moves by at most 1.6e-7 "
         "and a normal by 2e-7 (three float32 ulps at the series' worst point), below float32 "
         "rounding's reach of a tolerance; the larger changes of this line are killed"),
+    (_SAMPLE_KERNELS,
+     "- a2 * (_f32(1 / 5040) - a2 * (_f32(1 / 362880) - a2 * _f32(1 / 39916800)))", (9, 14),
+        "the sine's 1/9! or 1/11! with its denominator 1 larger: the series moves by at most "
+        "4.4e-10 (7.6e-12 (pi/2)^9), a normal by 2.6e-9, far below float32's rounding"),
+    (_SAMPLE_KERNELS,
+     "- a2 * (_f32(1 / 40320) - a2 * (_f32(1 / 3628800) - a2 * _f32(1 / 479001600)))",
+     (4, 9, 14),
+        "the cosine's 1/8!, 1/10! or 1/12! with its denominator 1 larger: the series moves by "
+        "at most 2.3e-8 (6.2e-10 (pi/2)^8), a normal by 1.4e-7 at the largest radius, under "
+        "the 7.5e-7 by which the float32 series itself is off libm there"),
+    (_SAMPLE_KERNELS, "+ f * (_f32(1 / 120) + f * (_f32(1 / 720) + f * _f32(1 / 5040)))",
+     (9, 14),
+        "the exp's 1/6! or 1/7! with its denominator 1 larger: a relative change of at most "
+        "3.3e-9 (1.9e-6 (ln2 / 2)^6), a twentieth of a float32 ulp"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),
