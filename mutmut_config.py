@@ -142,6 +142,8 @@ _BLOCK_UPDATE = _oracles(
     "block_update_counts_nan_and_inf_as_the_largest_finite_cost",
     "block_update_counts_minus_inf_as_the_lowest_finite_cost",
 )
+# Bounds checks: a write past a view's end gives the same numbers in numba's unchecked code.
+_BOUNDS = _oracles("the_kernels_write_only_within_their_arrays")
 FIRST_TESTS = {
     "logmppi_gym/agents/fused/sample_kernels.py": {
         "mix64": _oracles("iteration_key_mixes_the_seed_with_the_mixed_iteration"),
@@ -155,14 +157,14 @@ FIRST_TESTS = {
         ),
         "standard_rows": _oracles("standard_rows_are_the_documented_noise"),
         "scratch_buffers": _oracles("standard_rows_are_the_documented_noise"),
-        "perturb_lanes": _oracles("perturb_lanes_by_the_formula"),
-        "perturb_block": _oracles("perturb_block_by_the_formula"),
+        "perturb_lanes": _oracles("perturb_lanes_by_the_formula") + _BOUNDS,
+        "perturb_block": _oracles("perturb_block_by_the_formula") + _BOUNDS,
         "block_update": _BLOCK_UPDATE,
         "_weighted_rows": _BLOCK_UPDATE,
-        "sample_controls": _oracles("sample_controls_are_the_documented_controls"),
+        "sample_controls": _oracles("sample_controls_are_the_documented_controls") + _BOUNDS,
     },
     "logmppi_gym/agents/kernels.py": {
-        "sample_perturbations": _oracles("sample_perturbations_by_the_formula"),
+        "sample_perturbations": _oracles("sample_perturbations_by_the_formula") + _BOUNDS,
         "standard_noise": _oracles("sample_perturbations_by_the_formula"),
         "importance_weights_into": _oracles("importance_weights_by_the_formula"),
         "weighted_sum": _oracles("weighted_sum_by_the_formula"),
@@ -189,7 +191,9 @@ def _enclosing_function(source: str, line_number: int) -> str | None:
 # kill; mutmut's own timeout, ten times the run without mutants, would take half an hour.
 _PYTEST = 'timeout 480 python -m pytest -x -q -n 0 -p no:cacheprovider -m "not slow"'
 _COMMAND = f"sh -c '{_PYTEST} {{tests}} || exit 1'"
-_TWO_STAGES = f"sh -c '{_PYTEST} {{first}} || exit 1; {_PYTEST} {{tests}} || exit 1'"
+# The first stage's tests are chosen by name, slow ones (the bounds checks) included.
+_CHOSEN = "timeout 480 python -m pytest -x -q -n 0 -p no:cacheprovider"
+_TWO_STAGES = f"sh -c '{_CHOSEN} {{first}} || exit 1; {_PYTEST} {{tests}} || exit 1'"
 
 # Source lines that only build an error message (its text, or the raise that carries it).
 _MESSAGE_STARTS = ("raise ", 'f"', '"', "f'", "'")

@@ -7,6 +7,9 @@ floats). Each test compiles one small kernel, so that these are also the quick f
 those modules' mutation runs (mutmut_config.py)."""
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -444,3 +447,16 @@ def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle):
     np.testing.assert_array_equal(lanes[0][6], crashes)
     np.testing.assert_allclose(costs, totals + COLLISION * crashes, rtol=1e-9)
     assert nav.time_step(context) == DT
+
+
+@pytest.mark.slow
+def test_the_kernels_write_only_within_their_arrays(tmp_path):
+    # numba checks no index: a kernel writing past the end of a view (a row slice cut short)
+    # would still give the numbers above, from the memory beside it. Compiled with bounds
+    # checks, in a process of its own with its own cache (the flag changes the code), every
+    # oracle of this module passes without an IndexError.
+    env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
+    command = [sys.executable, "-m", "pytest", "-q", "-x", "-n", "0", "-p", "no:cacheprovider",
+               __file__, "-k", "not write_only_within"]  # fmt: skip
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-4000:]
