@@ -373,6 +373,14 @@ _EQUIVALENT_LINES = [
      (9, 14),
         "the exp's 1/6! or 1/7! with its denominator 1 larger: a relative change of at most "
         "3.3e-9 (1.9e-6 (ln2 / 2)^6), a twentieth of a float32 ulp"),
+    (_SAMPLE_KERNELS, "for q in range((rows + step - 1) // step):", (3,),
+        "/: numba's range truncates a float bound, which for these positive operands is the "
+        "floor division"),
+    (_SAMPLE_KERNELS, "last = column + count", (1,),
+        "None: the row views then run to the row's end instead of the block's; perturb_lanes "
+        "writes the block's count of elements from the same first one either way"),
+    (_SAMPLE_KERNELS, "@numba.njit(fastmath=False, cache=True)", (1,),
+        "cache=False: compiled in every process instead of loaded from disk, the same code"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

@@ -281,12 +281,17 @@ def test_block_update_by_the_formula(lambda_, dtype):
     costs[5] = -0.25 + 0.99 * -WEIGHT_FLOOR * lambda_  # just above the floor: kept
     costs[6] = -0.25 + 1.01 * -WEIGHT_FLOOR * lambda_  # just below: 0
     shift, norm, sums, e = share(costs, 7, lambda_)
-    c = costs[:7].astype(np.float64)
-    w = np.exp(-(c - c.min()) / lambda_)
+    c = [float(x) for x in costs[:7]]
+    w = [math.exp(-(x - min(c)) / lambda_) for x in c]
     w[6] = 0.0
     assert w[5] > 0 and shift == -0.25
-    assert norm == pytest.approx(w.sum(), rel=1e-12)
-    np.testing.assert_allclose(sums, e @ w, rtol=1e-12, atol=1e-300)
+    # Strict IEEE: the weights' sum in sample order, to the bit (a reordered sum or a division
+    # made a multiplication by 1 / lambda differs in the last bits for most costs).
+    total = 0.0
+    for weight in w:
+        total += weight
+    assert norm == total
+    np.testing.assert_allclose(sums, e @ np.array(w), rtol=1e-12, atol=1e-300)
 
 
 def test_block_update_counts_nan_and_inf_as_the_largest_finite_cost():
@@ -324,6 +329,9 @@ def test_sample_perturbations_by_the_formula(nln, clip, noise_free):
     np.testing.assert_allclose(cost, c_ref, rtol=1e-4, atol=1e-4)
 
 
+BIG = np.finfo(np.float64).max
+
+
 def oracle_weights(costs: np.ndarray, lambda_: float) -> np.ndarray:
     """Eq. 4's normalised weights in float64, NaN and +inf as the largest finite cost and -inf
     as the lowest; weights under ``exp(WEIGHT_FLOOR)`` before normalising are 0."""
@@ -350,6 +358,14 @@ def test_importance_weights_by_the_formula(costs, lambda_, best):
     ess, index = importance_weights_into(np.array(costs), lambda_, out)
     w = oracle_weights(costs, lambda_)
     np.testing.assert_allclose(out, w, rtol=1e-12, atol=0)
+    # Strict IEEE: the formula in Python floats, sample by sample, to the bit.
+    c = [float(x) for x in np.nan_to_num(costs, nan=BIG, posinf=BIG, neginf=-BIG)]
+    raw = [math.exp(-(x - min(c)) / lambda_) if -(x - min(c)) / lambda_ > WEIGHT_FLOOR else 0.0
+           for x in c]  # fmt: skip
+    total = 0.0
+    for weight in raw:
+        total += weight
+    assert out.tolist() == [weight / total for weight in raw]
     assert index == best
     assert ess == pytest.approx(1.0 / np.sum(w**2), rel=1e-12)
 

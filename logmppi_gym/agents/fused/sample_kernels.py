@@ -326,7 +326,8 @@ def block_update(costs: np.ndarray, e_block: np.ndarray, count: int, lambda_: fl
     ``w_b = exp(-(S_b - shift) / lambda)``, costs and weights as in
     :func:`~logmppi_gym.agents.kernels.importance_weights_into` (NaN and +inf count as the
     largest finite cost; weights below ``exp(WEIGHT_FLOOR)`` are 0). Strict IEEE here, for the
-    NaNs."""
+    NaNs; so the weights and their norm are those of the formula evaluated in sample order, to
+    the bit (the weighted rows are summed in any order)."""
     big = np.finfo(np.float64).max
     weights = np.empty(count, np.float64)
     lowest = big
