@@ -141,6 +141,7 @@ _BLOCK_UPDATE = _oracles(
     "block_update_by_the_formula",
     "block_update_counts_nan_and_inf_as_the_largest_finite_cost",
     "block_update_counts_minus_inf_as_the_lowest_finite_cost",
+    "a_block_weight_at_the_floor_is_zero",
 )
 # Bounds checks: a write past a view's end gives the same numbers in numba's unchecked code.
 _BOUNDS = _oracles("the_kernels_write_only_within_their_arrays")
@@ -381,6 +382,10 @@ _EQUIVALENT_LINES = [
         "writes the block's count of elements from the same first one either way"),
     (_SAMPLE_KERNELS, "@numba.njit(fastmath=False, cache=True)", (1,),
         "cache=False: compiled in every process instead of loaded from disk, the same code"),
+    (_SAMPLE_KERNELS, "if not c <= big:", (1,),
+        "not c < big: a cost equal to the largest finite one is set to itself"),
+    (_SAMPLE_KERNELS, "elif c < -big:", (0,),
+        "<= -big: a cost equal to minus the largest finite one is set to itself"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

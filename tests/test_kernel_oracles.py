@@ -294,6 +294,17 @@ def test_block_update_by_the_formula(lambda_, dtype):
     np.testing.assert_allclose(sums, e @ np.array(w), rtol=1e-12, atol=1e-300)
 
 
+def test_a_block_weight_at_the_floor_is_zero():
+    # Exponent exactly WEIGHT_FLOOR: exp(-600) would be 1e-261, seen only where the best
+    # sample's perturbation is 0.
+    costs = np.array([0.0, -WEIGHT_FLOOR * 2.0])
+    e = np.array([[0.0, 1.0]])
+    shifts, norms, sums = np.empty(1), np.empty(1), np.empty((1, 1))
+    block_update(costs, e, 2, 2.0, 0, shifts, norms, sums)
+    assert -(costs[1] - costs[0]) / 2.0 == WEIGHT_FLOOR  # the premise
+    assert norms[0] == 1.0 and sums[0, 0] == 0.0
+
+
 def test_block_update_counts_nan_and_inf_as_the_largest_finite_cost():
     shift, norm, sums, e = share([np.nan, np.inf, np.nan], 3, 1.0)
     assert shift == np.finfo(np.float64).max  # all equal: each weighs 1
@@ -334,7 +345,7 @@ BIG = np.finfo(np.float64).max
 
 def oracle_weights(costs: np.ndarray, lambda_: float) -> np.ndarray:
     """Eq. 4's normalised weights in float64, NaN and +inf as the largest finite cost and -inf
-    as the lowest; weights under ``exp(WEIGHT_FLOOR)`` before normalising are 0."""
+    as the lowest; weights at or under ``exp(WEIGHT_FLOOR)`` before normalising are 0."""
     big = np.finfo(np.float64).max
     c = np.nan_to_num(np.asarray(costs, np.float64), nan=big, posinf=big, neginf=-big)
     with np.errstate(over="ignore"):
@@ -351,6 +362,7 @@ def oracle_weights(costs: np.ndarray, lambda_: float) -> np.ndarray:
         ([np.nan, np.inf, np.nan], 1.0, 0),  # all the largest finite cost: equal weights
         ([5.0, -np.inf, 1.0, -np.inf], 2.0, 1),  # -inf as the lowest finite cost
         ([-1e300, 1e300], 1e-3, 0),
+        ([0.0, 1200.0, 300.0], 2.0, 0),  # exponent exactly WEIGHT_FLOOR: 0
     ],
 )
 def test_importance_weights_by_the_formula(costs, lambda_, best):
@@ -385,15 +397,25 @@ def test_weighted_sum_by_the_formula(dtype):
 def test_combine_block_updates_by_the_formula(lambda_):
     # Block j's shares were weighed from its own lowest cost shift_j: rescaled by
     # exp(-(shift_j - min shift) / lambda), the sum of all w_i e_i over the sum of all w_i.
-    shifts = np.array([2.0, 0.5, 1.25, 0.5 + 1.01 * 600 * lambda_])
-    norms = np.array([1.5, 2.25, 1.0, 3.0])
-    sums = np.random.default_rng(7).normal(size=(4, 6))
+    # The last two blocks' scales are under the floor and exactly at it: 0.
+    shifts = np.array([2.0, 0.5, 1.25, 0.5 + 1.01 * 600 * lambda_, 0.5 + 600 * lambda_])
+    norms = np.array([1.5, 2.25, 1.0, 3.0, 2.0])
+    sums = np.random.default_rng(7).normal(size=(5, 6))
     out = np.full(6, 9.0)
     combine_block_updates(shifts, norms, sums, lambda_, out)
-    scale = np.exp(-(shifts - shifts.min()) / lambda_)
-    scale[3] = 0.0  # under the floor
-    expected = scale @ sums / (scale @ norms)
-    np.testing.assert_allclose(out, expected, rtol=1e-12)
+    assert -(shifts[4] - 0.5) / lambda_ == WEIGHT_FLOOR  # the premise
+    # Strict IEEE: the formula in Python floats, block by block, to the bit.
+    scale = [math.exp(-(x - 0.5) / lambda_) for x in shifts[:3]] + [0.0, 0.0]
+    total = 0.0
+    for k, n in zip(scale, norms, strict=True):
+        total += k * n
+    expected = []
+    for r in range(6):
+        acc = 0.0
+        for j in range(5):
+            acc += scale[j] * sums[j, r]
+        expected.append(acc / total)
+    assert out.tolist() == expected
 
 
 # envs/navigation/kernels.py: the navigation rollout in lanes (Eq. 11 and Eq. 12).

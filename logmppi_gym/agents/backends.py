@@ -282,7 +282,8 @@ def importance_weights(costs: torch.Tensor, lambda_: float) -> torch.Tensor:
 
     Never overflows and never returns NaN: NaN and +inf costs count as the largest finite cost,
     so every weight is in [0, 1] and at least one (the best sample's) is positive. The numba
-    kernels compute the same weights but set those under ``exp(WEIGHT_FLOOR)`` (e^-600) to 0.
+    kernels compute the same weights but set those at or under ``exp(WEIGHT_FLOOR)`` (e^-600)
+    to 0.
     """
     big = torch.finfo(torch.float64).max
     s = torch.nan_to_num(costs.double(), nan=big, posinf=big, neginf=-big)

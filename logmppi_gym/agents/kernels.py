@@ -72,9 +72,9 @@ def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndar
 def importance_weights_into(costs: np.ndarray, lambda_: float, out: np.ndarray) -> tuple:
     """Normalised weights ``exp(-(S - min S) / lambda)`` into ``out`` ``(M,)`` float64, as
     :func:`~logmppi_gym.agents.backends.importance_weights` (NaN and +inf count as the largest
-    finite cost; weights below ``exp(WEIGHT_FLOOR)`` before normalising are 0); returns ``(ess,
-    index of the best sample)``. Strict IEEE arithmetic here: the NaN handling is the point, and
-    the weights are the formula's evaluated in sample order, to the bit."""
+    finite cost; weights at or below ``exp(WEIGHT_FLOOR)`` before normalising are 0); returns
+    ``(ess, index of the best sample)``. Strict IEEE arithmetic here: the NaN handling is the
+    point, and the weights are the formula's evaluated in sample order, to the bit."""
     big = np.finfo(np.float64).max
     lowest = big
     best = 0

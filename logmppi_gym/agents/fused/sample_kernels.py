@@ -50,8 +50,8 @@ _MIX2_HI, _MIX2_LO = np.uint32(int(_MIX2) >> 32), np.uint32(int(_MIX2) & 0xFFFFF
 _u32 = np.uint32
 _LN2 = math.log(2.0)
 _LOG2E = 1.0 / _LN2
-# Importance weights exp(-(S - min S) / lambda) below exp(WEIGHT_FLOOR) are set to 0: next to
-# the best sample's 1 they are below float64's resolution by ~250 orders of magnitude, and
+# Importance weights exp(-(S - min S) / lambda) at or below exp(WEIGHT_FLOOR) are set to 0: next
+# to the best sample's 1 they are below float64's resolution by ~250 orders of magnitude, and
 # products of a weight near float64's smallest normal (exp(-708)) with a perturbation are
 # subnormal, which is slow: a block's weighted sum (640 samples x 500 rows, one thread) took
 # 36 us with no weight in exp(-708 .. -700), 92 us with 8 and 173 us with 31 (log-MPPI's
@@ -325,9 +325,9 @@ def block_update(costs: np.ndarray, e_block: np.ndarray, count: int, lambda_: fl
     ``norms[index] = sum_b w_b`` and ``sums[index, r] = sum_b w_b e_block[r, b]`` with
     ``w_b = exp(-(S_b - shift) / lambda)``, costs and weights as in
     :func:`~logmppi_gym.agents.kernels.importance_weights_into` (NaN and +inf count as the
-    largest finite cost; weights below ``exp(WEIGHT_FLOOR)`` are 0). Strict IEEE here, for the
-    NaNs; so the weights and their norm are those of the formula evaluated in sample order, to
-    the bit (the weighted rows are summed in any order)."""
+    largest finite cost; weights at or below ``exp(WEIGHT_FLOOR)`` are 0). Strict IEEE here, for
+    the NaNs; so the weights and their norm are those of the formula evaluated in sample order,
+    to the bit (the weighted rows are summed in any order)."""
     big = np.finfo(np.float64).max
     weights = np.empty(count, np.float64)
     lowest = big
