@@ -386,6 +386,10 @@ _EQUIVALENT_LINES = [
         "not c < big: a cost equal to the largest finite one is set to itself"),
     (_SAMPLE_KERNELS, "elif c < -big:", (0,),
         "<= -big: a cost equal to minus the largest finite one is set to itself"),
+    (_SAMPLE_KERNELS,
+     "@_jit  # the flags of the passes it repeats: fastmath contracts u + s z into one FMA", (0,),
+        "sample_controls without the decorator runs in Python and calls the same compiled "
+        "perturb_block (numba compiles a callee with its own flags); it only copies the values"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

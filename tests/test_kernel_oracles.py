@@ -254,7 +254,9 @@ def test_perturb_block_by_the_formula(nln, clip, first):
 @pytest.mark.parametrize("nln", [False, True])
 def test_sample_controls_are_the_documented_controls(nln):
     key, num_samples = int(iteration_key(8, 5)), 60
-    picked = np.array([0, 17, 30, 31, 32, 59], np.int64)  # singles and a run
+    # Singles and a run, then picks out of order, repeated and descending: only runs of
+    # ascending consecutive numbers may be drawn together.
+    picked = np.array([0, 17, 30, 31, 32, 59, 10, 11, 10, 12, 20, 19, 7, 9, 8], np.int64)
     out = np.empty((len(picked), len(NOMINAL)), np.float32)
     sample_controls(recipe(key, nln, True, True), num_samples, picked, out)
     _, v_ref, _ = oracle_block(key, NOMINAL, nln, True, True, num_samples, picked)

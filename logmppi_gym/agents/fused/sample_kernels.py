@@ -367,8 +367,9 @@ def sample_controls(p: Perturbations, num_samples: int, samples: np.ndarray,
     """The controls ``v_out`` ``(K, N * m)`` of the samples ``samples`` ``(K,)`` of an
     iteration of ``num_samples`` samples drawn by the recipe ``p``
     (:class:`logmppi_gym.planning.Perturbations`), drawn again: the values the pass over all
-    samples gave them, to the last bit or two (the fused driver keeps no controls). Runs of
-    consecutive sample numbers are drawn together, in lanes."""
+    samples gave them, to the last bit or two (the fused driver keeps no controls). The
+    samples may come in any order and repeat; runs of ascending consecutive sample numbers are
+    drawn together, in lanes."""
     key, nominal, nln, std = p.key, p.nominal, p.nln, p.std
     mu_ln, std_ln, low, high = p.mu_ln, p.std_ln, p.low, p.high
     fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad
