@@ -44,8 +44,9 @@ def pairs(key: int, first: int, count: int) -> np.ndarray:
     return out
 
 
-def oracle_pairs(key: int, first: int, count: int) -> np.ndarray:
-    return np.array([splitmix64_box_muller(key, first + b) for b in range(count)]).T
+def oracle_pairs_at(key: int, counters) -> np.ndarray:
+    """``(2, K)``: the documented pairs number ``counters`` (Python integers and libm)."""
+    return np.array([splitmix64_box_muller(key, int(c)) for c in counters]).T
 
 
 @pytest.mark.parametrize(("seed", "first"), [(0, 0), (12345, 7), (2**63 + 5, 2**40 - 3)])
@@ -54,7 +55,8 @@ def test_pairs_are_splitmix64_box_muller(seed, first):
     # at the largest radii); a wrong bit in the mixing is far off, and a log without its range
     # reduction to [1/sqrt 2, sqrt 2) 10 times as far.
     key = int(iteration_key(seed, 3))
-    np.testing.assert_allclose(pairs(key, first, 2000), oracle_pairs(key, first, 2000), atol=5e-6)
+    expected = oracle_pairs_at(key, range(first, first + 2000))
+    np.testing.assert_allclose(pairs(key, first, 2000), expected, atol=5e-6)
 
 
 @pytest.mark.parametrize(
@@ -140,10 +142,6 @@ def oracle_noise(key: int, row: int, samples: np.ndarray, num_samples: int, nln:
         return cos * np.exp(np.float64(MU_LN[j]) + np.float64(STD_LN[j]) * sin)
     halves = oracle_pairs_at(key, (row // 2) * num_samples + samples)
     return halves[row % 2]
-
-
-def oracle_pairs_at(key: int, counters: np.ndarray) -> np.ndarray:
-    return np.array([splitmix64_box_muller(key, int(c)) for c in counters]).T
 
 
 @pytest.mark.parametrize("nln", [False, True])

@@ -188,9 +188,8 @@ def _gaussian_pairs(key, first, count, cos_out, sin_out, bits, low_bits, expo):
 def _exp_inplace(values, count, bits):
     """``values[:count] = exp(values[:count])`` in float32, to a relative error below
     ``1.3e-7 + 2^-23 |x|`` (the last term from rounding ``log2(e)`` and ``x log2(e)`` to float32);
-    ``bits`` (uint32) is scratch.
-    From ``|x| >= 126 ln 2`` (87.34) the result is ``2^126`` or ``2^-126``, float32's smallest
-    normal."""
+    from ``|x| >= 126 ln 2`` (87.34) on, the result is ``2^126`` or ``2^-126`` (float32's
+    smallest normal). ``bits`` (uint32) is scratch."""
     scale = bits.view(np.float32)
     for b in range(count):
         y = min(max(values[b] * _f32(_LOG2E), _f32(-126.0)), _f32(126.0))
