@@ -208,6 +208,7 @@ _COSTMAP = "logmppi_gym/envs/navigation/costmap.py"
 _CARTPOLE = "logmppi_gym/models/cartpole.py"
 _PROBLEM = "logmppi_gym/envs/navigation/problem.py"
 _SAMPLE_KERNELS = "logmppi_gym/agents/fused/sample_kernels.py"
+_KERNELS = "logmppi_gym/agents/kernels.py"
 # Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
 # mutations within the line, why). The line's text is the key, so an edit of the line drops its
 # entries (and mutmut tests the new line's mutants).
@@ -390,6 +391,13 @@ _EQUIVALENT_LINES = [
      "@_jit  # the flags of the passes it repeats: fastmath contracts u + s z into one FMA", (0,),
         "sample_controls without the decorator runs in Python and calls the same compiled "
         "perturb_block (numba compiles a callee with its own flags); it only copies the values"),
+    (_KERNELS, '@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)',
+     (0, 1, 3, 4),
+        "sample_perturbations and weighted_sum serial, strict, uncached or in Python: the same "
+        "values (the draws do not depend on the threads, perturb_block keeps its own flags; the "
+        "weighted sum's order moves it within float64 rounding)"),
+    (_KERNELS, "num_blocks = (num_samples + block - 1) // block", (1,),
+        "+ 1: one more block where M mod block is 0 or block - 1, which has no samples to draw"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

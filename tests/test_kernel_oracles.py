@@ -327,9 +327,11 @@ def test_block_update_counts_minus_inf_as_the_lowest_finite_cost():
 @pytest.mark.parametrize("nln", [False, True])
 @pytest.mark.parametrize("clip", [False, True])
 @pytest.mark.parametrize("noise_free", [False, True])
-def test_sample_perturbations_by_the_formula(nln, clip, noise_free):
-    # 40 samples in blocks of 16: two whole blocks and a part one, drawn in parallel tasks.
-    key, num_samples, rows = int(iteration_key(2, 9)), 40, len(NOMINAL)
+@pytest.mark.parametrize("num_samples", [40, 33])
+def test_sample_perturbations_by_the_formula(nln, clip, noise_free, num_samples):
+    # In blocks of 16, drawn in parallel tasks: two whole blocks and a part one of 8 samples,
+    # or of 1.
+    key, rows = int(iteration_key(2, 9)), len(NOMINAL)
     e, v = np.empty((rows, num_samples), np.float32), np.empty((rows, num_samples), np.float32)
     cost = np.full(num_samples, 7.0, np.float32)
     sample_perturbations(recipe(key, nln, clip, noise_free), e, v, cost)
