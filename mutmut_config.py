@@ -166,7 +166,7 @@ FIRST_TESTS = {
     },
     "logmppi_gym/agents/kernels.py": {
         "sample_perturbations": _oracles("sample_perturbations_by_the_formula") + _BOUNDS,
-        "standard_noise": _oracles("sample_perturbations_by_the_formula"),
+        "standard_noise": _oracles("standard_noise_is_the_documented_noise") + _BOUNDS,
         "importance_weights_into": _oracles("importance_weights_by_the_formula"),
         "weighted_sum": _oracles("weighted_sum_by_the_formula"),
         "combine_block_updates": _oracles("combine_block_updates_by_the_formula"),
@@ -398,6 +398,19 @@ _EQUIVALENT_LINES = [
         "weighted sum's order moves it within float64 rounding)"),
     (_KERNELS, "num_blocks = (num_samples + block - 1) // block", (1,),
         "+ 1: one more block where M mod block is 0 or block - 1, which has no samples to draw"),
+    (_KERNELS,
+     "std_ln=np.asarray(std_ln, np.float32), low=-big, high=big, fold_low=-big, fold_high=big,",
+     (0, 1),
+        "standard_noise's low or fold_low +big: only the controls it throws away change; the "
+        "perturbations it returns are the draws"),
+    (_KERNELS,
+     "clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),", (0,),
+        "clip=True in standard_noise: with U = 0 and unbounded controls, e = (0 + z) - 0 = z "
+        "to the bit"),
+    (_KERNELS,
+     "clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),",
+     (2, 3),
+        "standard_noise's control_constant or lambda_: sample_perturbations reads neither"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

@@ -31,6 +31,7 @@ from logmppi_gym.agents.kernels import (
     combine_block_updates,
     importance_weights_into,
     sample_perturbations,
+    standard_noise,
     weighted_sum,
 )
 from logmppi_gym.planning import Perturbations
@@ -343,6 +344,18 @@ def test_sample_perturbations_by_the_formula(nln, clip, noise_free, num_samples)
 
 
 BIG = np.finfo(np.float64).max
+
+
+@pytest.mark.parametrize("nln", [False, True])
+def test_standard_noise_is_the_documented_noise(nln):
+    # More rows than samples, in blocks of 2: the recipe's placeholders follow the rows.
+    key, rows, num_samples = int(iteration_key(3, 4)), 7, 5
+    out = np.empty((rows, num_samples), np.float32)
+    standard_noise(np.uint64(key), nln, MU_LN, STD_LN, 2, out)
+    samples = np.arange(num_samples)
+    for r in range(rows):
+        expected = oracle_noise(key, r, samples, num_samples, nln)
+        np.testing.assert_allclose(out[r], expected, rtol=2e-5, atol=1e-5)
 
 
 def oracle_weights(costs: np.ndarray, lambda_: float) -> np.ndarray:
