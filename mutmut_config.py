@@ -45,9 +45,9 @@ TESTS = {
         "test_agents.py",
     ],
     "logmppi_gym/agents/backends.py": [_EQ, "test_mppi.py", "test_fast_path.py"],
-    # The kernels' own oracles first: they compile one kernel each (the first module alone
-    # against its formula, without torch), where most other tests compile a whole fused driver
-    # (10-20 s a mutant).
+    # The kernels' own oracles first (tests/test_kernel_oracles.py: each kernel alone against
+    # its formula, one small kernel compiled per test), where most other tests compile a whole
+    # fused driver (10-20 s a mutant).
     "logmppi_gym/agents/kernels.py": [
         "test_kernel_oracles.py",
         *_KERNEL_ORACLES,
