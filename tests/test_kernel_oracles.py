@@ -34,7 +34,19 @@ from logmppi_gym.agents.kernels import (
     standard_noise,
     weighted_sum,
 )
+from logmppi_gym.envs.navigation import kernels as nav
 from logmppi_gym.planning import Perturbations
+
+BIG = np.finfo(np.float64).max
+
+
+def in_order(values) -> float:
+    """The float64 sum of ``values`` left to right, as strict IEEE code adds them (Python's
+    ``sum`` of floats compensates from 3.12 on)."""
+    total = 0.0
+    for value in values:
+        total += value
+    return total
 
 
 def pairs(key: int, first: int, count: int) -> np.ndarray:
@@ -288,10 +300,7 @@ def test_block_update_by_the_formula(lambda_, dtype):
     assert w[5] > 0 and shift == -0.25
     # Strict IEEE: the weights' sum in sample order, to the bit (a reordered sum or a division
     # made a multiplication by 1 / lambda differs in the last bits for most costs).
-    total = 0.0
-    for weight in w:
-        total += weight
-    assert norm == total
+    assert norm == in_order(w)
     np.testing.assert_allclose(sums, e @ np.array(w), rtol=1e-12, atol=1e-300)
 
 
@@ -308,7 +317,7 @@ def test_a_block_weight_at_the_floor_is_zero():
 
 def test_block_update_counts_nan_and_inf_as_the_largest_finite_cost():
     shift, norm, sums, e = share([np.nan, np.inf, np.nan], 3, 1.0)
-    assert shift == np.finfo(np.float64).max  # all equal: each weighs 1
+    assert shift == BIG  # all equal: each weighs 1
     assert norm == 3.0
     np.testing.assert_allclose(sums, e.sum(axis=1), rtol=1e-12)
     shift, norm, sums, e = share([np.nan, 1.0, np.inf, 1.5], 4, 2.0)
@@ -318,7 +327,7 @@ def test_block_update_counts_nan_and_inf_as_the_largest_finite_cost():
 
 def test_block_update_counts_minus_inf_as_the_lowest_finite_cost():
     shift, norm, sums, e = share([2.0, -np.inf, 1.0, -np.inf], 4, 1.0, index=0)
-    assert shift == -np.finfo(np.float64).max and norm == 2.0
+    assert shift == -BIG and norm == 2.0
     np.testing.assert_allclose(sums, e[:, 1] + e[:, 3], rtol=1e-12)
 
 
@@ -343,9 +352,6 @@ def test_sample_perturbations_by_the_formula(nln, clip, noise_free, num_samples)
     np.testing.assert_allclose(cost, c_ref, rtol=1e-4, atol=1e-4)
 
 
-BIG = np.finfo(np.float64).max
-
-
 @pytest.mark.parametrize("nln", [False, True])
 def test_standard_noise_is_the_documented_noise(nln):
     # More rows than samples, in blocks of 2: the recipe's placeholders follow the rows.
@@ -358,15 +364,15 @@ def test_standard_noise_is_the_documented_noise(nln):
         np.testing.assert_allclose(out[r], expected, rtol=2e-5, atol=1e-5)
 
 
-def oracle_weights(costs: np.ndarray, lambda_: float) -> np.ndarray:
-    """Eq. 4's normalised weights in float64, NaN and +inf as the largest finite cost and -inf
-    as the lowest; weights at or under ``exp(WEIGHT_FLOOR)`` before normalising are 0."""
-    big = np.finfo(np.float64).max
-    c = np.nan_to_num(np.asarray(costs, np.float64), nan=big, posinf=big, neginf=-big)
-    with np.errstate(over="ignore"):
-        exponent = -(c - c.min()) / lambda_
-    w = np.where(exponent > WEIGHT_FLOOR, np.exp(np.maximum(exponent, WEIGHT_FLOOR)), 0.0)
-    return w / w.sum()
+def oracle_weights(costs, lambda_: float) -> list[float]:
+    """Eq. 4's normalised weights in Python floats, sample by sample: NaN and +inf as the
+    largest finite cost, -inf as the lowest; weights at or under ``exp(WEIGHT_FLOOR)`` before
+    normalising are 0."""
+    c = [float(x) for x in np.nan_to_num(costs, nan=BIG, posinf=BIG, neginf=-BIG)]
+    exponents = [-(x - min(c)) / lambda_ for x in c]
+    raw = [math.exp(x) if x > WEIGHT_FLOOR else 0.0 for x in exponents]
+    total = in_order(raw)
+    return [weight / total for weight in raw]
 
 
 @pytest.mark.parametrize(
@@ -384,17 +390,10 @@ def test_importance_weights_by_the_formula(costs, lambda_, best):
     out = np.full(len(costs), 9.0)
     ess, index = importance_weights_into(np.array(costs), lambda_, out)
     w = oracle_weights(costs, lambda_)
-    np.testing.assert_allclose(out, w, rtol=1e-12, atol=0)
     # Strict IEEE: the formula in Python floats, sample by sample, to the bit.
-    c = [float(x) for x in np.nan_to_num(costs, nan=BIG, posinf=BIG, neginf=-BIG)]
-    raw = [math.exp(-(x - min(c)) / lambda_) if -(x - min(c)) / lambda_ > WEIGHT_FLOOR else 0.0
-           for x in c]  # fmt: skip
-    total = 0.0
-    for weight in raw:
-        total += weight
-    assert out.tolist() == [weight / total for weight in raw]
+    assert out.tolist() == w
     assert index == best
-    assert ess == pytest.approx(1.0 / np.sum(w**2), rel=1e-12)
+    assert ess == pytest.approx(1.0 / np.sum(np.square(w)), rel=1e-12)
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -421,15 +420,8 @@ def test_combine_block_updates_by_the_formula(lambda_):
     assert -(shifts[4] - 0.5) / lambda_ == WEIGHT_FLOOR  # the premise
     # Strict IEEE: the formula in Python floats, block by block, to the bit.
     scale = [math.exp(-(x - 0.5) / lambda_) for x in shifts[:3]] + [0.0, 0.0]
-    total = 0.0
-    for k, n in zip(scale, norms, strict=True):
-        total += k * n
-    expected = []
-    for r in range(6):
-        acc = 0.0
-        for j in range(5):
-            acc += scale[j] * sums[j, r]
-        expected.append(acc / total)
+    total = in_order(k * n for k, n in zip(scale, norms, strict=True))
+    expected = [in_order(scale[j] * sums[j, r] for j in range(5)) / total for r in range(6)]
     assert out.tolist() == expected
 
 
@@ -441,8 +433,6 @@ ORIGIN, RES, FOOTPRINT = (-1.0, -1.5), 0.1, 0.22
 
 def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
     """The lane context ``(pose, params, mask, constants, padded width)`` of a costmap, float64."""
-    from logmppi_gym.envs.navigation import kernels as nav
-
     h, w = data.shape
     mask = np.empty((h + 2) * (w + 2))
     nav.occupancy_mask(data, unknown, mask)
@@ -472,7 +462,7 @@ def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
                 if 0 <= col < w and 0 <= row < h:
                     value = data[row, col]
                     hit |= bool(value > 0 and (value != 255 or unknown_is_obstacle))
-            total, crash = total, crash + hit
+            crash += hit
         totals.append(total)
         crashes.append(crash)
     return np.array(totals), np.array(crashes)
@@ -481,8 +471,6 @@ def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
 @pytest.mark.parametrize("max_turn", [1.5, 4.0])  # below and above TAYLOR_LIMIT / dt = 2 rad/s
 @pytest.mark.parametrize("unknown_is_obstacle", [False, True])
 def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle):
-    from logmppi_gym.envs.navigation import kernels as nav
-
     rng = np.random.default_rng(11)
     data = rng.choice(np.array([0, 0, 0, 0, 0, 0, 50, 253, 254, 255], np.uint8), size=(30, 40))
     pose, count, steps = (0.2, 0.1, 0.3), 37, 25
