@@ -143,8 +143,14 @@ _BLOCK_UPDATE = _oracles(
     "block_update_counts_minus_inf_as_the_lowest_finite_cost",
     "a_block_weight_at_the_floor_is_zero",
 )
-# Bounds checks: a write past a view's end gives the same numbers in numba's unchecked code.
-_BOUNDS = _oracles("the_kernels_write_only_within_their_arrays")
+_NAV_LANES = _oracles(
+    "navigation_lanes_by_eq11_and_eq12",
+    "the_carried_heading_is_its_cosine_and_sine_to_1e_12",
+    "footprint_points_off_the_map_are_free_and_on_it_are_read",
+)
+# Bounds checks: a write past a view's end, or a read past the mask's, gives the same numbers in
+# numba's unchecked code.
+_BOUNDS = _oracles("the_kernels_index_only_within_their_arrays")
 FIRST_TESTS = {
     "logmppi_gym/agents/fused/sample_kernels.py": {
         "mix64": _oracles("iteration_key_mixes_the_seed_with_the_mixed_iteration"),
@@ -170,6 +176,12 @@ FIRST_TESTS = {
         "importance_weights_into": _oracles("importance_weights_by_the_formula"),
         "weighted_sum": _oracles("weighted_sum_by_the_formula"),
         "combine_block_updates": _oracles("combine_block_updates_by_the_formula"),
+    },
+    "logmppi_gym/envs/navigation/kernels.py": {
+        name: _NAV_LANES + _BOUNDS
+        for name in ("occupancy_mask", "_cell", "_goal_cost", "_footprint_cells",
+                     "lane_constants", "_start_lanes", "_step_lanes", "start", "advance",
+                     "finish", "time_step")  # fmt: skip
     },
 }
 

@@ -441,12 +441,22 @@ def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
     return (np.array(pose), params, mask, nav.lane_constants(w, h, params), np.int32(w + 2))
 
 
+def footprint_cells(x: float, y: float, th: float, shape) -> list:
+    """The ``(row, col)`` cells of a map of ``shape`` under the footprint points ahead, behind,
+    left and right at the footprint radius of pose ``(x, y, th)``; ``None`` for a point off it."""
+    c, s = FOOTPRINT * math.cos(th), FOOTPRINT * math.sin(th)
+    cells = []
+    for px, py in ((x + c, y + s), (x - c, y - s), (x - s, y + c), (x + s, y - c)):
+        col, row = math.floor((px - ORIGIN[0]) / RES), math.floor((py - ORIGIN[1]) / RES)
+        cells.append((row, col) if 0 <= col < shape[1] and 0 <= row < shape[0] else None)
+    return cells
+
+
 def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
     """``sum_k q(x_k)`` and the crash count of each sample by Eq. 11 (Euler) and Eq. 12: the
     goal cost with the heading error wrapped to [-pi, pi), a crash where a footprint point
     (ahead, behind, left, right at the footprint radius) lies on a cell of cost > 0 (unknown
     cells by the flag); points off the map are free."""
-    h, w = data.shape
     totals, crashes = [], []
     for sample in controls:
         x, y, th = pose
@@ -455,12 +465,10 @@ def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
             x, y, th = x + DT * v * math.cos(th), y + DT * v * math.sin(th), th + DT * om
             d = (th - TARGET + math.pi) % (2 * math.pi) - math.pi
             total += Q_XY * ((x - GOAL[0]) ** 2 + (y - GOAL[1]) ** 2) + Q_THETA * d * d
-            c, s = FOOTPRINT * math.cos(th), FOOTPRINT * math.sin(th)
             hit = False
-            for px, py in ((x + c, y + s), (x - c, y - s), (x - s, y + c), (x + s, y - c)):
-                col, row = math.floor((px - ORIGIN[0]) / RES), math.floor((py - ORIGIN[1]) / RES)
-                if 0 <= col < w and 0 <= row < h:
-                    value = data[row, col]
+            for cell in footprint_cells(x, y, th, data.shape):
+                if cell is not None:
+                    value = data[cell]
                     hit |= bool(value > 0 and (value != 255 or unknown_is_obstacle))
             crash += hit
         totals.append(total)
@@ -472,7 +480,7 @@ def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
 @pytest.mark.parametrize("unknown_is_obstacle", [False, True])
 def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle):
     rng = np.random.default_rng(11)
-    data = rng.choice(np.array([0, 0, 0, 0, 0, 0, 50, 253, 254, 255], np.uint8), size=(30, 40))
+    data = rng.choice(np.array([0, 0, 0, 0, 0, 0, 1, 50, 253, 254, 255], np.uint8), size=(30, 40))
     pose, count, steps = (0.2, 0.1, 0.3), 37, 25
     controls = np.stack(
         [rng.uniform(0.0, 2.0, (count, steps)), rng.uniform(-max_turn, max_turn, (count, steps))],
@@ -490,14 +498,76 @@ def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle):
     assert nav.time_step(context) == DT
 
 
+def one_step(data: np.ndarray, poses, controls) -> np.ndarray:
+    """The ``(7, count)`` lane state after one step of the lanes from ``poses`` ``(count, 3)``
+    (the context's pose is the first; each lane's own is written into the state) with
+    ``controls`` ``(count, 2)``."""
+    poses, controls = np.asarray(poses, float), np.asarray(controls, float)
+    count = len(poses)
+    context = nav_context(data, poses[0], 255)
+    state, cells = nav.start(context, count)
+    state[0], state[1], state[2] = poses.T
+    state[3], state[4] = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    nav.advance(context, (state, cells), np.ascontiguousarray(controls.T), count)
+    return state
+
+
+@pytest.mark.parametrize(
+    "turns",
+    [[0.0999, -0.0999, 0.03, 0.0, -0.07], [0.0999, 0.1, -0.5, 1.0, 3.0]],
+    ids=["all-below-the-taylor-limit", "one-above-it"],
+)
+def test_the_carried_heading_is_its_cosine_and_sine_to_1e_12(turns):
+    # The module's promise for its rotation by a Taylor series where every turn dt w of a block
+    # is below TAYLOR_LIMIT, and by cos and sin where one is not: after a step the lanes' cosine
+    # and sine are those of the new heading to 1e-12.
+    headings = np.linspace(-3.0, 3.0, len(turns))
+    poses = np.stack([np.zeros_like(headings), np.zeros_like(headings), headings], axis=1)
+    controls = np.stack([np.ones(len(turns)), np.asarray(turns) / DT], axis=1)
+    state = one_step(np.zeros((30, 40), np.uint8), poses, controls)
+    np.testing.assert_allclose(state[2], headings + turns, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(state[3], np.cos(headings + turns), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(state[4], np.sin(headings + turns), rtol=0, atol=1e-12)
+    # The step itself moves along the heading before the turn (Eq. 11, Euler).
+    np.testing.assert_allclose(state[0], DT * np.cos(headings), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(state[1], DT * np.sin(headings), rtol=0, atol=1e-15)
+
+
+# Out of the 4 m x 3 m map of the tests through the middle of each side and through each corner.
+OUTWARDS = [k * math.pi / 2 for k in range(4)] + [
+    math.atan2(sy * 1.5, sx * 2.0) for sx in (1, -1) for sy in (1, -1)
+]
+
+
+@pytest.mark.parametrize("heading", OUTWARDS)
+@pytest.mark.parametrize("distance", [0.05, 0.35, 50.0])
+def test_footprint_points_off_the_map_are_free_and_on_it_are_read(heading, distance):
+    # A map lethal everywhere, the robot driven out of it through each side and each corner to
+    # just past its edge, well past it and far away: only the footprint points still on the map
+    # crash, whichever border cell the rest are clamped onto.
+    data = np.full((30, 40), 254, np.uint8)
+    h, w = data.shape
+    centre = (ORIGIN[0] + RES * w / 2, ORIGIN[1] + RES * h / 2)
+    edge = min(RES * w / 2 / max(abs(math.cos(heading)), 1e-9),
+               RES * h / 2 / max(abs(math.sin(heading)), 1e-9))  # fmt: skip
+    x = centre[0] + (edge + distance) * math.cos(heading)
+    y = centre[1] + (edge + distance) * math.sin(heading)
+    state = one_step(data, [(x, y, heading)], [(0.0, 0.0)])
+    on_map = [cell is not None for cell in footprint_cells(x, y, heading, data.shape)]
+    assert state[6, 0] == float(any(on_map))
+    # The premise, as the distances are chosen: just past the edge a point behind is still on it.
+    assert any(on_map) == (distance < FOOTPRINT)
+
+
 @pytest.mark.slow
-def test_the_kernels_write_only_within_their_arrays(tmp_path):
-    # numba checks no index: a kernel writing past the end of a view (a row slice cut short)
+def test_the_kernels_index_only_within_their_arrays(tmp_path):
+    # numba checks no index: a kernel writing past the end of a view (a row slice cut short),
+    # or reading past the end of the navigation mask (a footprint cell clamped one too far),
     # would still give the numbers above, from the memory beside it. Compiled with bounds
     # checks, in a process of its own with its own cache (the flag changes the code), every
     # oracle of this module passes without an IndexError.
     env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
     command = [sys.executable, "-m", "pytest", "-q", "-x", "-n", "0", "-p", "no:cacheprovider",
-               __file__, "-k", "not write_only_within"]  # fmt: skip
+               __file__, "-k", "not index_only_within"]  # fmt: skip
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout[-4000:]
