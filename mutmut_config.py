@@ -408,6 +408,9 @@ _EQUIVALENT_LINES = [
         "sample_perturbations and weighted_sum serial, strict, uncached or in Python: the same "
         "values (the draws do not depend on the threads, perturb_block keeps its own flags; the "
         "weighted sum's order moves it within float64 rounding)"),
+    (_KERNELS, "@numba.njit(fastmath=False, cache=True)", (1, 2),
+        "the weights' and the blocks' combination uncached or in Python: the same strict IEEE "
+        "operations in the same order on float64 scalars (libm's exp both ways), slower"),
     (_KERNELS, "num_blocks = (num_samples + block - 1) // block", (1,),
         "+ 1: one more block where M mod block is 0 or block - 1, which has no samples to draw"),
     (_KERNELS,

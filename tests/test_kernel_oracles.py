@@ -396,6 +396,19 @@ def test_importance_weights_by_the_formula(costs, lambda_, best):
     assert ess == pytest.approx(1.0 / np.sum(np.square(w)), rel=1e-12)
 
 
+def test_importance_weights_of_many_samples_to_the_bit():
+    # Enough samples that a vectorised (reordered) sum or a division by the total made a
+    # multiplication by its reciprocal would move some weights' last bits; some under the floor.
+    costs = np.random.default_rng(3).uniform(0.0, 500.0, 1000)
+    out = np.empty(1000)
+    ess, index = importance_weights_into(costs, 0.7, out)
+    w = oracle_weights(costs, 0.7)
+    assert 0 < w.count(0.0) < 1000  # the premise
+    assert out.tolist() == w
+    assert index == int(np.argmin(costs))
+    assert ess == 1.0 / in_order(x * x for x in w)
+
+
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_weighted_sum_by_the_formula(dtype):
     rng = np.random.default_rng(5)
@@ -422,6 +435,19 @@ def test_combine_block_updates_by_the_formula(lambda_):
     scale = [math.exp(-(x - 0.5) / lambda_) for x in shifts[:3]] + [0.0, 0.0]
     total = in_order(k * n for k, n in zip(scale, norms, strict=True))
     expected = [in_order(scale[j] * sums[j, r] for j in range(5)) / total for r in range(6)]
+    assert out.tolist() == expected
+
+
+def test_combine_block_updates_of_many_blocks_to_the_bit():
+    # Enough blocks and rows that a vectorised (reordered) sum would move some last bits.
+    rng = np.random.default_rng(8)
+    shifts, norms = rng.uniform(0.0, 30.0, 40), rng.uniform(0.5, 3.0, 40)
+    sums = rng.normal(size=(40, 30))
+    out = np.empty(30)
+    combine_block_updates(shifts, norms, sums, 1.5, out)
+    scale = [math.exp(-(x - shifts.min()) / 1.5) for x in shifts]
+    total = in_order(k * n for k, n in zip(scale, norms, strict=True))
+    expected = [in_order(scale[j] * sums[j, r] for j in range(40)) / total for r in range(30)]
     assert out.tolist() == expected
 
 
