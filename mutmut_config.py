@@ -148,6 +148,20 @@ _NAV_LANES = _oracles(
     "the_carried_heading_is_its_cosine_and_sine_to_1e_12",
     "footprint_points_off_the_map_are_free_and_on_it_are_read",
 )
+# Every function of the navigation kernels is one of the lanes' steps.
+_NAV_KERNELS = (
+    "occupancy_mask",
+    "_cell",
+    "_goal_cost",
+    "_footprint_cells",
+    "lane_constants",
+    "_start_lanes",
+    "_step_lanes",
+    "start",
+    "advance",
+    "finish",
+    "time_step",
+)
 # Bounds checks: a write past a view's end, or a read past the mask's, gives the same numbers in
 # numba's unchecked code.
 _BOUNDS = _oracles("the_kernels_index_only_within_their_arrays")
@@ -177,12 +191,7 @@ FIRST_TESTS = {
         "weighted_sum": _oracles("weighted_sum_by_the_formula"),
         "combine_block_updates": _oracles("combine_block_updates_by_the_formula"),
     },
-    "logmppi_gym/envs/navigation/kernels.py": {
-        name: _NAV_LANES + _BOUNDS
-        for name in ("occupancy_mask", "_cell", "_goal_cost", "_footprint_cells",
-                     "lane_constants", "_start_lanes", "_step_lanes", "start", "advance",
-                     "finish", "time_step")  # fmt: skip
-    },
+    "logmppi_gym/envs/navigation/kernels.py": {name: _NAV_LANES + _BOUNDS for name in _NAV_KERNELS},
 }
 
 
