@@ -187,9 +187,14 @@ FIRST_TESTS = {
     "logmppi_gym/agents/kernels.py": {
         "sample_perturbations": _oracles("sample_perturbations_by_the_formula") + _BOUNDS,
         "standard_noise": _oracles("standard_noise_is_the_documented_noise") + _BOUNDS,
-        "importance_weights_into": _oracles("importance_weights_by_the_formula"),
+        "importance_weights_into": _oracles(
+            "importance_weights_by_the_formula", "importance_weights_of_many_samples_to_the_bit"
+        ),
         "weighted_sum": _oracles("weighted_sum_by_the_formula"),
-        "combine_block_updates": _oracles("combine_block_updates_by_the_formula"),
+        "combine_block_updates": _oracles(
+            "combine_block_updates_by_the_formula",
+            "combine_block_updates_of_many_blocks_to_the_bit",
+        ),
     },
     "logmppi_gym/envs/navigation/kernels.py": {name: _NAV_LANES + _BOUNDS for name in _NAV_KERNELS},
 }
