@@ -425,6 +425,10 @@ _EQUIVALENT_LINES = [
     (_KERNELS, "@numba.njit(fastmath=False, cache=True)", (1, 2),
         "the weights' and the blocks' combination uncached or in Python: the same strict IEEE "
         "operations in the same order on float64 scalars (libm's exp both ways), slower"),
+    (_KERNELS, "if not c <= big:  # NaN or +inf", (1,),
+        "not c < big: a cost equal to the largest finite one is set to itself"),
+    (_KERNELS, "elif c < -big:", (0,),
+        "<= -big: a cost equal to minus the largest finite one is set to itself"),
     (_KERNELS, "num_blocks = (num_samples + block - 1) // block", (1,),
         "+ 1: one more block where M mod block is 0 or block - 1, which has no samples to draw"),
     (_KERNELS,
