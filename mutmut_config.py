@@ -145,8 +145,8 @@ _BLOCK_UPDATE = _oracles(
 )
 _NAV_LANES = _oracles(
     "navigation_lanes_by_eq11_and_eq12",
-    "the_carried_heading_is_its_cosine_and_sine_to_1e_12",
-    "footprint_points_off_the_map_are_free_and_on_it_are_read",
+    "navigation_heading_is_carried_as_its_cosine_and_sine_to_1e_12",
+    "navigation_points_off_the_map_are_free_and_on_it_are_read",
 )
 # Every function of the navigation kernels is one of the lanes' steps.
 _NAV_KERNELS = (
@@ -164,7 +164,8 @@ _NAV_KERNELS = (
 )
 # Bounds checks: a write past a view's end, or a read past the mask's, gives the same numbers in
 # numba's unchecked code.
-_BOUNDS = _oracles("the_kernels_index_only_within_their_arrays")
+_BOUNDS = _oracles("the_kernels_index_only_within_their_arrays[samples]")
+_NAV_BOUNDS = _oracles("the_kernels_index_only_within_their_arrays[navigation]")
 FIRST_TESTS = {
     "logmppi_gym/agents/fused/sample_kernels.py": {
         "mix64": _oracles("iteration_key_mixes_the_seed_with_the_mixed_iteration"),
@@ -196,7 +197,9 @@ FIRST_TESTS = {
             "combine_block_updates_of_many_blocks_to_the_bit",
         ),
     },
-    "logmppi_gym/envs/navigation/kernels.py": {name: _NAV_LANES + _BOUNDS for name in _NAV_KERNELS},
+    "logmppi_gym/envs/navigation/kernels.py": {
+        name: _NAV_LANES + _NAV_BOUNDS for name in _NAV_KERNELS
+    },
 }
 
 

@@ -540,10 +540,10 @@ def one_step(data: np.ndarray, poses, controls) -> np.ndarray:
 
 @pytest.mark.parametrize(
     "turns",
-    [[0.0999, -0.0999, 0.03, 0.0, -0.07], [0.0999, 0.1, -0.5, 1.0, 3.0]],
-    ids=["all-below-the-taylor-limit", "one-above-it"],
+    [[0.0999, -0.0999, 0.03, 0.0, -0.07], [0.0999, 0.1, -0.5, 1.0], [0.05, 3.0, -2.5]],
+    ids=["all-below-the-taylor-limit", "the-largest-1-rad", "the-largest-3-rad"],
 )
-def test_the_carried_heading_is_its_cosine_and_sine_to_1e_12(turns):
+def test_navigation_heading_is_carried_as_its_cosine_and_sine_to_1e_12(turns):
     # The module's promise for its rotation by a Taylor series where every turn dt w of a block
     # is below TAYLOR_LIMIT, and by cos and sin where one is not: after a step the lanes' cosine
     # and sine are those of the new heading to 1e-12.
@@ -560,14 +560,19 @@ def test_the_carried_heading_is_its_cosine_and_sine_to_1e_12(turns):
 
 
 # Out of the 4 m x 3 m map of the tests through the middle of each side and through each corner.
-OUTWARDS = [k * math.pi / 2 for k in range(4)] + [
-    math.atan2(sy * 1.5, sx * 2.0) for sx in (1, -1) for sy in (1, -1)
-]
+OUTWARDS = {
+    "east": 0.0,
+    "north": math.pi / 2,
+    "west": math.pi,
+    "south": -math.pi / 2,
+    **{f"{ns}{ew}": math.atan2(sy * 1.5, sx * 2.0)
+       for ns, sy in (("north", 1), ("south", -1)) for ew, sx in (("east", 1), ("west", -1))},
+}  # fmt: skip
 
 
-@pytest.mark.parametrize("heading", OUTWARDS)
+@pytest.mark.parametrize("heading", OUTWARDS.values(), ids=OUTWARDS.keys())
 @pytest.mark.parametrize("distance", [0.05, 0.35, 50.0])
-def test_footprint_points_off_the_map_are_free_and_on_it_are_read(heading, distance):
+def test_navigation_points_off_the_map_are_free_and_on_it_are_read(heading, distance):
     # A map lethal everywhere, the robot driven out of it through each side and each corner to
     # just past its edge, well past it and far away: only the footprint points still on the map
     # crash, whichever border cell the rest are clamped onto.
@@ -586,14 +591,16 @@ def test_footprint_points_off_the_map_are_free_and_on_it_are_read(heading, dista
 
 
 @pytest.mark.slow
-def test_the_kernels_index_only_within_their_arrays(tmp_path):
+@pytest.mark.parametrize("kernels", ["not navigation", "navigation"], ids=["samples", "navigation"])
+def test_the_kernels_index_only_within_their_arrays(kernels, tmp_path):
     # numba checks no index: a kernel writing past the end of a view (a row slice cut short),
     # or reading past the end of the navigation mask (a footprint cell clamped one too far),
     # would still give the numbers above, from the memory beside it. Compiled with bounds
     # checks, in a process of its own with its own cache (the flag changes the code), every
-    # oracle of this module passes without an IndexError.
+    # oracle of this module passes without an IndexError (the sampling kernels' and the
+    # navigation lanes' apart, each the first test of its own modules' mutants).
     env = {**os.environ, "NUMBA_BOUNDSCHECK": "1", "NUMBA_CACHE_DIR": str(tmp_path)}
     command = [sys.executable, "-m", "pytest", "-q", "-x", "-n", "0", "-p", "no:cacheprovider",
-               __file__, "-k", "not index_only_within"]  # fmt: skip
+               __file__, "-k", f"({kernels}) and not index_only_within"]  # fmt: skip
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout[-4000:]
