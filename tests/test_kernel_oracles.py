@@ -428,6 +428,8 @@ def test_combine_block_updates_by_the_formula(lambda_):
     shifts = np.array([2.0, 0.5, 1.25, 0.5 + 1.01 * 600 * lambda_, 0.5 + 600 * lambda_])
     norms = np.array([1.5, 2.25, 1.0, 3.0, 2.0])
     sums = np.random.default_rng(7).normal(size=(5, 6))
+    # A row only the zeroed blocks have shares in: any weight left to them would show there.
+    sums[:3, 0] = 0.0
     out = np.full(6, 9.0)
     combine_block_updates(shifts, norms, sums, lambda_, out)
     assert -(shifts[4] - 0.5) / lambda_ == WEIGHT_FLOOR  # the premise
@@ -436,6 +438,7 @@ def test_combine_block_updates_by_the_formula(lambda_):
     total = in_order(k * n for k, n in zip(scale, norms, strict=True))
     expected = [in_order(scale[j] * sums[j, r] for j in range(5)) / total for r in range(6)]
     assert out.tolist() == expected
+    assert out[0] == 0.0
 
 
 def test_combine_block_updates_of_many_blocks_to_the_bit():
