@@ -10,6 +10,7 @@ and every surviving mutant from mutmut's cache, read-only.
 
 from __future__ import annotations
 
+import re
 import sys
 
 # The tests that speak for each formula module, as pytest arguments: the quick oracles first,
@@ -225,8 +226,10 @@ _COMMAND = f"sh -c '{_PYTEST} {{tests}} || exit 1'"
 _CHOSEN = "timeout 480 python -m pytest -x -q -n 0 -p no:cacheprovider"
 _TWO_STAGES = f"sh -c '{_CHOSEN} {{first}} || exit 1; {_PYTEST} {{tests}} || exit 1'"
 
-# Source lines that only build an error message (its text, or the raise that carries it).
+# Source lines that only build an error message (its text, or the raise that carries it); a
+# line that is one name in quotes is an element of a tuple of names (kernels.PARAMS), not text.
 _MESSAGE_STARTS = ("raise ", 'f"', '"', "f'", "'")
+_NAME_ELEMENT = re.compile(r'"[A-Za-z_][A-Za-z0-9_]*",?')
 
 
 _SMOOTHING = "logmppi_gym/agents/smoothing.py"
@@ -458,7 +461,7 @@ EQUIVALENT = {(module, line, index): why for module, line, indices, why in _EQUI
 def _left_out(filename: str, line: str, index: int) -> str | None:
     """``"message"`` or ``"equivalent"`` for a mutant the score leaves out, else ``None``."""
     line = line.strip()
-    if line.startswith(_MESSAGE_STARTS):
+    if line.startswith(_MESSAGE_STARTS) and not _NAME_ELEMENT.fullmatch(line):
         return "message"
     if (filename.replace("\\", "/"), line, index) in EQUIVALENT:
         return "equivalent"
