@@ -241,6 +241,7 @@ _CARTPOLE = "logmppi_gym/models/cartpole.py"
 _PROBLEM = "logmppi_gym/envs/navigation/problem.py"
 _SAMPLE_KERNELS = "logmppi_gym/agents/fused/sample_kernels.py"
 _KERNELS = "logmppi_gym/agents/kernels.py"
+_NAV_KERNELS_MODULE = "logmppi_gym/envs/navigation/kernels.py"
 # Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
 # mutations within the line, why). The line's text is the key, so an edit of the line drops its
 # entries (and mutmut tests the new line's mutants).
@@ -431,6 +432,21 @@ _EQUIVALENT_LINES = [
     (_KERNELS, "@numba.njit(fastmath=False, cache=True)", (1, 2),
         "the weights' and the blocks' combination uncached or in Python: the same strict IEEE "
         "operations in the same order on float64 scalars (libm's exp both ways), slower"),
+    (_NAV_KERNELS_MODULE, '@numba.njit(fastmath=True, error_model="numpy", cache=True)', (0,),
+        "fastmath=False on a navigation kernel: the same formulas in strict IEEE order, within "
+        "float64 rounding of the fast ones (the oracles' tolerances are 1e-9 and 1e-12)"),
+    (_NAV_KERNELS_MODULE, '@numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,),
+        "cache=False: compiled in every process instead of loaded from disk, the same code"),
+    (_NAV_KERNELS_MODULE, "@numba.njit(cache=True)", (0,),
+        "cache=False: compiled in every process instead of loaded from disk, the same code"),
+    (_NAV_KERNELS_MODULE, "@numba.njit(cache=True)", (1,),
+        "occupancy_mask in Python: the same loop over the cells, slower"),
+    (_NAV_KERNELS_MODULE,
+     '_lane = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")', (0,),
+        "fastmath=False on the lane functions: the same formulas in strict IEEE order"),
+    (_NAV_KERNELS_MODULE,
+     '_lane = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")', (2,),
+        "cache=False: compiled in every process instead of loaded from disk, the same code"),
     (_KERNELS, "if not c <= big:  # NaN or +inf", (1,),
         "not c < big: a cost equal to the largest finite one is set to itself"),
     (_KERNELS, "elif c < -big:", (0,),

@@ -470,7 +470,7 @@ def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
               "inv_resolution": 1 / RES, "footprint_cells": FOOTPRINT / RES,
               "collision_cost": COLLISION}  # fmt: skip
     params = np.array([values[name] for name in nav.PARAMS])
-    return (np.array(pose), params, mask, nav.lane_constants(w, h, params), np.int32(w + 2))
+    return (np.array(pose), params, mask, nav.lane_constants(w, h, params.dtype), np.int32(w + 2))
 
 
 def footprint_cells(x: float, y: float, th: float, shape) -> list:

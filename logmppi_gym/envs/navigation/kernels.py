@@ -95,17 +95,12 @@ _lane = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="alway
 _X, _Y, _TH, _COS, _SIN, _TOTAL, _CRASHES = range(7)
 
 
-@numba.njit(fastmath=True, error_model="numpy", cache=True)
-def lane_constants(width, height, dtype_of):
-    """The typed constants of :func:`_step_lanes` for a ``height`` x ``width`` costmap, in the
-    dtype of the array ``dtype_of``: a float literal would promote float32 arithmetic to
-    float64."""
-    values = (1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi, 0.5 / math.pi,
-              math.pi, width + 1.0, height + 1.0)  # fmt: skip
-    consts = np.empty(len(values), dtype_of.dtype)
-    for i in range(len(values)):
-        consts[i] = values[i]
-    return consts
+def lane_constants(width: int, height: int, dtype: np.dtype) -> np.ndarray:
+    """The constants of :func:`_step_lanes` for a ``height`` x ``width`` costmap as an array
+    of ``dtype`` (the lanes'): a float literal in the kernel would promote float32 arithmetic
+    to float64."""
+    return np.array([1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi,
+                     0.5 / math.pi, math.pi, width + 1.0, height + 1.0], dtype)  # fmt: skip
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)

@@ -157,7 +157,7 @@ class NavigationProblem:
         h, w = self._map_shape
         params = self._kernel_params(dtype)
         context = (self._kernel_pose(x0, dtype), params, self._kernel_mask(dtype),
-                   lane_constants(w, h, params), np.int32(w + 2))  # fmt: skip
+                   lane_constants(w, h, dtype), np.int32(w + 2))  # fmt: skip
         return LaneTask("logmppi_gym.envs.navigation.kernels", context)
 
     def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
