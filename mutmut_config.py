@@ -115,6 +115,21 @@ TESTS = {
         "test_fast_path.py::test_the_recipe_and_the_lane_context_are_in_the_controls_dtype",
         "test_navigation.py",
     ],
+    # The cartpole's lanes on the fast path: the model's sine and cosine, and the lane task
+    # that compiles the model and Eq. 10 from their own source.
+    "logmppi_gym/lane_math.py": [
+        "test_fast_path.py::test_polynomial_sin_cos",
+        "test_fast_path.py::test_lane_sin_cos_in_a_vectorised_loop_keep_the_argument_precision",
+        "test_fast_path.py::test_lane_sin_cos_compile_in_the_argument_dtype",
+        "test_kernel_oracles.py::test_cartpole_lanes_are_the_models_steps_and_eq10",
+        "test_fast_path.py",
+        "test_cartpole.py",
+    ],
+    "logmppi_gym/envs/cartpole/kernels.py": [
+        "test_kernel_oracles.py::test_cartpole_lanes_are_the_models_steps_and_eq10",
+        "test_fast_path.py",
+        "test_cartpole.py",
+    ],
     "logmppi_gym/envs/navigation/kernels.py": [
         "test_kernel_oracles.py::test_navigation_lanes_by_eq11_and_eq12",
         f"{_EQ}::test_eq12_navigation_cost",
@@ -165,7 +180,7 @@ _NAV_KERNELS = (
 )
 # Bounds checks: a write past a view's end, or a read past the mask's, gives the same numbers in
 # numba's unchecked code.
-_BOUNDS = _oracles("the_kernels_index_only_within_their_arrays[samples]")
+_BOUNDS = _oracles("the_kernels_index_only_within_their_arrays[sampling-and-cartpole]")
 _NAV_BOUNDS = _oracles("the_kernels_index_only_within_their_arrays[navigation]")
 FIRST_TESTS = {
     "logmppi_gym/agents/fused/sample_kernels.py": {

@@ -1,8 +1,9 @@
 """The CPU kernels, each called alone against an oracle of its documented formula: the building
 blocks of ``agents/fused/sample_kernels.py`` (the counter noise in Python integers and libm,
 :mod:`oracles`; the exp against libm; the perturbation, the control cost and a block's share of
-the update in numpy float64), ``agents/kernels.py``'s whole pass, weights and update, and the
+the update in numpy float64), ``agents/kernels.py``'s whole pass, weights and update, the
 navigation rollout's lanes of ``envs/navigation/kernels.py`` (Eq. 11 and Eq. 12 in Python
+floats) and the cartpole's of ``envs/cartpole/kernels.py`` (the model and Eq. 10 in Python
 floats). Each test compiles one small kernel, so that these are also the quick first tests of
 those modules' mutation runs (mutmut_config.py)."""
 
@@ -34,7 +35,11 @@ from logmppi_gym.agents.kernels import (
     standard_noise,
     weighted_sum,
 )
+from logmppi_gym.envs.cartpole import kernels as cartpole_lanes
+from logmppi_gym.envs.cartpole.cost import SwingUpCost
 from logmppi_gym.envs.navigation import kernels as nav
+from logmppi_gym.models import cartpole
+from logmppi_gym.models.cartpole import CartPoleParams
 from logmppi_gym.planning import Perturbations
 
 BIG = np.finfo(np.float64).max
@@ -596,8 +601,36 @@ def test_navigation_points_off_the_map_are_free_and_on_it_are_read(heading, dist
     assert any(on_map) == (distance < FOOTPRINT)
 
 
+# envs/cartpole/kernels.py: the swing-up's rollout in lanes (the model's RK4 step, Eq. 10).
+
+
+def test_cartpole_lanes_are_the_models_steps_and_eq10():
+    # Constants and weights all distinct, so that a lane function reading the wrong entry of
+    # the flat context shows; the oracle steps the model in Python floats (math's sin and cos,
+    # where the lanes use lane_math's polynomials).
+    params = CartPoleParams(cart_mass=1.3, pole_mass=0.7, pole_length=0.9, gravity=9.7, dt=0.03)
+    weights = SwingUpCost(w_x=3.0, w_theta=50.0, w_theta_dot=0.7, w_x_dot=1.9)
+    x0, count, steps = (0.1, -0.2, 2.5, 0.3), 13, 20
+    forces = np.random.default_rng(4).uniform(-10.0, 10.0, (steps, count))
+    context = (*x0, *params.constants, *weights.weights)
+    lanes = cartpole_lanes.start(context, count)
+    for k in range(steps):
+        cartpole_lanes.advance(context, lanes, forces[k][None, :], count)
+    costs = cartpole_lanes.finish(context, lanes, count)
+    for b in range(count):
+        state, total = x0, 0.0
+        for k in range(steps):
+            state = cartpole.step(*state, forces[k, b], params)
+            total += weights(*state)
+        np.testing.assert_allclose([lane[b] for lane in lanes[:4]], state, rtol=1e-11, atol=1e-12)
+        assert costs[b] == pytest.approx(total, rel=1e-11)
+    assert cartpole_lanes.time_step(context) == params.dt
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("kernels", ["not navigation", "navigation"], ids=["samples", "navigation"])
+@pytest.mark.parametrize(
+    "kernels", ["not navigation", "navigation"], ids=["sampling-and-cartpole", "navigation"]
+)
 def test_the_kernels_index_only_within_their_arrays(kernels, tmp_path):
     # numba checks no index: a kernel writing past the end of a view (a row slice cut short),
     # or reading past the end of the navigation mask (a footprint cell clamped one too far),
