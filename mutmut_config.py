@@ -462,6 +462,10 @@ _EQUIVALENT_LINES = [
     (_NAV_KERNELS_MODULE,
      '_lane = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")', (2,),
         "cache=False: compiled in every process instead of loaded from disk, the same code"),
+    (_NAV_KERNELS_MODULE,
+     "return np.array([1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi,", (16,),
+        "the sine's 1/7! with its denominator 1 larger: the rotation moves by at most 3.9e-15 "
+        "per step (4e-8 (dt w)^7 below the Taylor limit of 0.1), inside the 1e-12 it promises"),
     (_KERNELS, "if not c <= big:  # NaN or +inf", (1,),
         "not c < big: a cost equal to the largest finite one is set to itself"),
     (_KERNELS, "elif c < -big:", (0,),

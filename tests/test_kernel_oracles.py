@@ -525,6 +525,8 @@ def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle):
     )
     context = nav_context(data, pose, 256 if unknown_is_obstacle else 255)
     lanes = nav.start(context, count)
+    # The documented state: x, y, theta, cos, sin, summed cost, crashes; four footprint cells.
+    assert lanes[0].shape == (7, count) and lanes[1].shape == (4, count)
     for k in range(steps):
         nav.advance(context, lanes, np.ascontiguousarray(controls[:, k].T), count)
     costs = nav.finish(context, lanes, count)
