@@ -466,6 +466,11 @@ _EQUIVALENT_LINES = [
      "return np.array([1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi,", (16,),
         "the sine's 1/7! with its denominator 1 larger: the rotation moves by at most 3.9e-15 "
         "per step (4e-8 (dt w)^7 below the Taylor limit of 0.1), inside the 1e-12 it promises"),
+    (_NAV_KERNELS_MODULE, "limit = TAYLOR_LIMIT / dt", (0,),
+        "* dt: every block's step then takes cos and sin, exact where the series it replaces is "
+        "within 1e-12 of them; only slower"),
+    (_NAV_KERNELS_MODULE, "large_turns += one if abs(w_row[b]) >= limit else zero", (1,),
+        "-=: the count goes down instead of up, and is zero exactly when no turn is large"),
     (_KERNELS, "if not c <= big:  # NaN or +inf", (1,),
         "not c < big: a cost equal to the largest finite one is set to itself"),
     (_KERNELS, "elif c < -big:", (0,),

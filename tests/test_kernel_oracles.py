@@ -470,10 +470,9 @@ def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
     h, w = data.shape
     mask = np.empty((h + 2) * (w + 2))
     nav.occupancy_mask(data, unknown, mask)
-    values = {"dt": DT, "goal_x": GOAL[0], "goal_y": GOAL[1], "heading_target": TARGET,
-              "q_xy": Q_XY, "q_theta": Q_THETA, "origin_x": ORIGIN[0], "origin_y": ORIGIN[1],
-              "inv_resolution": 1 / RES, "footprint_cells": FOOTPRINT / RES,
-              "collision_cost": COLLISION}  # fmt: skip
+    values = dict(dt=DT, goal_x=GOAL[0], goal_y=GOAL[1], heading_target=TARGET, q_xy=Q_XY,
+                  q_theta=Q_THETA, origin_x=ORIGIN[0], origin_y=ORIGIN[1], inv_resolution=1 / RES,
+                  footprint_cells=FOOTPRINT / RES, collision_cost=COLLISION)  # fmt: skip
     params = np.array([values[name] for name in nav.PARAMS])
     return (np.array(pose), params, mask, nav.lane_constants(w, h, params.dtype), np.int32(w + 2))
 

@@ -168,14 +168,14 @@ class NavigationProblem:
         """The constants of :data:`~logmppi_gym.envs.navigation.kernels.PARAMS`, in its order."""
         from logmppi_gym.envs.navigation.kernels import PARAMS
 
-        values = {
-            "dt": self.dt, "goal_x": self.goal[0], "goal_y": self.goal[1],
-            "heading_target": self.heading_target, "q_xy": self.q_xy, "q_theta": self.q_theta,
-            "origin_x": self._origin[0], "origin_y": self._origin[1],
-            "inv_resolution": 1.0 / self._resolution,
-            "footprint_cells": self.robot.footprint_radius / self._resolution,
-            "collision_cost": self.cost.collision_cost,
-        }  # fmt: skip
+        values = dict(
+            dt=self.dt, goal_x=self.goal[0], goal_y=self.goal[1],
+            heading_target=self.heading_target, q_xy=self.q_xy, q_theta=self.q_theta,
+            origin_x=self._origin[0], origin_y=self._origin[1],
+            inv_resolution=1.0 / self._resolution,
+            footprint_cells=self.robot.footprint_radius / self._resolution,
+            collision_cost=self.cost.collision_cost,
+        )  # fmt: skip
         return np.array([values[name] for name in PARAMS], dtype=dtype)
 
     def _kernel_mask(self, dtype: np.dtype) -> np.ndarray:
