@@ -471,6 +471,9 @@ _EQUIVALENT_LINES = [
         "within 1e-12 of them; only slower"),
     (_NAV_KERNELS_MODULE, "large_turns += one if abs(w_row[b]) >= limit else zero", (1,),
         "-=: the count goes down instead of up, and is zero exactly when no turn is large"),
+    (_NAV_KERNELS_MODULE, "large_turns += one if abs(w_row[b]) >= limit else zero", (2,),
+        "> limit: a turn of exactly TAYLOR_LIMIT takes the series, there within 2.5e-13 (0.1^8 / "
+        "8!) of cos and sin"),
     (_KERNELS, "if not c <= big:  # NaN or +inf", (1,),
         "not c < big: a cost equal to the largest finite one is set to itself"),
     (_KERNELS, "elif c < -big:", (0,),
