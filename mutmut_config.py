@@ -466,6 +466,9 @@ _EQUIVALENT_LINES = [
      "return np.array([1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi,", (16,),
         "the sine's 1/7! with its denominator 1 larger: the rotation moves by at most 3.9e-15 "
         "per step (4e-8 (dt w)^7 below the Taylor limit of 0.1), inside the 1e-12 it promises"),
+    (_NAV_KERNELS_MODULE, "pose, params = context[0], context[1]", (1,),
+        "context[2], the mask: start reads params only for the lanes' dtype, and the problem "
+        "builds the mask in that dtype too"),
     (_NAV_KERNELS_MODULE, "limit = TAYLOR_LIMIT / dt", (0,),
         "* dt: every block's step then takes cos and sin, exact where the series it replaces is "
         "within 1e-12 of them; only slower"),
