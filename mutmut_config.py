@@ -257,6 +257,7 @@ _PROBLEM = "logmppi_gym/envs/navigation/problem.py"
 _SAMPLE_KERNELS = "logmppi_gym/agents/fused/sample_kernels.py"
 _KERNELS = "logmppi_gym/agents/kernels.py"
 _NAV_KERNELS_MODULE = "logmppi_gym/envs/navigation/kernels.py"
+_CARTPOLE_LANES = "logmppi_gym/envs/cartpole/kernels.py"
 # Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
 # mutations within the line, why). The line's text is the key, so an edit of the line drops its
 # entries (and mutmut tests the new line's mutants).
@@ -466,6 +467,11 @@ _EQUIVALENT_LINES = [
      "return np.array([1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi,", (16,),
         "the sine's 1/7! with its denominator 1 larger: the rotation moves by at most 3.9e-15 "
         "per step (4e-8 (dt w)^7 below the Taylor limit of 0.1), inside the 1e-12 it promises"),
+    (_CARTPOLE_LANES, '_jit = numba.njit(fastmath=True, error_model="numpy", cache=True)', (0,),
+        "fastmath=False on the cartpole's lane functions: the model and Eq. 10 inlined into "
+        "them in strict IEEE order, within float64 rounding of the fast ones"),
+    (_CARTPOLE_LANES, '_jit = numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,),
+        "cache=False: compiled in every process instead of loaded from disk, the same code"),
     (_NAV_KERNELS_MODULE, "pose, params = context[0], context[1]", (1,),
         "context[2], the mask: start reads params only for the lanes' dtype, and the problem "
         "builds the mask in that dtype too"),
