@@ -472,6 +472,12 @@ _EQUIVALENT_LINES = [
         "them in strict IEEE order, within float64 rounding of the fast ones"),
     (_CARTPOLE_LANES, '_jit = numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,),
         "cache=False: compiled in every process instead of loaded from disk, the same code"),
+    (_CARTPOLE_LANES,
+     '_inline = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")',
+     (0, 1, 2),
+        "the model's and the cost's own flags: numba inlines them into the lane functions at "
+        "its IR level, where the callers' flags apply, and they are never compiled alone (an "
+        "unknown error model is not even looked at)"),
     (_NAV_KERNELS_MODULE, "pose, params = context[0], context[1]", (1,),
         "context[2], the mask: start reads params only for the lanes' dtype, and the problem "
         "builds the mask in that dtype too"),
