@@ -258,6 +258,7 @@ _SAMPLE_KERNELS = "logmppi_gym/agents/fused/sample_kernels.py"
 _KERNELS = "logmppi_gym/agents/kernels.py"
 _NAV_KERNELS_MODULE = "logmppi_gym/envs/navigation/kernels.py"
 _CARTPOLE_LANES = "logmppi_gym/envs/cartpole/kernels.py"
+_LANE_MATH = "logmppi_gym/lane_math.py"
 # Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
 # mutations within the line, why). The line's text is the key, so an edit of the line drops its
 # entries (and mutmut tests the new line's mutants).
@@ -478,6 +479,11 @@ _EQUIVALENT_LINES = [
         "the model's and the cost's own flags: numba inlines them into the lane functions at "
         "its IR level, where the callers' flags apply, and they are never compiled alone (an "
         "unknown error model is not even looked at)"),
+    (_LANE_MATH,
+     '_inline = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")',
+     (0, 2),
+        "the polynomials' own flags, used only where Python calls them: strict IEEE order is as "
+        "accurate, uncached the same code (lane loops inline them with their own flags)"),
     (_NAV_KERNELS_MODULE, "pose, params = context[0], context[1]", (1,),
         "context[2], the mask: start reads params only for the lanes' dtype, and the problem "
         "builds the mask in that dtype too"),
