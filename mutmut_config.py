@@ -486,9 +486,9 @@ _EQUIVALENT_LINES = [
         "accurate, uncached the same code (lane loops inline them with their own flags)"),
     (_LANE_MATH,
      "- r2 * (1 / 5040 - r2 * (1 / 362880 - r2 * (1 / 39916800 - r2 * (1 / 6227020800))))",
-     (14,),
-        "the float64 sine's 1/11! with its denominator 1 larger: it moves the series by at most "
-        "4.4e-17 (6.3e-16 (pi/4)^11), under half an ulp of the sine there"),
+     (14, 19),
+        "the float64 sine's 1/11! or 1/13! with its denominator 1 larger: it moves the series "
+        "by at most 4.4e-17 (6.3e-16 (pi/4)^11), under half an ulp of the sine there"),
     (_NAV_KERNELS_MODULE, "pose, params = context[0], context[1]", (1,),
         "context[2], the mask: start reads params only for the lanes' dtype, and the problem "
         "builds the mask in that dtype too"),
