@@ -491,9 +491,11 @@ _EQUIVALENT_LINES = [
         "by at most 4.4e-17 (6.3e-16 (pi/4)^11), under half an ulp of the sine there"),
     (_LANE_MATH,
      "- r2 * (1 / 40320 - r2 * (1 / 3628800 - r2 * (1 / 479001600 - r2 / 87178291200)))",
-     (9, 14),
-        "the float64 cosine's 1/10! or 1/12! with its denominator 1 larger: the series moves by "
-        "at most 6.8e-15 (7.6e-14 (pi/4)^10), inside the 5e-14 its docstring promises"),
+     (9, 14, 17),
+        "the float64 cosine's 1/10!, 1/12! or 1/14! with its denominator 1 larger: the series "
+        "moves by at most 6.8e-15 (7.6e-14 (pi/4)^10), inside the 5e-14 its docstring promises"),
+    (_LANE_MATH, "return value * (1.0 - 2.0 * np.floor(q * 0.5))", (0,),
+        "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
     (_NAV_KERNELS_MODULE, "pose, params = context[0], context[1]", (1,),
         "context[2], the mask: start reads params only for the lanes' dtype, and the problem "
         "builds the mask in that dtype too"),
