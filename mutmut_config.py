@@ -496,6 +496,9 @@ _EQUIVALENT_LINES = [
         "moves by at most 6.8e-15 (7.6e-14 (pi/4)^10), inside the 5e-14 its docstring promises"),
     (_LANE_MATH, "return value * (1.0 - 2.0 * np.floor(q * 0.5))", (0,),
         "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
+    (_LANE_MATH,
+     "return value * (1.0 - 2.0 * np.floor((q + 1.0) * 0.5 - 2.0 * np.floor((q + 1.0) * 0.25)))",
+     (0,), "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
     (_NAV_KERNELS_MODULE, "pose, params = context[0], context[1]", (1,),
         "context[2], the mask: start reads params only for the lanes' dtype, and the problem "
         "builds the mask in that dtype too"),
