@@ -142,9 +142,10 @@ TESTS = {
     ],
 }
 
-# Within those modules, the tests of the function a mutant is in, run first by themselves: a
-# kernel's oracle then compiles that kernel alone, not every kernel that the module's earlier
-# tests compile (their collection still takes a pytest start, ~5 s).
+# Within those modules, the tests of the function a mutant is in (or of the whole module, where
+# one list serves every line), run first by themselves: a kernel's oracle then compiles that
+# kernel alone, not every kernel that the module's earlier tests compile (their collection
+# still takes a pytest start, ~5 s).
 _ORACLES = "test_kernel_oracles.py"
 
 
@@ -163,20 +164,6 @@ _NAV_LANES = _oracles(
     "navigation_lanes_by_eq11_and_eq12",
     "navigation_heading_is_carried_as_its_cosine_and_sine_to_1e_12",
     "navigation_points_off_the_map_are_free_and_on_it_are_read",
-)
-# Every function of the navigation kernels is one of the lanes' steps.
-_NAV_KERNELS = (
-    "occupancy_mask",
-    "_cell",
-    "_goal_cost",
-    "_footprint_cells",
-    "lane_constants",
-    "_start_lanes",
-    "_step_lanes",
-    "start",
-    "advance",
-    "finish",
-    "time_step",
 )
 # Bounds checks: a write past a view's end, or a read past the mask's, gives the same numbers in
 # numba's unchecked code.
@@ -213,9 +200,8 @@ FIRST_TESTS = {
             "combine_block_updates_of_many_blocks_to_the_bit",
         ),
     },
-    "logmppi_gym/envs/navigation/kernels.py": {
-        name: _NAV_LANES + _NAV_BOUNDS for name in _NAV_KERNELS
-    },
+    # Every line of the navigation kernels is one of the lanes' steps: one list for the module.
+    "logmppi_gym/envs/navigation/kernels.py": _NAV_LANES + _NAV_BOUNDS,
 }
 
 
@@ -259,6 +245,7 @@ _KERNELS = "logmppi_gym/agents/kernels.py"
 _NAV_KERNELS_MODULE = "logmppi_gym/envs/navigation/kernels.py"
 _CARTPOLE_LANES = "logmppi_gym/envs/cartpole/kernels.py"
 _LANE_MATH = "logmppi_gym/lane_math.py"
+_UNCACHED = "cache=False: compiled in every process instead of loaded from disk, the same code"
 # Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
 # mutations within the line, why). The line's text is the key, so an edit of the line drops its
 # entries (and mutmut tests the new line's mutants).
@@ -404,7 +391,7 @@ _EQUIVALENT_LINES = [
         "fastmath=False: the same formulas in strict IEEE order (no fused multiply-adds or "
         "reordering), equal to float32 rounding, only slower"),
     (_SAMPLE_KERNELS, '_jit = numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,),
-        "cache=False: compiled in every process instead of loaded from disk, the same code"),
+        _UNCACHED),
     (_SAMPLE_KERNELS,
      "+ t2 * (_f32(1 / 3) + t2 * (_f32(1 / 5) + t2 * (_f32(1 / 7) + t2 * _f32(1 / 9))))",
      (14, 15, 17, 19),
@@ -432,7 +419,7 @@ _EQUIVALENT_LINES = [
         "None: the row views then run to the row's end instead of the block's; perturb_lanes "
         "writes the block's count of elements from the same first one either way"),
     (_SAMPLE_KERNELS, "@numba.njit(fastmath=False, cache=True)", (1,),
-        "cache=False: compiled in every process instead of loaded from disk, the same code"),
+        _UNCACHED),
     (_SAMPLE_KERNELS, "if not c <= big:", (1,),
         "not c < big: a cost equal to the largest finite one is set to itself"),
     (_SAMPLE_KERNELS, "elif c < -big:", (0,),
@@ -453,9 +440,9 @@ _EQUIVALENT_LINES = [
         "fastmath=False on a navigation kernel: the same formulas in strict IEEE order, within "
         "float64 rounding of the fast ones (the oracles' tolerances are 1e-9 and 1e-12)"),
     (_NAV_KERNELS_MODULE, '@numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,),
-        "cache=False: compiled in every process instead of loaded from disk, the same code"),
+        _UNCACHED),
     (_NAV_KERNELS_MODULE, "@numba.njit(cache=True)", (0,),
-        "cache=False: compiled in every process instead of loaded from disk, the same code"),
+        _UNCACHED),
     (_NAV_KERNELS_MODULE, "@numba.njit(cache=True)", (1,),
         "occupancy_mask in Python: the same loop over the cells, slower"),
     (_NAV_KERNELS_MODULE,
@@ -463,7 +450,7 @@ _EQUIVALENT_LINES = [
         "fastmath=False on the lane functions: the same formulas in strict IEEE order"),
     (_NAV_KERNELS_MODULE,
      '_lane = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")', (2,),
-        "cache=False: compiled in every process instead of loaded from disk, the same code"),
+        _UNCACHED),
     (_NAV_KERNELS_MODULE,
      "return np.array([1.0, 0.5, 1 / 24, 1 / 720, 1 / 6, 1 / 120, 1 / 5040, 2 * math.pi,", (16,),
         "the sine's 1/7! with its denominator 1 larger: the rotation moves by at most 3.9e-15 "
@@ -472,7 +459,7 @@ _EQUIVALENT_LINES = [
         "fastmath=False on the cartpole's lane functions: the model and Eq. 10 inlined into "
         "them in strict IEEE order, within float64 rounding of the fast ones"),
     (_CARTPOLE_LANES, '_jit = numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,),
-        "cache=False: compiled in every process instead of loaded from disk, the same code"),
+        _UNCACHED),
     (_CARTPOLE_LANES,
      '_inline = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")',
      (0, 1, 2),
@@ -575,9 +562,9 @@ def pre_mutation(context) -> None:  # context: mutmut's Context
         context.skip = True
         return
     filename = context.filename.replace("\\", "/")
-    first = FIRST_TESTS.get(filename, {}).get(
-        _enclosing_function(context.source, mutation.line_number), []
-    )
+    first = FIRST_TESTS.get(filename, {})
+    if isinstance(first, dict):  # by function; else one list for every line of the module
+        first = first.get(_enclosing_function(context.source, mutation.line_number), [])
     listed = " ".join(f"tests/{t}" for t in tests)
     if first:
         context.config.test_command = _TWO_STAGES.format(
