@@ -296,6 +296,40 @@ def test_clearing_follows_costmap_2d_raytrace_line(seed, cells):
     np.testing.assert_array_equal(rc.obstacles, expected)
 
 
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 100_000), beams=st.sampled_from([90, 720, 1800]))
+def test_a_whole_scan_clears_and_marks_as_costmap_2d_beam_by_beam(seed, beams):
+    """A scan of many beams, many ending in one cell (traced once), over a window that already
+    holds obstacles: the same grid as costmap_2d's clearing of every beam's line in turn, then
+    its marking of every return."""
+    rng = np.random.default_rng(seed)
+    world = _disc_world(rng.uniform(-6, 6, (40, 2)), rng.uniform(0.05, 0.4, 40))
+    lidar = _lidar(world, beams=beams)
+    rc = _rolling(121, raytrace_range=2.5, obstacle_range=3.0)
+    rc.obstacles[rng.random(rc.obstacles.shape) < 0.05] = LETHAL
+    expected = rc.obstacles.copy()
+    pose = (*rng.uniform(-0.5, 0.5, 2), rng.uniform(-math.pi, math.pi))
+    ranges, hits = lidar.scan(pose)
+    rc.update(pose[:2], lidar.angles + pose[2], ranges, hits)
+    res, (ox, oy), size = rc.resolution, rc.origin, 121 * rc.resolution
+    x0, y0 = int((pose[0] - ox) / res), int((pose[1] - oy) / res)
+    world_angles = lidar.angles + pose[2]
+    ends = np.array(pose[:2]) + ranges[:, None] * np.column_stack(
+        [np.cos(world_angles), np.sin(world_angles)]
+    )
+    for wx, wy in ends:
+        wx, wy = costmap2d_clip_endpoint(*pose[:2], wx, wy, ox, oy, ox + size, oy + size)
+        x1, y1 = int((wx - ox) / res), int((wy - oy) / res)
+        for c, row in costmap2d_raytrace(x0, y0, x1, y1, math.ceil(2.5 / res)):
+            expected[row, c] = FREE
+    for (wx, wy), r in zip(ends[hits], ranges[hits], strict=True):
+        col, row = math.floor((wx - ox) / res), math.floor((wy - oy) / res)
+        if r < 3.0 and 0 <= col < 121 and 0 <= row < 121:
+            expected[row, col] = LETHAL
+    np.testing.assert_array_equal(rc.obstacles, expected)
+    assert not rc._traced.any()  # the scratch is clean for the next scan
+
+
 def test_moving_the_window_keeps_obstacles_at_their_world_cells():
     rc = _rolling()
     rc.update((0.01, 0.01), np.array([0.0]), np.array([1.0]), np.array([True]))
@@ -334,8 +368,8 @@ def test_without_clear_no_return_only_returns_clear():
 
 def test_clear_and_mark_skips_a_sensor_off_the_window():
     grid = np.full((10, 10), NO_INFORMATION, np.uint8)
-    _clear_and_mark(grid, 5.0, 5.0, 0, 0, 0.05, np.zeros(1), np.ones(1), np.ones(1, bool), 8.0,
-                    6.0, True)  # fmt: skip
+    _clear_and_mark(grid, np.zeros_like(grid), np.empty(1, np.int64), 5.0, 5.0, 0, 0, 0.05,
+                    np.zeros(1), np.ones(1), np.ones(1, bool), 8.0, 6.0, True)  # fmt: skip
     assert np.all(grid == NO_INFORMATION)
 
 

@@ -66,6 +66,7 @@ class RollingCostmap:
         self.obstacles = np.full((self.cells, self.cells), self.unseen, dtype=np.uint8)
         self.master = self.obstacles.copy()
         self._scratch = np.empty_like(self.obstacles)
+        self._traced = np.zeros_like(self.obstacles)  # _clear_and_mark's scratch, all 0
         self.origin_cell = np.zeros(2, dtype=np.int64)  # (column, row) of the global grid
 
     @property
@@ -107,11 +108,13 @@ class RollingCostmap:
     ) -> None:
         """Clear and mark one scan taken at ``sensor`` [m]: beam world angles ``(B,)`` [rad],
         ranges ``(B,)`` [m] and returns ``(B,)`` bool; then inflate."""
+        angles = np.asarray(angles, np.float64)
         _clear_and_mark(
-            self.obstacles, float(sensor[0]), float(sensor[1]), int(self.origin_cell[0]),
-            int(self.origin_cell[1]), self.resolution, np.asarray(angles, np.float64),
-            np.asarray(ranges, np.float64), np.asarray(hits, np.bool_), self.obstacle_range,
-            self.raytrace_range, self.clear_no_return,
+            self.obstacles, self._traced, np.empty(angles.shape[0], np.int64),
+            float(sensor[0]), float(sensor[1]), int(self.origin_cell[0]),
+            int(self.origin_cell[1]), self.resolution, angles, np.asarray(ranges, np.float64),
+            np.asarray(hits, np.bool_), self.obstacle_range, self.raytrace_range,
+            self.clear_no_return,
         )  # fmt: skip
         self.inflate()
 
@@ -124,13 +127,17 @@ class RollingCostmap:
         return Costmap(self.master.copy(), self.origin, self.resolution)
 
 
-@numba.njit(cache=True, parallel=True)
-def _clear_and_mark(grid, sx, sy, col0, row0, res, angles, ranges, hits, obstacle_range,
-                    raytrace_range, clear_no_return):  # fmt: skip
+@numba.njit(cache=True)
+def _clear_and_mark(grid, traced, ends, sx, sy, col0, row0, res, angles, ranges, hits,
+                    obstacle_range, raytrace_range, clear_no_return):  # fmt: skip
     """costmap_2d's ObstacleLayer for one scan from ``(sx, sy)`` [m]: for each beam, the end
     point is pulled back onto the window along the beam, and a Bresenham line from the sensor's
     cell to its cell is cleared, end cell included, up to ``raytrace_range`` (in cells, rounded
-    up); then every return nearer than ``obstacle_range`` marks its cell lethal."""
+    up); then every return nearer than ``obstacle_range`` marks its cell lethal.
+
+    ``traced`` (the grid's shape, all 0) and ``ends`` (one int64 per beam) are scratch: beams
+    that end in one cell clear one line, which is traced once (a full circle at 0.2 deg ends
+    in about half as many cells as it has beams); ``traced`` is all 0 again on return."""
     n_rows, n_cols = grid.shape
     origin_x = col0 * res
     origin_y = row0 * res
@@ -141,8 +148,10 @@ def _clear_and_mark(grid, sx, sy, col0, row0, res, angles, ranges, hits, obstacl
     x0 = int((sx - origin_x) / res)
     y0 = int((sy - origin_y) / res)
     max_cells = math.ceil(raytrace_range / res)
-    # Beams in parallel: lines that cross only ever write FREE, so the order does not matter.
-    for b in numba.prange(angles.shape[0]):
+    flat = grid.reshape(-1)
+    seen = traced.reshape(-1)
+    count = 0
+    for b in range(angles.shape[0]):
         if not (hits[b] or clear_no_return):
             continue
         a = ranges[b] * math.cos(angles[b])
@@ -171,7 +180,15 @@ def _clear_and_mark(grid, sx, sy, col0, row0, res, angles, ranges, hits, obstacl
         y1 = int((wy - origin_y) / res)
         if x1 >= n_cols or y1 >= n_rows:
             continue
-        _raytrace_line(grid, x0, y0, x1, y1, max_cells)
+        cell = y1 * n_cols + x1
+        if seen[cell]:
+            continue
+        seen[cell] = 1
+        ends[count] = cell
+        count += 1
+        _raytrace_line(flat, n_cols, x0, y0, x1, y1, max_cells)
+    for q in range(count):
+        seen[ends[q]] = 0
     for b in range(angles.shape[0]):
         if hits[b] and ranges[b] < obstacle_range:
             px = sx + ranges[b] * math.cos(angles[b])
@@ -184,38 +201,34 @@ def _clear_and_mark(grid, sx, sy, col0, row0, res, angles, ranges, hits, obstacl
 
 
 @numba.njit(cache=True)
-def _raytrace_line(grid, x0, y0, x1, y1, max_length):
+def _raytrace_line(flat, n_cols, x0, y0, x1, y1, max_length):
     """costmap_2d's ``raytraceLine`` clearing cells: Bresenham from ``(x0, y0)`` towards
     ``(x1, y1)`` (columns, rows; both in the grid), scaled to ``max_length`` cells, the last
-    cell included."""
+    cell included, in the grid ``flat`` (row-major, rows of ``n_cols``)."""
     dx = x1 - x0
     dy = y1 - y0
     adx = abs(dx)
     ady = abs(dy)
-    sx = 1 if dx > 0 else -1
-    sy = 1 if dy > 0 else -1
+    step_x = 1 if dx > 0 else -1
+    step_y = n_cols if dy > 0 else -n_cols
     dist = math.sqrt(dx * dx + dy * dy)
     scale = 1.0 if dist == 0.0 else min(1.0, max_length / dist)
-    x, y = x0, y0
+    # One loop for both octant families: along the major axis every cell, along the minor one
+    # when the error carries (the index moves by one column or one row).
     if adx >= ady:
-        err = adx // 2
-        for _ in range(min(int(scale * adx), adx)):
-            grid[y, x] = FREE
-            x += sx
-            err += ady
-            carry = err >= adx
-            y += sy * carry
-            err -= adx * carry
+        major, minor, along, across = step_x, step_y, adx, ady
     else:
-        err = ady // 2
-        for _ in range(min(int(scale * ady), ady)):
-            grid[y, x] = FREE
-            y += sy
-            err += adx
-            carry = err >= ady
-            x += sx * carry
-            err -= ady * carry
-    grid[y, x] = FREE
+        major, minor, along, across = step_y, step_x, ady, adx
+    cell = y0 * n_cols + x0
+    err = along // 2
+    for _ in range(min(int(scale * along), along)):
+        flat[cell] = FREE
+        cell += major
+        err += across
+        carry = err >= along
+        cell += minor * carry
+        err -= along * carry
+    flat[cell] = FREE
 
 
 follow_sources(__name__)
