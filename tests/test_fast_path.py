@@ -439,11 +439,15 @@ def test_weights_below_the_floor_are_zero_and_above_it_kept():
     assert sums[0].tolist() == pytest.approx([norms[0]] * 3)
 
 
-def test_bench_times_the_controller_inside_an_episode(monkeypatch):
-    monkeypatch.setitem(bench.EPISODE_CASES, "nav-episode", ("logmppi_gym/ClutteredNav-v0", 3))
-    record = bench.episode_record("nav-episode", "log-mppi", warmup=1, device="cpu")
+@pytest.mark.parametrize("case", ["nav-episode", "forest-episode-20hz"])
+def test_bench_times_the_controller_inside_an_episode(monkeypatch, case):
+    env_id, _, kwargs = bench.EPISODE_CASES[case]
+    monkeypatch.setitem(bench.EPISODE_CASES, case, (env_id, 3, kwargs))
+    record = bench.episode_record(case, "log-mppi", warmup=1, device="cpu")
     assert record["steps"] == 3 and record["M"] == 2500 and record["N"] == 250
+    assert record["env_id"] == env_id and record["env_kwargs"] == kwargs
     assert 0 < record["ms_median"] <= record["ms_p95"]
+    assert record["real_time_factor"] > 0 and record["real_time_factor_overall"] > 0
 
 
 @pytest.mark.skipif(numba_threads() < 2, reason="needs numba with 2 threads")

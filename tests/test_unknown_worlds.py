@@ -1,6 +1,7 @@
 """The lidar, the rolling costmap_2d costmap and the unknown-world envs, against independent
 references (tests/oracles.py: ports of costmap_2d's rules and closed-form ray casting)."""
 
+import itertools
 import math
 
 import gymnasium as gym
@@ -492,6 +493,16 @@ def test_same_seed_same_episode():
         (lambda: LidarConfig(scan_every=0), "scan_every must be an integer >= 1"),
         (lambda: CostmapConfig(raytrace_range=0.0), "raytrace_range must be a finite number > 0"),
         (lambda: CostmapConfig(track_unknown_space=1), "track_unknown_space must be a bool"),
+        (lambda: CostmapConfig(update_frequency=0.0), "update_frequency must be a finite number"),
+        (lambda: CostmapConfig(update_frequency=math.nan), "update_frequency must be a finite"),
+        (
+            lambda: gym.make(FOREST, costmap_config={"update_frequency": 60.0}),
+            "update_frequency must be at most the control rate 1/dt = 50 Hz",
+        ),
+        (
+            lambda: gym.make(FOREST, costmap="known", costmap_config={"update_frequency": 20.0}),
+            "costmap='known' shows the map as it is",
+        ),
         (lambda: ForestGenerator(scale=(1.0, 0.5)), "scale must be"),
         (lambda: IndoorRoomGenerator(box_side=(0.3, 2.0)), "box_side must be"),
     ],
@@ -507,6 +518,36 @@ def test_a_scan_every_few_steps_keeps_the_last_scan():
     scans = [env.step(np.array([1.0, 0.0], np.float32))[0]["scan"] for _ in range(6)]
     assert np.array_equal(scans[0], scans[1]) and not np.array_equal(scans[1], scans[2])
     assert np.array_equal(scans[2], scans[3]) and np.array_equal(scans[3], scans[4])
+
+
+# update_frequency [Hz] -> the control steps (dt = 0.02 s) at which the costmap updates.
+UPDATE_STEPS = {20.0: [3, 5, 8, 10, 13], 12.5: [4, 8, 12], 50.0: list(range(1, 14))}
+
+
+@pytest.mark.parametrize(("rate", "updates"), UPDATE_STEPS.items())
+def test_the_costmap_updates_at_its_update_frequency_from_the_latest_scan(rate, updates):
+    """costmap_2d's update_frequency: the window rolls to the robot and takes in the latest
+    scan only on the steps in which steps x dt x rate passes a whole number; in between the
+    robot observes the same costmap, while the scan itself comes at every step."""
+    env = gym.make(FOREST, costmap_config={"update_frequency": rate})
+    obs, _ = env.reset(seed=0)
+    every = gym.make(FOREST)  # the same robot and scans, its costmap updated every step
+    every.reset(seed=0)
+    scans = [obs["scan"]]
+    for step in range(1, 14):
+        before = obs
+        action = np.array([1.5, 0.3], np.float32)
+        obs, reference = env.step(action)[0], every.step(action)[0]
+        scans.append(obs["scan"])
+        np.testing.assert_array_equal(obs["scan"], reference["scan"])
+        assert env.unwrapped.sensor.updates_at(step) == (step in updates)
+        if step in updates:
+            np.testing.assert_array_equal(obs["costmap_origin"], reference["costmap_origin"])
+            assert not env.unwrapped.sensor._unapplied
+        else:
+            np.testing.assert_array_equal(obs["costmap"], before["costmap"])
+            np.testing.assert_array_equal(obs["costmap_origin"], before["costmap_origin"])
+    assert not any(np.array_equal(a, b) for a, b in itertools.pairwise(scans))  # a scan a step
 
 
 def test_the_indoor_preset_has_the_papers_horizon():

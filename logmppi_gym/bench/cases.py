@@ -239,13 +239,19 @@ ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
 }
 
 
-# name -> (env id, steps): the controller inside an episode, where the state, the costmap and the
-# spread of the costs change from step to step (a fixed observation cannot show data-dependent
-# costs such as subnormal arithmetic in the weights).
-EPISODE_CASES: dict[str, tuple[str, int]] = {
-    "nav-episode": ("logmppi_gym/ClutteredNav-v0", 300),
+# name -> (env id, steps, env kwargs): the controller inside an episode, where the state, the
+# costmap and the spread of the costs change from step to step (a fixed observation cannot show
+# data-dependent costs such as subnormal arithmetic in the weights).
+EPISODE_CASES: dict[str, tuple[str, int, dict[str, Any]]] = {
+    "nav-episode": ("logmppi_gym/ClutteredNav-v0", 300, {}),
     # Table II's Forest #1 at the paper's size: sensing, costmap and controller, per step.
-    "forest-episode": ("logmppi_gym/ForestNav-v0", 500),
+    "forest-episode": ("logmppi_gym/ForestNav-v0", 500, {}),
+    # The same with the authors' costmap update rate (local_costmap_params.yaml: 20 Hz).
+    "forest-episode-20hz": (
+        "logmppi_gym/ForestNav-v0",
+        500,
+        {"costmap_config": {"update_frequency": 20.0}},
+    ),
 }
 
 
@@ -255,15 +261,16 @@ def episode_record(
     """Run ``scheme`` for the case's steps of one seeded episode (restarting the episode if it
     ends) and report the median and p95 of the controller's own iteration times after
     ``warmup`` steps, and the wall time of whole steps (act and env step) with the real-time
-    factor it gives (simulated time over wall time)."""
+    factors it gives (simulated time over wall time: of the median step, and of all the
+    steps)."""
     import gymnasium as gym
 
     import logmppi_gym  # noqa: F401
     from logmppi_gym.agents import make_agent
     from logmppi_gym.evaluation.episode import play
 
-    env_id, steps = EPISODE_CASES[name]
-    env = gym.make(env_id)
+    env_id, steps, kwargs = EPISODE_CASES[name]
+    env = gym.make(env_id, **kwargs)
     obs, _ = env.reset(seed=seed)
     agent = make_agent(scheme, env, seed=seed, device=device)
     times: list[float] = []
@@ -283,6 +290,7 @@ def episode_record(
     return {
         "case": name,
         "env_id": env_id,
+        "env_kwargs": kwargs,
         "scheme": scheme,
         "M": cfg.num_samples,
         "N": cfg.horizon,
@@ -295,6 +303,11 @@ def episode_record(
         "steps_per_s": round(1e3 / statistics.median(walls[warmup:]), 1),
         "real_time_factor": round(
             env.unwrapped.robot.dt * 1e3 / statistics.median(walls[warmup:]), 2
+        ),
+        # Simulated over wall time of all the steps: where steps differ in kind (a costmap that
+        # updates every few steps) the median step is one kind only.
+        "real_time_factor_overall": round(
+            env.unwrapped.robot.dt * 1e3 * steps / sum(walls[warmup:]), 2
         ),
     }
 

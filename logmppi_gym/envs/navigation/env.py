@@ -159,7 +159,8 @@ class NavigationEnv(gym.Env):
         cells = self.costmap_config.window_cells(self.v_des, costmap)
         if lidar is None and costmap == "lidar":
             lidar = self.default_lidar
-        self.sensor = make_sensor(costmap, self.costmap_config, inflation, cells, lidar)
+        self.sensor = make_sensor(costmap, self.costmap_config, inflation, cells, lidar,
+                                  robot.dt)  # fmt: skip
         self.reward_config = reward or RewardConfig()
         self.max_steps = round(time_limit / robot.dt)
         self.render_mode = render_mode

@@ -92,7 +92,9 @@ class ForestNavEnv(NavigationEnv):
     unknown (not yet seen). Returns within 8 m are marked, beams clear up to 6 m, inflation
     radius 0.23 m with costmap_2d's cell rule (5 cells), inscribed radius 0.22 m, decay 10/m.
     The lidar: 1800 beams all around (0.2 deg), 0.1-8 m, a scan every step, Gaussian range noise
-    of 0.008 m (the authors' simulated VLP-16) drawn from the env's ``np_random``.
+    of 0.008 m (the authors' simulated VLP-16) drawn from the env's ``np_random``. The costmap
+    takes in every scan; ``costmap_config={"update_frequency": 20.0}`` updates it at the
+    authors' 20 Hz instead (costmap_2d's ``update_frequency``).
     ``costmap="known"`` gives the known map's window instead (no ``scan`` key).
 
     ## Dynamics

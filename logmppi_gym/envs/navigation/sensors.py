@@ -31,6 +31,8 @@ from logmppi_gym.envs.navigation.worlds import World
 SENSORS = ("known", "lidar")
 # The paper's local costmap: 240 x 240 cells at 0.05 m (Sec. IV-C, [code] local costmap).
 LIDAR_WINDOW = 12.0
+# Rounding room for update steps counted in floats: 58 steps x 0.02 s x 25 Hz is 28.999999999999996.
+_RATE_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,11 @@ class CostmapConfig:
         raytrace_range: lidar beams clear free space up to this [m] (6, [code]).
         track_unknown_space: unseen cells are 255 (unknown), not 0 (free), in the lidar costmap.
         clear_no_return: a lidar beam with no return clears up to ``raytrace_range``.
+        update_frequency: costmap_2d's ``update_frequency`` [Hz] for the lidar costmap: at this
+            rate, at most once per control step, the window rolls to the robot and the latest
+            scan is cleared, marked and inflated; in between the robot observes the same
+            costmap (the authors' 20 Hz: at 50 Hz control, updates 3, 2, 3, 2 steps apart).
+            ``None``: at every control step. The known map has no update rate.
     """
 
     resolution: float = 0.05
@@ -65,6 +72,7 @@ class CostmapConfig:
     raytrace_range: float = 6.0  # [code] costmap parameters
     track_unknown_space: bool = True
     clear_no_return: bool = True
+    update_frequency: float | None = None  # None: every step; [code] local costmap: 20 Hz
 
     def __post_init__(self) -> None:
         check_positive("resolution", self.resolution, "m")
@@ -78,6 +86,8 @@ class CostmapConfig:
         check_positive("cost_scaling_factor", self.cost_scaling_factor, "1/m")
         check_positive("obstacle_range", self.obstacle_range, "m")
         check_positive("raytrace_range", self.raytrace_range, "m")
+        if self.update_frequency is not None:
+            check_positive("update_frequency", self.update_frequency, "Hz")
         for name in ("track_unknown_space", "clear_no_return"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be a bool, got {getattr(self, name)!r}")
@@ -126,6 +136,12 @@ class KnownMapSensor:
     name = "known"
 
     def __init__(self, config: CostmapConfig, inflation: Inflation, cells: int) -> None:
+        if config.update_frequency is not None:
+            raise ValueError(
+                f"update_frequency={config.update_frequency!r} is the lidar costmap's update "
+                "rate; costmap='known' shows the map as it is (pass update_frequency=None, or "
+                "costmap='lidar')"
+            )
         self.config, self.inflation, self.cells = config, inflation, cells
 
     def spaces(self) -> dict[str, spaces.Space]:
@@ -192,9 +208,17 @@ class LidarSensor:
     name = "lidar"
 
     def __init__(
-        self, config: CostmapConfig, inflation: Inflation, cells: int, lidar: LidarConfig
-    ) -> None:
+        self, config: CostmapConfig, inflation: Inflation, cells: int, lidar: LidarConfig,
+        dt: float,
+    ) -> None:  # fmt: skip
+        rate = config.update_frequency
+        if rate is not None and rate * dt > 1.0 + _RATE_TOLERANCE:
+            raise ValueError(
+                f"update_frequency must be at most the control rate 1/dt = {1.0 / dt:g} Hz (the "
+                f"costmap updates at most once per step), got {rate!r}; None: every step"
+            )
         self.config = config
+        self.dt = float(dt)
         max_range = lidar.max_range if lidar.max_range is not None else config.obstacle_range
         self.lidar = Lidar(lidar, max_range)
         self.rolling = RollingCostmap(cells, inflation, config.obstacle_range,
@@ -203,6 +227,7 @@ class LidarSensor:
         self.ranges = np.full(len(self.lidar.angles), self.lidar.max_range)
         self.hits = np.zeros(len(self.lidar.angles), dtype=bool)
         self._angles = np.empty(len(self.lidar.angles))  # beam angles in the world [rad]
+        self._unapplied = False  # a scan the costmap has not taken in yet
 
     def spaces(self) -> dict[str, spaces.Space]:
         n = len(self.lidar.angles)
@@ -213,19 +238,37 @@ class LidarSensor:
         self.lidar.bind(world)
         self.rolling.reset(pose[:2])
         self.scan_pose = pose
+        self._unapplied = False
 
     def sense(self, world: World, pose: tuple[float, float, float], rng: np.random.Generator,
               step: int, moving: tuple[np.ndarray, np.ndarray] | None = None) -> None:  # fmt: skip
-        """Roll the window to ``pose`` and, on a scan step, scan and update the costmap."""
-        moved = self.rolling.move_to(pose[:2])
+        """On a scan step, scan; on an update step (:meth:`updates_at`), roll the window to
+        ``pose`` and clear, mark and inflate the latest scan (as costmap_2d keeps only the
+        latest observation of a source), or only inflate again when no new scan came."""
         if step % self.lidar.config.scan_every == 0:
             centers, radii = moving if moving is not None else (None, None)
             self.ranges, self.hits = self.lidar.scan(pose, rng, centers, radii)
             self.scan_pose = pose
-            np.add(self.lidar.angles, pose[2], out=self._angles)
-            self.rolling.update(pose[:2], self._angles, self.ranges, self.hits)
+            self._unapplied = True
+        if not self.updates_at(step):
+            return
+        moved = self.rolling.move_to(pose[:2])
+        if self._unapplied:
+            np.add(self.lidar.angles, self.scan_pose[2], out=self._angles)
+            self.rolling.update(self.scan_pose[:2], self._angles, self.ranges, self.hits)
+            self._unapplied = False
         elif moved:
             self.rolling.inflate()
+
+    def updates_at(self, step: int) -> bool:
+        """Whether the costmap updates at control step ``step`` (0 at reset): at every step
+        without ``update_frequency``, else at the steps in which ``step dt f`` passes a whole
+        number."""
+        rate = self.config.update_frequency
+        if rate is None or step == 0:
+            return True
+        now, before = step * self.dt * rate, (step - 1) * self.dt * rate
+        return math.floor(now + _RATE_TOLERANCE) > math.floor(before + _RATE_TOLERANCE)
 
     def costmap(self, pose: tuple[float, float, float]) -> Costmap:
         return self.rolling.costmap()
@@ -241,15 +284,16 @@ class LidarSensor:
         return {"scan": self.ranges.astype(np.float32)}
 
 
-def make_sensor(
-    name: str, config: CostmapConfig, inflation: Inflation, cells: int, lidar: LidarConfig | None
-) -> Any:
-    """The sensor called ``name`` (one of :data:`SENSORS`)."""
+def make_sensor(name: str, config: CostmapConfig, inflation: Inflation, cells: int,
+                lidar: LidarConfig | None, dt: float) -> Any:  # fmt: skip
+    """The sensor called ``name`` (one of :data:`SENSORS`) of a robot stepped every ``dt``
+    [s]."""
     if name == "known":
         if lidar is not None:
             raise ValueError("lidar settings were given but costmap='known' has no lidar; "
                              "pass costmap='lidar'")  # fmt: skip
         return KnownMapSensor(config, inflation, cells)
     if name == "lidar":
-        return LidarSensor(config, inflation, cells, lidar if lidar is not None else LidarConfig())
+        return LidarSensor(config, inflation, cells, lidar if lidar is not None else LidarConfig(),
+                           dt)  # fmt: skip
     raise ValueError(f"costmap must be one of {SENSORS}, got {name!r}")
