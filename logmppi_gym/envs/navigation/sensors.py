@@ -243,8 +243,9 @@ class LidarSensor:
     def sense(self, world: World, pose: tuple[float, float, float], rng: np.random.Generator,
               step: int, moving: tuple[np.ndarray, np.ndarray] | None = None) -> None:  # fmt: skip
         """On a scan step, scan; on an update step (:meth:`updates_at`), roll the window to
-        ``pose`` and clear, mark and inflate the latest scan (as costmap_2d keeps only the
-        latest observation of a source), or only inflate again when no new scan came."""
+        ``pose`` and clear, mark and inflate the latest scan (costmap_2d keeps only the
+        latest observation of a source), or, with no new scan, inflate again if the window
+        moved."""
         if step % self.lidar.config.scan_every == 0:
             centers, radii = moving if moving is not None else (None, None)
             self.ranges, self.hits = self.lidar.scan(pose, rng, centers, radii)
