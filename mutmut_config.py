@@ -481,10 +481,28 @@ _EQUIVALENT_LINES = [
      (9, 14, 17),
         "the float64 cosine's 1/10!, 1/12! or 1/14! with its denominator 1 larger: the series "
         "moves by at most 6.8e-15 (7.6e-14 (pi/4)^10), inside the 5e-14 its docstring promises"),
+    (_LANE_MATH, "_C4, _C6, _C8, _C10 = (_F32(1 / math.factorial(k)) for k in (4, 6, 8, 10))",
+     (5,),
+        "the float32 cosine's 1/10! as 1/11!: the series moves by at most 2.2e-8 (2.5e-7 "
+        "(pi/4)^10), inside the 1.5e-7 its docstring promises"),
+    (_LANE_MATH,
+     "c = _ONE32 - r2 * (_HALF32 - r2 * (_C4 - r2 * (_C6 - r2 * (_C8 - r2 * _C10))))", (8,),
+        "+ r2 _C10: the float32 cosine's last term with the wrong sign moves the series by at "
+        "most 4.9e-8 (2 (pi/4)^10 / 10!), inside the 1.5e-7 its docstring promises"),
     (_LANE_MATH, "return value * (1.0 - 2.0 * np.floor(q * 0.5))", (0,),
         "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
     (_LANE_MATH,
      "return value * (1.0 - 2.0 * np.floor((q + 1.0) * 0.5 - 2.0 * np.floor((q + 1.0) * 0.25)))",
+     (0,), "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
+    (_LANE_MATH, '_options = {"fastmath": True, "error_model": "numpy"}', (1,),
+        "fastmath False: the overloads are inlined into their callers at numba's IR level, "
+        "where the callers' flags apply (100,000 arguments in +-1e3, float32 and float64, give "
+        "the same bits from a fastmath loop and a strict one either way); the options are still "
+        "read, so an unknown one fails"),
+    (_LANE_MATH, "return value * (_ONE32 - _TWO32 * np.floor(q * _HALF32))", (0,),
+        "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
+    (_LANE_MATH,
+     "return value * (_ONE32 - _TWO32 * np.floor(k * _HALF32 - _TWO32 * np.floor(k * _QUARTER32)))",
      (0,), "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
     (_NAV_KERNELS_MODULE, "pose, params = context[0], context[1]", (1,),
         "context[2], the mask: start reads params only for the lanes' dtype, and the problem "
