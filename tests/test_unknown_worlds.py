@@ -544,6 +544,8 @@ def test_the_costmap_updates_at_its_update_frequency_from_the_latest_scan(rate, 
         if step in updates:
             np.testing.assert_array_equal(obs["costmap_origin"], reference["costmap_origin"])
             assert not env.unwrapped.sensor._unapplied
+            if rate == 50.0:  # every step: the very costmap of the default
+                np.testing.assert_array_equal(obs["costmap"], reference["costmap"])
         else:
             np.testing.assert_array_equal(obs["costmap"], before["costmap"])
             np.testing.assert_array_equal(obs["costmap_origin"], before["costmap_origin"])
