@@ -386,6 +386,21 @@ def test_forests_have_the_papers_tree_count_and_the_authors_trunks(density):
     assert np.all(np.abs(world.centers) <= 25.0)
 
 
+def test_a_wider_clear_radius_leaves_out_only_the_trees_near_the_start_and_goals():
+    worlds = {}
+    for radius in (1.0, 3.0):
+        env = gym.make(FOREST, clear_radius=radius)
+        env.reset(seed=0)
+        worlds[radius] = env.unwrapped.world
+    points = np.array([(0.0, 0.0)] + [g[:2] for g in ROUTES["forest1"].goals])
+    narrow, wide = worlds[1.0], worlds[3.0]
+    reach = np.hypot(*(narrow.centers[:, None] - points[None]).transpose(2, 0, 1)).min(axis=1)
+    kept = reach - narrow.radii > 3.0
+    assert 0 < np.count_nonzero(~kept) < len(kept)
+    np.testing.assert_array_equal(wide.centers, narrow.centers[kept])
+    np.testing.assert_array_equal(wide.radii, narrow.radii[kept])
+
+
 def test_the_indoor_room_keeps_boxes_apart_and_walls_around():
     gen = IndoorRoomGenerator(keep_clear=(((0.0, 0.0), 0.6),))
     world = gen(np.random.default_rng(3))
@@ -485,6 +500,7 @@ def test_same_seed_same_episode():
         (lambda: gym.make(FOREST, route="forest3"), "route must be one of"),
         (lambda: gym.make(FOREST, lidar=LidarConfig(beams=0)), "beams must be an integer >= 1"),
         (lambda: gym.make(FOREST, forest_seed=-1), "forest_seed must be an integer >= 0"),
+        (lambda: gym.make(FOREST, clear_radius=-1.0), "clear_radius must be a finite number >= 0"),
         (lambda: gym.make(INDOOR, room_seed=1.5), "room_seed must be an integer >= 0"),
         (lambda: gym.make(FOREST, costmap="sonar"), "costmap must be one of"),
         (lambda: gym.make(FOREST, costmap="known", lidar=LidarConfig()), "costmap='known' has no"),

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from logmppi_gym.checks import check_positive, is_int
+from logmppi_gym.checks import check_non_negative, check_positive, is_int
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
 from logmppi_gym.envs.navigation.lidar import VLP16_RANGE_NOISE, LidarConfig
 from logmppi_gym.envs.navigation.problem import NavigationCost
@@ -107,7 +107,8 @@ class ForestNavEnv(NavigationEnv):
     ## Starting State
     Pose (0, 0, 0), at rest, the costmap unknown but for the first scan. Trees uniform at
     random (no minimum spacing), each one of the authors' six tree models (trunks of 0.20-0.36 m)
-    scaled by U(0.3, 1) as in their world files, none within 1 m of a goal pose or the start.
+    scaled by U(0.3, 1) as in their world files, none within ``clear_radius`` (1 m) of a goal
+    pose or the start.
 
     ## Episode End
     Terminated on a collision (the robot's 0.22 m disc overlaps a trunk) or when the last goal
@@ -118,8 +119,10 @@ class ForestNavEnv(NavigationEnv):
 
     ## Arguments
     ``gym.make("logmppi_gym/ForestNav-v0", route="forest1", forest_seed=0, density=None,
-    v_des=None, costmap="lidar", lidar=None, time_limit=None, render_mode=None, cost=None, ...)``;
-    ``None`` takes the route's value; ``forest_seed=None`` draws a new forest at every reset.
+    v_des=None, clear_radius=1.0, costmap="lidar", lidar=None, time_limit=None, render_mode=None,
+    cost=None, ...)``; ``None`` takes the route's value; ``forest_seed=None`` draws a new forest at
+    every reset; ``clear_radius`` [m] leaves out the trees that reach within it of the start or a
+    goal (the same forest otherwise).
     """
 
     # The authors' simulated scanner noise; reset(seed=s) seeds it.
@@ -131,6 +134,7 @@ class ForestNavEnv(NavigationEnv):
         forest_seed: int | None = 0,
         density: float | None = None,
         v_des: float | None = None,
+        clear_radius: float = 1.0,
         costmap: str = "lidar",
         costmap_config: CostmapConfig | None = None,
         lidar: LidarConfig | None = None,
@@ -147,9 +151,10 @@ class ForestNavEnv(NavigationEnv):
         spec = ROUTES[route]
         density = spec.density if density is None else density
         check_positive("density", density, "trees/m^2")
+        check_non_negative("clear_radius", clear_radius, "m")
         self.route, self.forest_seed = route, forest_seed
         start = (0.0, 0.0, 0.0)
-        clear = tuple((p[:2], 1.0) for p in (start, *spec.goals))
+        clear = tuple((p[:2], float(clear_radius)) for p in (start, *spec.goals))
         self.generator = ForestGenerator(density=density, keep_clear=clear)
         super().__init__(
             v_des=spec.v_des if v_des is None else v_des,
