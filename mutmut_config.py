@@ -246,6 +246,7 @@ _NAV_KERNELS_MODULE = "logmppi_gym/envs/navigation/kernels.py"
 _CARTPOLE_LANES = "logmppi_gym/envs/cartpole/kernels.py"
 _LANE_MATH = "logmppi_gym/lane_math.py"
 _UNCACHED = "cache=False: compiled in every process instead of loaded from disk, the same code"
+_SIGN_DIVIDED = "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"
 # Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
 # mutations within the line, why). The line's text is the key, so an edit of the line drops its
 # entries (and mutmut tests the new line's mutants).
@@ -489,21 +490,19 @@ _EQUIVALENT_LINES = [
      "c = _ONE32 - r2 * (_HALF32 - r2 * (_C4 - r2 * (_C6 - r2 * (_C8 - r2 * _C10))))", (8,),
         "+ r2 _C10: the float32 cosine's last term with the wrong sign moves the series by at "
         "most 4.9e-8 (2 (pi/4)^10 / 10!), inside the 1.5e-7 its docstring promises"),
-    (_LANE_MATH, "return value * (1.0 - 2.0 * np.floor(q * 0.5))", (0,),
-        "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
+    (_LANE_MATH, "return value * (1.0 - 2.0 * np.floor(q * 0.5))", (0,), _SIGN_DIVIDED),
     (_LANE_MATH,
      "return value * (1.0 - 2.0 * np.floor((q + 1.0) * 0.5 - 2.0 * np.floor((q + 1.0) * 0.25)))",
-     (0,), "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
+     (0,), _SIGN_DIVIDED),
     (_LANE_MATH, '_options = {"fastmath": True, "error_model": "numpy"}', (1,),
         "fastmath False: the overloads are inlined into their callers at numba's IR level, "
         "where the callers' flags apply (100,000 arguments in +-1e3, float32 and float64, give "
         "the same bits from a fastmath loop and a strict one either way); the options are still "
         "read, so an unknown one fails"),
-    (_LANE_MATH, "return value * (_ONE32 - _TWO32 * np.floor(q * _HALF32))", (0,),
-        "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
+    (_LANE_MATH, "return value * (_ONE32 - _TWO32 * np.floor(q * _HALF32))", (0,), _SIGN_DIVIDED),
     (_LANE_MATH,
      "return value * (_ONE32 - _TWO32 * np.floor(k * _HALF32 - _TWO32 * np.floor(k * _QUARTER32)))",
-     (0,), "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"),
+     (0,), _SIGN_DIVIDED),
     (_NAV_KERNELS_MODULE, "pose, params = context[0], context[1]", (1,),
         "context[2], the mask: start reads params only for the lanes' dtype, and the problem "
         "builds the mask in that dtype too"),
