@@ -129,6 +129,17 @@ class MPPIController:
                                         self.dtype)  # fmt: skip
         self.noise = CounterNoise() if self.device.type == "cpu" else NoiseStreams(self.device)
         self.U = torch.zeros((config.horizon, m), **kw)
+        # On the fused path the update, smoothing and clamping of U are one numba call
+        # (kernels.update_nominal), the plan's picks numpy: a dozen small torch calls between
+        # the kernels cost ~0.3 ms an iteration in an episode, where caches are cold.
+        self._fused_tail: tuple[np.ndarray, ...] | None = None
+        if isinstance(self.backend, FusedCPUBackend):
+            first, band = (
+                self.smoother.band
+                if self.smoother is not None
+                else (np.arange(config.horizon, dtype=np.int64), np.ones((config.horizon, 1)))
+            )
+            self._fused_tail = (first, band, self._low.numpy(), self._high.numpy())
         k = config.plot_rollouts
         # The last k samples: i.i.d. draws, so a uniformly random subset, and adjacent in the
         # samples-last storage, so the plan's copy reads whole cache lines.
@@ -162,36 +173,60 @@ class MPPIController:
         start = time.perf_counter()
         self.noise.advance()
         it = self.backend.iterate(x0, self.U, self.noise)
-        u_new = self.U + it.update
-        if self.smoother is not None:
-            u_new = self.smoother(u_new)
-        torch.clamp(u_new, self._low, self._high, out=u_new)
-        self.U.copy_(u_new)
+        if self._fused_tail is not None:
+            from logmppi_gym.agents.kernels import update_nominal
+
+            update_nominal(self.U.numpy(), it.update.numpy(), *self._fused_tail)
+        else:
+            u_new = self.U + it.update
+            if self.smoother is not None:
+                u_new = self.smoother(u_new)
+            torch.clamp(u_new, self._low, self._high, out=u_new)
+            self.U.copy_(u_new)
         self.plan = self._make_plan(x0, it, start)
         # A copy: for float64 on the CPU a view would share U's memory, and the shift that
         # follows in command() would overwrite it with U[1].
+        if self.device.type == "cpu":
+            return self.U.numpy()[0].astype(np.float64)
         return self.U[0].to(device="cpu", dtype=torch.float64, copy=True).numpy()
 
     def shift(self) -> None:
         """Warm start: drop ``U[0]``, move the rest forward, last entry 0 (authors' code)."""
+        if self.U.device.type == "cpu":
+            u = self.U.numpy()
+            u[:-1] = u[1:]  # numpy copies overlapping ranges as if through a buffer
+            u[-1] = 0.0
+            return
         self.U[:-1] = self.U[1:].clone()
         self.U[-1].zero_()
 
     def _make_plan(self, x0: torch.Tensor, it: Iteration, start: float) -> Plan:
-        idx = self._plot_index
-        if idx.numel() > 0:
-            # The best sample goes first (in place of one of the others), so a viewer can always
-            # show it.
-            idx = idx.clone()
-            idx[0] = it.best
+        # The best sample goes first (in place of one of the others), so a viewer can always
+        # show it.
+        if self.device.type == "cpu":  # numpy's indexing: microseconds where torch's takes tens
+            picks = self._plot_index.numpy().copy()
+            if picks.size > 0:
+                picks[0] = it.best
+            costs = it.costs.numpy()
+            idx = torch.from_numpy(picks)
+            sample_costs = torch.from_numpy(costs[picks])
+            sample_weights = torch.from_numpy(it.weights.numpy()[picks])
+            min_cost = float(costs.min())
+        else:
+            idx = self._plot_index
+            if idx.numel() > 0:
+                idx = idx.clone()
+                idx[0] = it.best
+            sample_costs, sample_weights = it.costs[idx], it.weights[idx]
+            min_cost = float(it.costs.min())
         return Plan(
             x0=x0.clone(),
             nominal_controls_t=self.U.clone(),
             _make_sample_controls=self.backend.sample_controls(it, idx),
-            sample_costs_t=it.costs[idx],
-            sample_weights_t=it.weights[idx],
+            sample_costs_t=sample_costs,
+            sample_weights_t=sample_weights,
             ess=it.ess,
-            min_cost=float(it.costs.min()),
+            min_cost=min_cost,
             iteration_ms=(time.perf_counter() - start) * 1e3,
             _problem=self.problem,
         )

@@ -140,4 +140,34 @@ def combine_block_updates(shifts: np.ndarray, norms: np.ndarray, sums: np.ndarra
         out[r] = acc / total
 
 
+# Reassociation lets the band's sums vectorise; no `nnan`, so that a NaN stays NaN through the
+# clamp, as in torch.clamp.
+@numba.njit(fastmath={"reassoc", "contract"}, cache=True)
+def update_nominal(nominal: np.ndarray, update: np.ndarray, first: np.ndarray,
+                   band: np.ndarray, low: np.ndarray, high: np.ndarray) -> None:  # fmt: skip
+    """The controller's new sequence in place: ``nominal`` ``(N, m)`` =
+    ``clamp(S (nominal + update), low, high)``, with the smoothing matrix ``S`` ``(N, N)`` given
+    as its band (:func:`~logmppi_gym.agents.smoothing.band_of`: ``first`` ``(N,)``, ``band``
+    ``(N, W)`` float64; ``W = 1`` with ones is no smoothing) and the bounds ``(m,)``. The sums
+    are in float64, then rounded to ``nominal``'s dtype."""
+    horizon, dim = nominal.shape
+    width = band.shape[1]
+    summed = np.empty((dim, horizon), np.float64)  # channels first: the sums read rows
+    for k in range(horizon):
+        for j in range(dim):
+            summed[j, k] = nominal[k, j] + update[k, j]
+    for i in range(horizon):
+        f = first[i]
+        for j in range(dim):
+            acc = 0.0
+            for k in range(width):
+                acc += band[i, k] * summed[j, f + k]
+            nominal[i, j] = acc
+            value = nominal[i, j]
+            if value > high[j]:
+                nominal[i, j] = high[j]
+            elif value < low[j]:
+                nominal[i, j] = low[j]
+
+
 follow_sources(__name__)

@@ -57,6 +57,25 @@ def savgol_matrix(window: int, order: int, horizon: int) -> np.ndarray:
     return matrix
 
 
+def band_of(matrix: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(first, coefficients)``: row ``i`` of the square ``matrix`` ``(N, N)`` as its ``width``
+    consecutive columns from ``first[i]`` ``(N,)`` int64 on, ``coefficients`` ``(N, width)``
+    float64, so that ``(matrix @ x)[i] = coefficients[i] @ x[first[i] : first[i] + width]``.
+    The columns start at ``i - width // 2``, moved to lie within ``[0, N)``; ``ValueError`` when
+    a row has a nonzero outside them (a mirrored Savitzky-Golay matrix has none)."""
+    horizon = matrix.shape[0]
+    if not 1 <= width <= horizon:
+        raise ValueError(f"band width must be in [1, {horizon}], got {width}")
+    first = np.clip(np.arange(horizon) - width // 2, 0, horizon - width).astype(np.int64)
+    columns = first[:, None] + np.arange(width)[None, :]
+    coefficients = np.take_along_axis(matrix, columns, axis=1)
+    outside = matrix.copy()
+    np.put_along_axis(outside, columns, 0.0, axis=1)
+    if np.any(outside != 0.0):
+        raise ValueError(f"the matrix has nonzeros outside a band of width {width}")
+    return first, coefficients
+
+
 class SavitzkyGolay:
     """Savitzky-Golay filter per control channel along time, ``mode='mirror'`` at both ends
     (as ``scipy.signal.savgol_filter(..., mode='mirror')``, which the authors use).
@@ -74,6 +93,9 @@ class SavitzkyGolay:
         # The filter is linear: one (N, N) matrix does it as a single small matmul, much faster
         # than a padded conv1d (docs/performance.md).
         self._matrix_np = savgol_matrix(self.window, self.order, int(horizon))
+        # The same filter as a band of `window` columns per row, for the CPU kernel that
+        # updates the nominal sequence (agents.kernels.update_nominal).
+        self.band = band_of(self._matrix_np, self.window)
         self.bind(torch.device("cpu"), torch.float32)
 
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:
