@@ -81,9 +81,7 @@ def test_the_cpu_nominal_update_is_the_torch_one(half, order, extra, smooth, see
     summed = torch.as_tensor(nominal, dtype=torch.float64) + torch.as_tensor(update)
     want = smoother(summed) if smooth else summed
     want = torch.clamp(want, torch.as_tensor(low), torch.as_tensor(high)).numpy()
-    first, band = (
-        smoother.band if smooth else (np.arange(horizon), np.ones((horizon, 1)))
-    )
+    first, band = smoother.band if smooth else (np.arange(horizon), np.ones((horizon, 1)))
     update_nominal(nominal, update, first, band, low, high)
     np.testing.assert_allclose(nominal, want, rtol=1e-6, atol=1e-6)
     assert np.all((low <= nominal) & (nominal <= high))
