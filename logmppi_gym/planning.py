@@ -15,6 +15,7 @@ This module depends on neither ``envs`` nor ``agents``: both import it.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
@@ -337,6 +338,7 @@ class DynamicsProblem:
         return value
 
 
+@functools.cache
 def numpy_dtype(dtype: torch.dtype) -> np.dtype:
     """The numpy dtype of a torch dtype (``torch.float32`` -> ``float32``)."""
     return torch.empty(0, dtype=dtype).numpy().dtype

@@ -151,8 +151,9 @@ class FusedCPUBackend:
         self.problem = problem
         self.config = config
         self.dtype = dtype
-        self.R_diag = torch.as_tensor(np.diag(R).copy(), dtype=dtype)
-        np_dtype = numpy_dtype(dtype)
+        self._r_diag64 = np.diag(R).astype(np.float64)
+        self.np_dtype = np_dtype = numpy_dtype(dtype)
+        self.block = sample_block_size(config.num_samples)
         nln, std, mu_ln, std_ln = sampler.fused
         self.constants = (
             nln,
@@ -183,12 +184,12 @@ class FusedCPUBackend:
         else:
             _, v, control_cost = self.perturb(U, source)
             costs, update = fused.evaluate(self.problem, x0, v).cost + control_cost, None
-        weights = torch.empty(cfg.num_samples, dtype=torch.float64)
-        ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights.numpy())
+        weights = np.empty(cfg.num_samples, np.float64)
+        ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights)
         if update is None:
             update = torch.empty_like(U)
-            weighted_sum(self.noise.numpy(), weights.numpy(), update.view(-1).numpy())
-        return Iteration(costs, update, weights, ess, best, v)
+            weighted_sum(self.noise.numpy(), weights, update.view(-1).numpy())
+        return Iteration(costs, update, torch.from_numpy(weights), ess, best, v)
 
     def recipe_for(self, U: torch.Tensor, source: CounterNoise, block: int) -> Perturbations:
         """This iteration's recipe for the samples, ``block`` samples per parallel task; it
@@ -196,12 +197,16 @@ class FusedCPUBackend:
         update."""
         cfg = self.config
         nln, std, mu_ln, std_ln, low, high, fold_low, fold_high, r_diag, r_quad = self.constants
+        nominal = U.numpy().reshape(-1).copy()
+        # sum_k u_k^T R u_k / 2 in float64 (numpy: a tenth of the time of torch's three calls)
+        u = U.numpy()
+        constant = 0.5 * float(np.einsum("kj,kj,j->", u, u, self._r_diag64, dtype=np.float64))
         return Perturbations(
-            key=source.key, nominal=U.view(-1).numpy().copy(), nln=nln, std=std,
+            key=source.key, nominal=nominal, nln=nln, std=std,
             mu_ln=mu_ln, std_ln=std_ln, low=low, high=high, fold_low=fold_low,
             fold_high=fold_high, r_diag=r_diag, r_quad=r_quad,
             clip=cfg.clip_perturbation, noise_free=cfg.noise_free_sample,
-            control_constant=0.5 * float((U * U * self.R_diag).sum()),
+            control_constant=constant,
             lambda_=cfg.lambda_, block=block,
         )  # fmt: skip
 
@@ -211,28 +216,28 @@ class FusedCPUBackend:
         """``(costs (M,), update (N, m))`` from the fused driver of the problem's lane task (no
         ``(M, N, m)`` array at all); ``None`` when the problem has none now."""
         method = getattr(self.problem, "lane_task", None)
-        task = method(x0, numpy_dtype(self.dtype)) if method is not None else None
+        task = method(x0, self.np_dtype) if method is not None else None
         if task is None:
             return None
         from logmppi_gym.agents.kernels import combine_block_updates
 
         cfg = self.config
-        recipe = self.recipe_for(U, source, sample_block_size(cfg.num_samples))
+        recipe = self.recipe_for(U, source, self.block)
         out = self.block_updates
         if out is None:  # made once: the sample count, and so the blocks, are the config's
             blocks = -(-cfg.num_samples // recipe.block)
             rows = cfg.horizon * self.problem.control_dim
             out = self.block_updates = BlockUpdates(
-                cost=np.empty(cfg.num_samples, numpy_dtype(self.dtype)),
+                cost=np.empty(cfg.num_samples, self.np_dtype),
                 shifts=np.empty(blocks),
                 norms=np.empty(blocks),
                 sums=np.empty((blocks, rows)),
             )
         fused.lane_driver(task.module).sampled_cost(task.context, recipe, out)
         self.recipe = recipe
-        update = torch.empty_like(U)
-        combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.view(-1).numpy())
-        return torch.from_numpy(out.cost), update
+        update = np.empty(U.shape, self.np_dtype)
+        combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.reshape(-1))
+        return torch.from_numpy(out.cost), torch.from_numpy(update)
 
     def perturb(
         self, U: torch.Tensor, source: CounterNoise
@@ -247,7 +252,7 @@ class FusedCPUBackend:
             self.noise = torch.empty(rows, dtype=self.dtype)
             self.controls = torch.empty(rows, dtype=self.dtype)
         cost = torch.empty(cfg.num_samples, dtype=self.dtype)
-        recipe = self.recipe_for(U, source, sample_block_size(cfg.num_samples))
+        recipe = self.recipe_for(U, source, self.block)
         sample_perturbations(recipe, self.noise.numpy(), self.controls.numpy(), cost.numpy())
         shape = (cfg.horizon, self.problem.control_dim, cfg.num_samples)
         du = self.noise.view(shape).permute(2, 0, 1)

@@ -116,8 +116,12 @@ class NavigationProblem:
 
         data = np.ascontiguousarray(costmap.data, dtype=np.uint8)
         h, w = data.shape
-        # The kernel gathers from a mask in its own float type (SIMD gathers need 32 bits).
-        self._mask_np = np.empty((h + 2) * (w + 2), dtype=numpy_dtype(self.dtype))
+        # The kernel gathers from a mask in its own float type (SIMD gathers need 32 bits). The
+        # buffer is kept from map to map of one size: the kernels read it only while the
+        # controller iterates on this map.
+        size, dtype = (h + 2) * (w + 2), numpy_dtype(self.dtype)
+        if self._mask_np is None or self._mask_np.shape != (size,) or self._mask_np.dtype != dtype:
+            self._mask_np = np.empty(size, dtype=dtype)
         # 256 matches no uint8 value: unknown cells then count as obstacles like any cost > 0.
         occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION,
                        self._mask_np)  # fmt: skip
@@ -183,7 +187,7 @@ class NavigationProblem:
 
     @staticmethod
     def _kernel_pose(x0: torch.Tensor, dtype: np.dtype) -> np.ndarray:
-        return x0.double().cpu().numpy().astype(dtype)
+        return x0.detach().cpu().numpy().astype(dtype)
 
     def evaluate(self, x0: torch.Tensor, controls: torch.Tensor) -> Rollouts:
         """Costs of ``controls`` ``(M, N, 2)`` from ``x0`` by torch: any device, vectorised
