@@ -29,10 +29,10 @@ def main() -> None:
     sensor, pose = u.sensor, u.pose
     rolling = sensor.rolling
     ranges, hits = sensor.lidar.scan(pose, u.np_random)
-    angles = pose[2] + sensor.lidar.angles
+    directions = sensor.lidar.directions  # as the env's sensor passes them
     parts = {
         "scan": lambda: sensor.lidar.scan(pose, u.np_random),
-        "costmap-update": lambda: rolling.update(pose[:2], angles, ranges, hits),
+        "costmap-update": lambda: rolling.update_along(pose[:2], directions, ranges, hits),
         "inflation": rolling.inflate,
         "step": lambda: env.step(np.zeros(2, np.float32)),  # the robot stands: same state
     }

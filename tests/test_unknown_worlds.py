@@ -119,6 +119,9 @@ def test_scans_match_closed_form_ray_casting(seed, fov):
                 for a in lidar.angles]  # fmt: skip
     expected = np.where(np.array(expected) < 0.1, 6.0, expected)  # min_range drops
     np.testing.assert_allclose(ranges, expected, atol=1e-5)
+    # The beams' world directions, which the costmap update reads instead of the angles.
+    np.testing.assert_allclose(lidar.directions[0], np.cos(pose[2] + lidar.angles), atol=1e-14)
+    np.testing.assert_allclose(lidar.directions[1], np.sin(pose[2] + lidar.angles), atol=1e-14)
 
 
 def test_range_noise_comes_from_the_generator_and_keeps_no_returns():
@@ -370,7 +373,8 @@ def test_without_clear_no_return_only_returns_clear():
 def test_clear_and_mark_skips_a_sensor_off_the_window():
     grid = np.full((10, 10), NO_INFORMATION, np.uint8)
     _clear_and_mark(grid, np.zeros_like(grid), np.empty(1, np.int64), 5.0, 5.0, 0, 0, 0.05,
-                    np.zeros(1), np.ones(1), np.ones(1, bool), 8.0, 6.0, True)  # fmt: skip
+                    np.ones(1), np.zeros(1), np.ones(1), np.ones(1, bool), 8.0, 6.0,
+                    True)  # fmt: skip
     assert np.all(grid == NO_INFORMATION)
 
 

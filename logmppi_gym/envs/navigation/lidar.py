@@ -122,6 +122,11 @@ class Lidar:
         self.config = config
         self.max_range = config.check_ranges(float(max_range))
         self.angles = config.beam_angles()
+        # The beams' unit vectors in the sensor frame: a scan turns them by the heading (four
+        # products a beam) instead of calling cos and sin for each beam.
+        self._cos = np.cos(self.angles)
+        self._sin = np.sin(self.angles)
+        self.directions = (self._cos, self._sin)  # of the last scan; heading 0 before one
         self._index: SpatialIndex | None = None
 
     def bind(self, world: World) -> None:
@@ -144,7 +149,8 @@ class Lidar:
 
         Returns:
             ranges ``(beams,)`` float64 [m] (``max_range`` for no return) and hits
-            ``(beams,)`` bool (a return).
+            ``(beams,)`` bool (a return). The beams' world directions are then
+            :attr:`directions`.
         """
         if self._index is None:
             raise RuntimeError("Lidar.scan before bind(world)")
@@ -152,8 +158,11 @@ class Lidar:
         self._scans += 1
         empty = np.zeros((0, 2))
         ranges = np.empty(len(self.angles), dtype=np.float64)
+        heading = float(pose[2])
+        c, s = math.cos(heading), math.sin(heading)
+        self.directions = (c * self._cos - s * self._sin, s * self._cos + c * self._sin)
         _cast(
-            float(pose[0]), float(pose[1]), float(pose[2]), self.angles,
+            float(pose[0]), float(pose[1]), heading, self.angles, *self.directions,
             self.config.fov >= 2.0 * math.pi, self.config.min_range,
             self.max_range, world.centers, world.radii, world.boxes, idx.origin, idx.bucket,
             idx.shape[0], idx.shape[1], idx.start, idx.items, self._seen, self._scans,
@@ -232,21 +241,17 @@ def _beam_span(phi, alpha, heading, first, step, beams, full):
 
 
 @numba.njit(cache=True)
-def _cast(px, py, heading, angles, full, min_range, max_range, centers, radii, boxes,
-          origin, bucket, nx, ny, start, items, seen, stamp, moving_centers, moving_radii,
-          out):  # fmt: skip
-    """Fill ``out`` with each beam's range: gather the static obstacles of the buckets within
+def _cast(px, py, heading, angles, cos_b, sin_b, full, min_range, max_range, centers, radii,
+          boxes, origin, bucket, nx, ny, start, items, seen, stamp, moving_centers,
+          moving_radii, out):  # fmt: skip
+    """Fill ``out`` with each beam's range, the beams at ``angles`` from ``heading`` with the
+    world directions ``(cos_b, sin_b)``: gather the static obstacles of the buckets within
     ``max_range`` once (each once, by ``seen``), then test each obstacle against only the beams
     its bearing interval covers (``full``: the beams are a full circle, and wrap)."""
     beams = angles.shape[0]
     first = angles[0]
     step = (angles[-1] - angles[0]) / (beams - 1) if beams > 1 else 0.0
-    cos_b = np.empty(beams)
-    sin_b = np.empty(beams)
-    for b in range(beams):
-        cos_b[b] = math.cos(heading + angles[b])
-        sin_b[b] = math.sin(heading + angles[b])
-        out[b] = np.inf
+    out[:] = np.inf
     i0 = max(math.floor((px - max_range - origin[0]) / bucket), 0)
     i1 = min(math.floor((px + max_range - origin[0]) / bucket), nx - 1)
     j0 = max(math.floor((py - max_range - origin[1]) / bucket), 0)

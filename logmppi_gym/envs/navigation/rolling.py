@@ -109,12 +109,24 @@ class RollingCostmap:
         """Clear and mark one scan taken at ``sensor`` [m]: beam world angles ``(B,)`` [rad],
         ranges ``(B,)`` [m] and returns ``(B,)`` bool; then inflate."""
         angles = np.asarray(angles, np.float64)
+        self.update_along(sensor, (np.cos(angles), np.sin(angles)), ranges, hits)
+
+    def update_along(
+        self,
+        sensor: tuple[float, float],
+        directions: tuple[np.ndarray, np.ndarray],
+        ranges: np.ndarray,
+        hits: np.ndarray,
+    ) -> None:
+        """:meth:`update` with the beams given as world unit vectors ``(cos, sin)``, ``(B,)``
+        each (a lidar's :attr:`~logmppi_gym.envs.navigation.lidar.Lidar.directions`)."""
+        cos_b, sin_b = (np.asarray(d, np.float64) for d in directions)
         _clear_and_mark(
-            self.obstacles, self._traced, np.empty(angles.shape[0], np.int64),
+            self.obstacles, self._traced, np.empty(cos_b.shape[0], np.int64),
             float(sensor[0]), float(sensor[1]), int(self.origin_cell[0]),
-            int(self.origin_cell[1]), self.resolution, angles, np.asarray(ranges, np.float64),
-            np.asarray(hits, np.bool_), self.obstacle_range, self.raytrace_range,
-            self.clear_no_return,
+            int(self.origin_cell[1]), self.resolution, cos_b, sin_b,
+            np.asarray(ranges, np.float64), np.asarray(hits, np.bool_), self.obstacle_range,
+            self.raytrace_range, self.clear_no_return,
         )  # fmt: skip
         self.inflate()
 
@@ -128,9 +140,10 @@ class RollingCostmap:
 
 
 @numba.njit(cache=True)
-def _clear_and_mark(grid, traced, ends, sx, sy, col0, row0, res, angles, ranges, hits,
+def _clear_and_mark(grid, traced, ends, sx, sy, col0, row0, res, cos_b, sin_b, ranges, hits,
                     obstacle_range, raytrace_range, clear_no_return):  # fmt: skip
-    """costmap_2d's ObstacleLayer for one scan from ``(sx, sy)`` [m]: for each beam, the end
+    """costmap_2d's ObstacleLayer for one scan from ``(sx, sy)`` [m], the beams' world unit
+    vectors ``(cos_b, sin_b)``: for each beam, the end
     point is pulled back onto the window along the beam, and a Bresenham line from the sensor's
     cell to its cell is cleared, end cell included, up to ``raytrace_range`` (in cells, rounded
     up); then every return nearer than ``obstacle_range`` marks its cell lethal.
@@ -151,11 +164,11 @@ def _clear_and_mark(grid, traced, ends, sx, sy, col0, row0, res, angles, ranges,
     flat = grid.reshape(-1)
     seen = traced.reshape(-1)
     count = 0
-    for b in range(angles.shape[0]):
+    for b in range(cos_b.shape[0]):
         if not (hits[b] or clear_no_return):
             continue
-        a = ranges[b] * math.cos(angles[b])
-        c = ranges[b] * math.sin(angles[b])
+        a = ranges[b] * cos_b[b]
+        c = ranges[b] * sin_b[b]
         wx = sx + a
         wy = sy + c
         if wx < origin_x:
@@ -189,10 +202,10 @@ def _clear_and_mark(grid, traced, ends, sx, sy, col0, row0, res, angles, ranges,
         _raytrace_line(flat, n_cols, x0, y0, x1, y1, max_cells)
     for q in range(count):
         seen[ends[q]] = 0
-    for b in range(angles.shape[0]):
+    for b in range(cos_b.shape[0]):
         if hits[b] and ranges[b] < obstacle_range:
-            px = sx + ranges[b] * math.cos(angles[b])
-            py = sy + ranges[b] * math.sin(angles[b])
+            px = sx + ranges[b] * cos_b[b]
+            py = sy + ranges[b] * sin_b[b]
             if origin_x <= px and origin_y <= py:
                 c = int((px - origin_x) / res)
                 r = int((py - origin_y) / res)
