@@ -151,6 +151,7 @@ def test_inflation_at_the_authors_radius_reaches_five_cells():
     seed=st.integers(0, 100_000),
     density=st.sampled_from([0.003, 0.02, 0.08]),
     background=st.sampled_from([FREE, NO_INFORMATION]),
+    shape=st.sampled_from([(32, 37), (3, 5), (1, 7), (9, 13), (16, 16)]),
     params=st.sampled_from(
         # The authors', two wider ones, and a one-cell radius (its diagonal is beyond it).
         [
@@ -161,16 +162,34 @@ def test_inflation_at_the_authors_radius_reaches_five_cells():
         ]
     ),
 )
-def test_inflation_matches_a_port_of_costmap_2d(seed, density, background, params):
+def test_inflation_matches_a_port_of_costmap_2d(seed, density, background, params, shape):
     """Cell for cell, with unknown cells, including where costmap_2d's wavefront leaves a cell
-    at its nearest obstacle's distance uninflated (another obstacle's wave got there first)."""
+    at its nearest obstacle's distance uninflated (another obstacle's wave got there first);
+    the shapes' cell counts are multiples of 8 or not (the search for lethal cells reads
+    8-byte words, then the cells after the last whole word)."""
     rng = np.random.default_rng(seed)
-    grid = np.full((32, 37), background, np.uint8)
+    grid = np.full(shape, background, np.uint8)
     grid[rng.random(grid.shape) < 0.15] = NO_INFORMATION if background == FREE else FREE
     grid[rng.random(grid.shape) < density] = LETHAL
     out = np.empty_like(grid)
     inflate_layer(grid, Inflation(*params), out)
     np.testing.assert_array_equal(out, costmap2d_inflate(grid, *params))
+
+
+@settings(max_examples=200, deadline=None)
+@given(data=st.lists(st.sampled_from([0, 1, 127, 128, 252, 253, 254, 255]), min_size=8,
+                     max_size=8))  # fmt: skip
+def test_the_word_test_finds_every_lethal_byte_and_no_other(data):
+    word = np.array(data, np.uint8).view(np.uint64)[0]
+    assert costmap._has_lethal_byte(word) == (LETHAL in data)
+
+
+def test_inflation_refuses_an_out_it_cannot_fill_in_place():
+    grid = np.zeros((6, 8), np.uint8)
+    with pytest.raises(ValueError, match="out must be a C-contiguous uint8"):
+        inflate_layer(grid, AUTHORS, np.zeros((8, 6), np.uint8).T)
+    with pytest.raises(ValueError, match="out must be"):
+        inflate_layer(grid, AUTHORS, np.zeros((6, 8), np.int16))
 
 
 def test_a_cell_at_the_waves_edge_still_spreads_to_its_other_neighbours():
@@ -232,10 +251,10 @@ def test_a_wavefront_queue_too_small_runs_again_with_twice_the_room(monkeypatch)
     inflate_layer(grid, AUTHORS, want)
     real, capacities = costmap._wavefront, []
 
-    def too_small_at_first(obstacles, index, costs, out, capacity):
+    def too_small_at_first(obstacles, words, index, costs, out, capacity):
         capacities.append(capacity)
         assert len(capacities) <= 3, f"reran with {capacities}"  # room that never grows
-        return len(capacities) > 2 and real(obstacles, index, costs, out, capacity)
+        return len(capacities) > 2 and real(obstacles, words, index, costs, out, capacity)
 
     monkeypatch.setattr(costmap, "_wavefront", too_small_at_first)
     out = np.zeros_like(grid)
@@ -250,13 +269,15 @@ def test_the_wavefront_reports_a_queue_too_small_for_the_lethal_cells():
     grid[1, 1] = grid[2, 3] = grid[3, 4] = LETHAL
     index, costs = AUTHORS.distance_bins
     out = np.empty_like(grid)
-    assert not costmap._wavefront(grid, index, costs, out, 2)
-    assert costmap._wavefront(grid, index, costs, out, 64)
+    words = grid.reshape(-1)[:16].view(np.uint64)
+    assert not costmap._wavefront(grid, words, index, costs, out, 2)
+    assert costmap._wavefront(grid, words, index, costs, out, 64)
     # Lethal cells only: no wave would fill a queue, so only the seeding's own check can tell
     # that the third lethal cell found no room.
-    wall = np.full((1, 3), LETHAL, np.uint8)
-    assert not costmap._wavefront(wall, index, costs, np.empty_like(wall), 2)
-    assert costmap._wavefront(wall, index, costs, np.empty_like(wall), 3)
+    wall = np.full((1, 3), LETHAL, np.uint8)  # no whole word: the cells after the words only
+    no_words = np.zeros(0, np.uint64)
+    assert not costmap._wavefront(wall, no_words, index, costs, np.empty_like(wall), 2)
+    assert costmap._wavefront(wall, no_words, index, costs, np.empty_like(wall), 3)
 
 
 def _rolling(cells=80, **kwargs) -> RollingCostmap:

@@ -22,6 +22,9 @@ INSCRIBED = 253
 LETHAL = 254
 NO_INFORMATION = 255
 MAX_INFLATED = 252
+_ONE_BYTES = np.uint64(0x0101010101010101)
+_HIGH_BITS = np.uint64(0x8080808080808080)
+_LETHAL_BYTES = np.uint64(0x0101010101010101 * LETHAL)
 
 
 @dataclass
@@ -129,31 +132,64 @@ def inflate_layer(obstacles: np.ndarray, inflation: Inflation, out: np.ndarray) 
     can end up less inflated than its Euclidean distance says, as in costmap_2d."""
     if max(obstacles.shape) > 0xFFFF:
         raise ValueError(f"costmap shape must be at most 65535 cells a side, got {obstacles.shape}")
+    if out.shape != obstacles.shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
+        raise ValueError(
+            f"out must be a C-contiguous uint8 array of the layer's shape {obstacles.shape}, got "
+            f"{out.shape} {out.dtype}{'' if out.flags.c_contiguous else ', not C-contiguous'}"
+        )
     index, costs = inflation.distance_bins
-    lethal = int(np.count_nonzero(obstacles == LETHAL))
+    obstacles = np.ascontiguousarray(obstacles)
+    flat = obstacles.reshape(-1)
+    # The layer as 8-byte words, which the search for lethal cells skips when none of their
+    # bytes is one (most of a costmap is free or unknown).
+    words = flat[: flat.size - flat.size % 8].view(np.uint64)
+    lethal = int(np.count_nonzero(flat == LETHAL))
     capacity = 8 * lethal + 1024
     # A bin's queue can outgrow a guess: then again with twice the room (rare; a queue that
     # grew inside the kernel's loop made every iteration several times slower).
-    while not _wavefront(obstacles, index, costs, out, capacity):
+    while not _wavefront(obstacles, words, index, costs, out, capacity):
         capacity *= 2
 
 
 @numba.njit(cache=True)
-def _wavefront(obstacles, index, costs, out, capacity):
-    """``False`` when a bin needs more than ``capacity`` entries (``out`` is then unfinished)."""
+def _has_lethal_byte(word):
+    """Whether any byte of the uint64 ``word`` is 254: ``x = word ^ 0xFE..FE`` has a zero byte
+    then, which ``(x - 0x01..01) & ~x & 0x80..80`` tells exactly (a borrow can flag more bytes
+    after the first zero one, never a word without one)."""
+    x = word ^ _LETHAL_BYTES
+    return ((x - _ONE_BYTES) & ~x & _HIGH_BITS) != np.uint64(0)
+
+
+@numba.njit(cache=True)
+def _wavefront(obstacles, words, index, costs, out, capacity):
+    """``False`` when a bin needs more than ``capacity`` entries (``out`` is then unfinished).
+    ``words``: the first ``8 * len(words)`` cells of ``obstacles`` (C order) as uint64."""
     height, width = obstacles.shape
-    out[:] = obstacles
+    flat = obstacles.reshape(-1)
+    out_flat = out.reshape(-1)
+    for i in range(flat.shape[0]):  # a 1-D loop: numba's 2-D `out[:] = obstacles` is 10x slower
+        out_flat[i] = flat[i]
     bins = costs.shape[0]
     # One FIFO array per distance bin, rows of ``queue``; an entry packs (row, col, source row,
     # source col) in 16 bits each. Entries only ever go to the bin being read or a later one, so
     # each bin is read front to back once.
     count = np.zeros(bins, np.int64)
     queue = np.empty((bins, capacity), np.int64)
-    for r in range(height):
-        for c in range(width):
-            if obstacles[r, c] == LETHAL:
+    cells = flat.shape[0]
+    tail = 8 * words.shape[0]
+    for q in range(words.shape[0] + cells - tail):  # the words, then the cells after them
+        if q < words.shape[0]:
+            if not _has_lethal_byte(words[q]):
+                continue
+            first, last = 8 * q, 8 * q + 8
+        else:
+            first = tail + q - words.shape[0]
+            last = first + 1
+        for i in range(first, last):  # row-major order, as costmap_2d seeds its wave
+            if flat[i] == LETHAL:
                 if count[0] == capacity:
                     return False
+                r, c = i // width, i % width
                 queue[0, count[0]] = (r << 48) | (c << 32) | (r << 16) | c
                 count[0] += 1
     if count[0] == 0:
