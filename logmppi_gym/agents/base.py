@@ -6,6 +6,7 @@ so ``stable_baselines3.common.evaluation.evaluate_policy(agent, env)`` works wit
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -42,10 +43,12 @@ def describe(observation: Any) -> str:
     return f"an array of shape {np.shape(observation)}"
 
 
-def check_observation(observation: Any, space: spaces.Space, owner: str) -> None:
-    """``ValueError`` naming ``owner`` (the agent and its env) and what arrived, when
-    ``observation`` does not have the keys and shapes of ``space`` (an observation from
-    another env)."""
+def check_observation(
+    observation: Any, space: spaces.Space, owner: str | Callable[[], str]
+) -> None:
+    """``ValueError`` naming ``owner`` (the agent and its env, or a function that says it, called
+    only for the message) and what arrived, when ``observation`` does not have the keys and
+    shapes of ``space`` (an observation from another env)."""
     if isinstance(space, spaces.Dict):
         ok = isinstance(observation, dict) and all(
             k in observation and np.shape(observation[k]) == s.shape
@@ -54,6 +57,7 @@ def check_observation(observation: Any, space: spaces.Space, owner: str) -> None
     else:
         ok = not isinstance(observation, dict) and np.shape(observation) == space.shape
     if not ok:
+        owner = owner() if callable(owner) else owner
         raise ValueError(
             f"{owner} expects observations of {space}, got {describe(observation)}: an "
             f"observation from another env? Make the agent for the env it acts in"

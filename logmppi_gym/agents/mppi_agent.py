@@ -52,10 +52,12 @@ class MPPIAgent(BatchedAgent):
         self._memories = []
 
     def act(self, obs: Any) -> np.ndarray:
-        check_observation(obs, self.observation_space,
-                          f"{self!r} (task {self.controller.problem.name!r})")  # fmt: skip
+        check_observation(obs, self.observation_space, self._owner)
         u = self.controller.command(obs)
         return u.astype(self.action_space.dtype, copy=False)
+
+    def _owner(self) -> str:
+        return f"{self!r} (task {self.controller.problem.name!r})"
 
     def _get_memory(self) -> Any:
         # The warm start and the noise source's position: each env of a batch then draws the

@@ -115,6 +115,11 @@ class SpatialIndex:
         self.num_discs = len(world.radii)
 
 
+# No moving obstacles: the ray caster's empty arrays, made once.
+_NO_CENTERS = np.zeros((0, 2))
+_NO_RADII = np.zeros(0)
+
+
 class Lidar:
     """Casts :class:`LidarConfig`'s beams in a :class:`World`; :meth:`bind` once per world."""
 
@@ -156,18 +161,17 @@ class Lidar:
             raise RuntimeError("Lidar.scan before bind(world)")
         idx, world = self._index, self._world
         self._scans += 1
-        empty = np.zeros((0, 2))
-        ranges = np.empty(len(self.angles), dtype=np.float64)
-        heading = float(pose[2])
-        c, s = math.cos(heading), math.sin(heading)
-        self.directions = (c * self._cos - s * self._sin, s * self._cos + c * self._sin)
+        beams = len(self.angles)
+        ranges = np.empty(beams, dtype=np.float64)
+        self.directions = (np.empty(beams), np.empty(beams))
         _cast(
-            float(pose[0]), float(pose[1]), heading, self.angles, *self.directions,
+            float(pose[0]), float(pose[1]), float(pose[2]), self.angles, self._cos, self._sin,
+            *self.directions,
             self.config.fov >= 2.0 * math.pi, self.config.min_range,
             self.max_range, world.centers, world.radii, world.boxes, idx.origin, idx.bucket,
             idx.shape[0], idx.shape[1], idx.start, idx.items, self._seen, self._scans,
-            empty if moving_centers is None else np.asarray(moving_centers, np.float64),
-            np.zeros(0) if moving_radii is None else np.asarray(moving_radii, np.float64),
+            _NO_CENTERS if moving_centers is None else np.asarray(moving_centers, np.float64),
+            _NO_RADII if moving_radii is None else np.asarray(moving_radii, np.float64),
             ranges,
         )  # fmt: skip
         hits = ranges < self.max_range
@@ -241,17 +245,23 @@ def _beam_span(phi, alpha, heading, first, step, beams, full):
 
 
 @numba.njit(cache=True)
-def _cast(px, py, heading, angles, cos_b, sin_b, full, min_range, max_range, centers, radii,
-          boxes, origin, bucket, nx, ny, start, items, seen, stamp, moving_centers,
-          moving_radii, out):  # fmt: skip
-    """Fill ``out`` with each beam's range, the beams at ``angles`` from ``heading`` with the
-    world directions ``(cos_b, sin_b)``: gather the static obstacles of the buckets within
-    ``max_range`` once (each once, by ``seen``), then test each obstacle against only the beams
-    its bearing interval covers (``full``: the beams are a full circle, and wrap)."""
+def _cast(px, py, heading, angles, cos_a, sin_a, cos_b, sin_b, full, min_range, max_range,
+          centers, radii, boxes, origin, bucket, nx, ny, start, items, seen, stamp,
+          moving_centers, moving_radii, out):  # fmt: skip
+    """Fill ``out`` with each beam's range, the beams at ``angles`` (their unit vectors
+    ``(cos_a, sin_a)``) from ``heading``, and ``(cos_b, sin_b)`` with their world directions:
+    gather the static obstacles of the buckets within ``max_range`` once (each once, by
+    ``seen``), then test each obstacle against only the beams its bearing interval covers
+    (``full``: the beams are a full circle, and wrap)."""
     beams = angles.shape[0]
     first = angles[0]
     step = (angles[-1] - angles[0]) / (beams - 1) if beams > 1 else 0.0
-    out[:] = np.inf
+    ch = math.cos(heading)
+    sh = math.sin(heading)
+    for b in range(beams):
+        cos_b[b] = ch * cos_a[b] - sh * sin_a[b]
+        sin_b[b] = sh * cos_a[b] + ch * sin_a[b]
+        out[b] = np.inf
     i0 = max(math.floor((px - max_range - origin[0]) / bucket), 0)
     i1 = min(math.floor((px + max_range - origin[0]) / bucket), nx - 1)
     j0 = max(math.floor((py - max_range - origin[1]) / bucket), 0)
