@@ -155,3 +155,23 @@ def test_predict_defaults_to_sb3s_deterministic_false():
     sb3 = inspect.signature(BasePolicy.predict).parameters["deterministic"].default
     ours = inspect.signature(MPPIAgent.predict).parameters["deterministic"].default
     assert ours is sb3 is False
+
+
+@pytest.mark.parametrize("fused", [True, False])
+def test_a_plan_keeps_its_own_iterations_numbers(fused):
+    # The plan picks its kept samples on first access: the next iteration must not write into
+    # the costs and weights it reads them from.
+    env = gym.make("logmppi_gym/ClutteredNav-v0", world_size=10.0, obstacle_spacing=3.0)
+    obs, _ = env.reset(seed=0)
+    agent = make_agent("log-mppi", env, seed=0, num_samples=64, horizon=20, sg_window=None,
+                       num_plot_rollouts=8, fused_kernels=fused)  # fmt: skip
+    agent.act(obs)
+    plan = agent.plan
+    first = (plan.sample_costs.copy(), plan.sample_weights.copy(), plan.min_cost)
+    obs, *_ = env.step(agent.act(obs))
+    agent.act(obs)
+    assert agent.plan is not plan
+    np.testing.assert_array_equal(plan.sample_costs, first[0])
+    np.testing.assert_array_equal(plan.sample_weights, first[1])
+    assert plan.min_cost == first[2] == plan.costs_t.min().item()
+    assert plan.sample_costs[0] == first[2]  # the best sample first

@@ -233,6 +233,8 @@ class FusedCPUBackend:
                 norms=np.empty(blocks),
                 sums=np.empty((blocks, rows)),
             )
+        # Costs of their own each iteration: the plan keeps them (the blocks' sums are used here).
+        out = out._replace(cost=np.empty(cfg.num_samples, self.np_dtype))
         fused.lane_driver(task.module).sampled_cost(task.context, recipe, out)
         self.recipe = recipe
         update = np.empty(U.shape, self.np_dtype)

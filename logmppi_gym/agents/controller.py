@@ -207,26 +207,20 @@ class MPPIController:
             picks = self._plot_index.numpy().copy()
             if picks.size > 0:
                 picks[0] = it.best
-            costs = it.costs.numpy()
             idx = torch.from_numpy(picks)
-            sample_costs = torch.from_numpy(costs[picks])
-            sample_weights = torch.from_numpy(it.weights.numpy()[picks])
-            min_cost = float(costs.min())
         else:
             idx = self._plot_index
             if idx.numel() > 0:
                 idx = idx.clone()
                 idx[0] = it.best
-            sample_costs, sample_weights = it.costs[idx], it.weights[idx]
-            min_cost = float(it.costs.min())
         return Plan(
             x0=x0.clone(),
             nominal_controls_t=self.U.clone(),
             _make_sample_controls=self.backend.sample_controls(it, idx),
-            sample_costs_t=sample_costs,
-            sample_weights_t=sample_weights,
+            sample_index_t=idx,
+            costs_t=it.costs,
+            weights_t=it.weights,
             ess=it.ess,
-            min_cost=min_cost,
             iteration_ms=(time.perf_counter() - start) * 1e3,
             _problem=self.problem,
         )

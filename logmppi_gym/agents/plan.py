@@ -13,8 +13,8 @@ from logmppi_gym.planning import PlanningProblem
 
 @dataclass
 class Plan:
-    """What the controller did in its last iteration. Tensors stay on the device; the numpy
-    views are made on first access.
+    """What the controller did in its last iteration. Tensors stay on the device; the picks of
+    the kept samples and the numpy views are made on first access.
 
     Attributes:
         nominal_controls: ``(N, m)`` the updated sequence before the shift, ``[0]`` was applied.
@@ -31,15 +31,32 @@ class Plan:
     x0: torch.Tensor
     nominal_controls_t: torch.Tensor
     _make_sample_controls: Callable[[], torch.Tensor] = field(repr=False)
-    sample_costs_t: torch.Tensor
-    sample_weights_t: torch.Tensor
+    # The kept samples' indices ``(K,)`` and all M costs and weights, which the iteration made
+    # for itself (no later iteration writes into them).
+    sample_index_t: torch.Tensor = field(repr=False)
+    costs_t: torch.Tensor = field(repr=False)
+    weights_t: torch.Tensor = field(repr=False)
     ess: float
-    min_cost: float
     iteration_ms: float
     _problem: PlanningProblem = field(repr=False)
     _nominal_states: np.ndarray | None = field(default=None, repr=False)
     _sample_states: np.ndarray | None = field(default=None, repr=False)
     _sample_controls_t: torch.Tensor | None = field(default=None, repr=False)
+
+    @property
+    def sample_costs_t(self) -> torch.Tensor:
+        """``(K,)`` the kept samples' total costs ``S``, on the device."""
+        return self.costs_t[self.sample_index_t]
+
+    @property
+    def sample_weights_t(self) -> torch.Tensor:
+        """``(K,)`` the kept samples' normalised weights, on the device."""
+        return self.weights_t[self.sample_index_t]
+
+    @property
+    def min_cost(self) -> float:
+        """The lowest total cost ``S`` of all samples (NaN when one is NaN)."""
+        return float(self.costs_t.min())
 
     @property
     def sample_controls_t(self) -> torch.Tensor:
