@@ -334,7 +334,7 @@ _EQUIVALENT_LINES = [
         "an annotation, not evaluated"),
     (_PROBLEM, "self._mask: torch.Tensor | None = None", (1,),
         "set_costmap, which any use of the mask needs first, sets it to None"),
-    (_PROBLEM, "self._mask_np = np.empty((h + 2) * (w + 2), dtype=numpy_dtype(self.dtype))", (1, 4),
+    (_PROBLEM, "size, dtype = (h + 2) * (w + 2), numpy_dtype(self.dtype)", (1, 4),
         "a larger buffer: the padded map's cells are addressed row * (w + 2) + col, the rest is "
         "never read"),
     (_PROBLEM, "self.goal = np.zeros(3)", (0, 1),
@@ -351,7 +351,7 @@ _EQUIVALENT_LINES = [
     (_PROBLEM,
      "self.set_costmap(Costmap(data.astype(np.uint8, copy=False), origin, resolution))", (0,),
         "copy=True: set_costmap reads the map once, a copy changes nothing"),
-    (_COSTMAP, "lethal = int(np.count_nonzero(obstacles == LETHAL))", (0,),
+    (_COSTMAP, "lethal = int(np.count_nonzero(flat == LETHAL))", (0,),
         "only the queue's first size: a queue too small runs the wavefront again with twice the "
         "room, to the same costs"),
     (_COSTMAP, "index = np.where(d <= c, np.searchsorted(values, d), -1).astype(np.int64)", (2,),

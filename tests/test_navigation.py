@@ -432,6 +432,29 @@ def test_occupancy_is_the_grid_the_collision_cost_reads(unknown_is_obstacle):
     assert float(fused.evaluate(p, x0, torch.zeros(1, 1, 2)).cost[0]) > 0.02 * 1e7
 
 
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_occupancy_follows_maps_of_another_size_and_the_bound_dtype(dtype):
+    # The problem keeps its occupancy buffer from map to map of one size; a map of another
+    # size or a new dtype gets a buffer of its own.
+    p = NavigationProblem(1.0)
+    seen = []
+    for shape in ((3, 4), (3, 4), (6, 2), (2, 9)):
+        data = np.zeros(shape, dtype=np.uint8)
+        data[-1, -1] = 254
+        p.set_costmap(Costmap(data, np.array([0.0, 0.0]), 0.5))
+        if shape == (6, 2):
+            p.bind(torch.device("cpu"), dtype)
+            p.set_costmap(Costmap(data, np.array([0.0, 0.0]), 0.5))
+        grid = p.occupancy
+        want = np.zeros((shape[0] + 2, shape[1] + 2))
+        want[shape[0], shape[1]] = 1.0
+        np.testing.assert_array_equal(grid.mask.reshape(want.shape), want)
+        assert (grid.height, grid.width) == shape
+        seen.append(grid.mask)
+    assert seen[1] is seen[0]  # the same size: the same buffer
+    assert seen[2].dtype == seen[3].dtype == np.dtype(str(dtype).removeprefix("torch."))
+
+
 def test_heading_error_wraps_to_half_a_turn_and_switches_at_the_exact_distance():
     # Eq. 12's heading term: the error wrapped to [-pi, pi); the goal's yaw becomes the target
     # at heading_switch_distance (0.4 m) and closer.
