@@ -299,8 +299,19 @@ _EQUIVALENT_LINES = [
         "five streams: other draws per seed, the same law, still free of the thread count"),
     (_SAMPLING, "ArrayLike = float | Sequence[float] | np.ndarray", (2,),
         "a type alias used only in annotations, which are not evaluated"),
+    (_SMOOTHING, "horizon = matrix.shape[0]", (0,),
+        "shape[1]: the matrix is square (savgol_matrix's (N, N))"),
     (_CONTROLLER, "self.plan: Plan | None = None", (0,),
         "an annotation, not evaluated"),
+    (_CONTROLLER, "self._fused_tail: tuple[np.ndarray, ...] | None = None", (0,),
+        "an annotation, not evaluated"),
+    (_CONTROLLER, "self._fused_tail = (first, band, self._low.numpy(), self._high.numpy())", (0,),
+        "None: the torch steps make the same U (tests/test_smoothing.py holds the two together), "
+        "more slowly"),
+    # The fused path's numpy steps and the torch path's steps give the same numbers, and the
+    # tests run both (fused_kernels=True and False).
+    (_CONTROLLER, "if self._fused_tail is not None:", (0,),
+        "U[0] and the shift the other path's way: the same float64 copy, the same sequence"),
     (_CONTROLLER, "self.plan: Plan | None = None", (1,),
         "reset(), at the end of __init__, sets the plan to None again"),
     (_BACKENDS, "if cfg.overflow_scale == 1.0:", (1,),

@@ -130,8 +130,8 @@ class MPPIController:
         self.noise = CounterNoise() if self.device.type == "cpu" else NoiseStreams(self.device)
         self.U = torch.zeros((config.horizon, m), **kw)
         # On the fused path the update, smoothing and clamping of U are one numba call
-        # (kernels.update_nominal), the plan's picks numpy: a dozen small torch calls between
-        # the kernels cost ~0.3 ms an iteration in an episode, where caches are cold.
+        # (kernels.update_nominal), U[0] and the shift numpy: the dozen small torch calls of
+        # the torch path cost ~0.3 ms an iteration in an episode, where caches are cold.
         self._fused_tail: tuple[np.ndarray, ...] | None = None
         if isinstance(self.backend, FusedCPUBackend):
             first, band = (
@@ -173,26 +173,26 @@ class MPPIController:
         start = time.perf_counter()
         self.noise.advance()
         it = self.backend.iterate(x0, self.U, self.noise)
-        if self._fused_tail is not None:
-            from logmppi_gym.agents.kernels import update_nominal
-
-            update_nominal(self.U.numpy(), it.update.numpy(), *self._fused_tail)
-        else:
+        if self._fused_tail is None:
             u_new = self.U + it.update
             if self.smoother is not None:
                 u_new = self.smoother(u_new)
             torch.clamp(u_new, self._low, self._high, out=u_new)
             self.U.copy_(u_new)
+        else:
+            from logmppi_gym.agents.kernels import update_nominal
+
+            update_nominal(self.U.numpy(), it.update.numpy(), *self._fused_tail)
         self.plan = self._make_plan(x0, it, start)
         # A copy: for float64 on the CPU a view would share U's memory, and the shift that
         # follows in command() would overwrite it with U[1].
-        if self.device.type == "cpu":
+        if self._fused_tail is not None:
             return self.U.numpy()[0].astype(np.float64)
         return self.U[0].to(device="cpu", dtype=torch.float64, copy=True).numpy()
 
     def shift(self) -> None:
         """Warm start: drop ``U[0]``, move the rest forward, last entry 0 (authors' code)."""
-        if self.U.device.type == "cpu":
+        if self._fused_tail is not None:
             u = self.U.numpy()
             u[:-1] = u[1:]  # numpy copies overlapping ranges as if through a buffer
             u[-1] = 0.0
@@ -201,18 +201,12 @@ class MPPIController:
         self.U[-1].zero_()
 
     def _make_plan(self, x0: torch.Tensor, it: Iteration, start: float) -> Plan:
-        # The best sample goes first (in place of one of the others), so a viewer can always
-        # show it.
-        if self.device.type == "cpu":  # numpy's indexing: microseconds where torch's takes tens
-            picks = self._plot_index.numpy().copy()
-            if picks.size > 0:
-                picks[0] = it.best
-            idx = torch.from_numpy(picks)
-        else:
-            idx = self._plot_index
-            if idx.numel() > 0:
-                idx = idx.clone()
-                idx[0] = it.best
+        idx = self._plot_index
+        if idx.numel() > 0:
+            # The best sample goes first (in place of one of the others), so a viewer can always
+            # show it.
+            idx = idx.clone()
+            idx[0] = it.best
         return Plan(
             x0=x0.clone(),
             nominal_controls_t=self.U.clone(),

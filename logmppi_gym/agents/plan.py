@@ -26,13 +26,15 @@ class Plan:
         ess: effective sample size ``1 / sum w^2`` of all ``M`` weights.
         min_cost: lowest ``S``.
         iteration_ms: wall time of the iteration [ms].
+        costs_t, weights_t: ``(M,)`` all samples' total costs and normalised weights, on the
+            device.
+        sample_index_t: ``(K,)`` the kept samples' indices into them.
     """
 
     x0: torch.Tensor
     nominal_controls_t: torch.Tensor
     _make_sample_controls: Callable[[], torch.Tensor] = field(repr=False)
-    # The kept samples' indices ``(K,)`` and all M costs and weights, which the iteration made
-    # for itself (no later iteration writes into them).
+    # Arrays the iteration made for itself: no later iteration writes into them.
     sample_index_t: torch.Tensor = field(repr=False)
     costs_t: torch.Tensor = field(repr=False)
     weights_t: torch.Tensor = field(repr=False)
