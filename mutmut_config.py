@@ -445,6 +445,13 @@ _EQUIVALENT_LINES = [
         "sample_perturbations and weighted_sum serial, strict, uncached or in Python: the same "
         "values (the draws do not depend on the threads, perturb_block keeps its own flags; the "
         "weighted sum's order moves it within float64 rounding)"),
+    (_KERNELS, '@numba.njit(fastmath={"reassoc", "contract"}, cache=True)', (2, 3),
+        "update_nominal uncached or in Python: the same band sums in float64, their order "
+        "moved within rounding"),
+    (_KERNELS, "if value > high[j]:", (0,),
+        ">=: a value on the bound is set to the bound"),
+    (_KERNELS, "elif value < low[j]:", (0,),
+        "<=: a value on the bound is set to the bound"),
     (_KERNELS, "@numba.njit(fastmath=False, cache=True)", (1, 2),
         "the weights' and the blocks' combination uncached or in Python: the same strict IEEE "
         "operations in the same order on float64 scalars (libm's exp both ways), slower"),
