@@ -445,6 +445,13 @@ _EQUIVALENT_LINES = [
         "sample_perturbations and weighted_sum serial, strict, uncached or in Python: the same "
         "values (the draws do not depend on the threads, perturb_block keeps its own flags; the "
         "weighted sum's order moves it within float64 rounding)"),
+    (_BACKENDS, "nominal = U.numpy().reshape(-1).copy()", (1,),
+        "reshape(-2): numpy takes any negative size as the rest of the array"),
+    (_BACKENDS,
+     "combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.reshape(-1))",
+     (1,), "reshape(-2): numpy takes any negative size as the rest of the array"),
+    (_COSTMAP, "flat = obstacles.reshape(-1)", (1,),
+        "reshape(-2): numpy takes any negative size as the rest of the array"),
     (_KERNELS, '@numba.njit(fastmath={"reassoc", "contract"}, cache=True)', (2, 3),
         "update_nominal uncached or in Python: the same band sums in float64, their order "
         "moved within rounding"),

@@ -198,7 +198,7 @@ class FusedCPUBackend:
         cfg = self.config
         nln, std, mu_ln, std_ln, low, high, fold_low, fold_high, r_diag, r_quad = self.constants
         nominal = U.numpy().reshape(-1).copy()
-        # sum_k u_k^T R u_k / 2 in float64 (numpy: a tenth of the time of torch's three calls)
+        # sum_k u_k^T R u_k / 2, in float64 and in one numpy call (torch took three)
         u = U.numpy()
         constant = 0.5 * float(np.einsum("kj,kj,j->", u, u, self._r_diag64, dtype=np.float64))
         return Perturbations(

@@ -167,7 +167,7 @@ def _wavefront(obstacles, words, index, costs, out, capacity):
     height, width = obstacles.shape
     flat = obstacles.reshape(-1)
     out_flat = out.reshape(-1)
-    for i in range(flat.shape[0]):  # a 1-D loop: numba's 2-D `out[:] = obstacles` is 10x slower
+    for i in range(flat.shape[0]):  # 1-D: numba's 2-D `out[:] = obstacles` is over 10x slower
         out_flat[i] = flat[i]
     bins = costs.shape[0]
     # One FIFO array per distance bin, rows of ``queue``; an entry packs (row, col, source row,

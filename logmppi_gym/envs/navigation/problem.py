@@ -148,9 +148,8 @@ class NavigationProblem:
             self.set_costmap(Costmap(data.astype(np.uint8, copy=False), origin, resolution))
         near = math.hypot(*(self.goal[:2] - pose[:2])) <= self.cost.heading_switch_distance
         self.heading_target = float(self.goal[2]) if near else float(pose[2])
-        if self.device.type == "cpu":  # a tenth of torch.as_tensor's time
-            return torch.from_numpy(pose.astype(numpy_dtype(self.dtype)))
-        return torch.as_tensor(pose, device=self.device, dtype=self.dtype)
+        # (on the CPU a third of torch.as_tensor's time; .to is then a no-op)
+        return torch.from_numpy(pose.astype(numpy_dtype(self.dtype))).to(self.device)
 
     def lane_task(self, x0: torch.Tensor, dtype: np.dtype) -> LaneTask | None:
         """The rollout as lane kernels at ``x0`` (:mod:`~logmppi_gym.envs.navigation.kernels`),

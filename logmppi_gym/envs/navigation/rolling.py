@@ -143,10 +143,10 @@ class RollingCostmap:
 def _clear_and_mark(grid, traced, ends, sx, sy, col0, row0, res, cos_b, sin_b, ranges, hits,
                     obstacle_range, raytrace_range, clear_no_return):  # fmt: skip
     """costmap_2d's ObstacleLayer for one scan from ``(sx, sy)`` [m], the beams' world unit
-    vectors ``(cos_b, sin_b)``: for each beam, the end
-    point is pulled back onto the window along the beam, and a Bresenham line from the sensor's
-    cell to its cell is cleared, end cell included, up to ``raytrace_range`` (in cells, rounded
-    up); then every return nearer than ``obstacle_range`` marks its cell lethal.
+    vectors ``(cos_b, sin_b)``: for each beam, the end point is pulled back onto the window
+    along the beam, and a Bresenham line from the sensor's cell to its cell is cleared, end cell
+    included, up to ``raytrace_range`` (in cells, rounded up); then every return nearer than
+    ``obstacle_range`` marks its cell lethal.
 
     ``traced`` (the grid's shape, all 0) and ``ends`` (one int64 per beam) are scratch: beams
     that end in one cell clear one line, which is traced once (a full circle at 0.2 deg ends
