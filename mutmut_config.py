@@ -451,7 +451,9 @@ _EQUIVALENT_LINES = [
      "combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.reshape(-1))",
      (1,), "reshape(-2): numpy takes any negative size as the rest of the array"),
     (_COSTMAP, "flat = obstacles.reshape(-1)", (1,),
-        "reshape(-2): numpy takes any negative size as the rest of the array"),
+        "reshape(-2): numpy and numba take any negative size as the rest of the array"),
+    (_COSTMAP, "out_flat = out.reshape(-1)", (1,),
+        "reshape(-2): numba takes any negative size as the rest of the array"),
     (_KERNELS, '@numba.njit(fastmath={"reassoc", "contract"}, cache=True)', (2, 3),
         "update_nominal uncached or in Python: the same band sums in float64, their order "
         "moved within rounding"),
