@@ -280,6 +280,17 @@ def test_the_wavefront_reports_a_queue_too_small_for_the_lethal_cells():
     assert costmap._wavefront(wall, no_words, index, costs, np.empty_like(wall), 3)
 
 
+def test_the_search_for_lethal_cells_seeds_each_once_across_a_words_end():
+    # Cells 7 and 8: the last of the one whole word and the cell after it. Seeded once each,
+    # two entries fit a queue of two (the waves then spread one cell at a time).
+    grid = np.zeros((1, 9), np.uint8)
+    grid[0, 7] = grid[0, 8] = LETHAL
+    index, costs = AUTHORS.distance_bins
+    out = np.empty_like(grid)
+    assert costmap._wavefront(grid, grid.reshape(-1)[:8].view(np.uint64), index, costs, out, 2)
+    np.testing.assert_array_equal(out, costmap2d_inflate(grid, 0.05, 0.22, 0.23, 10.0))
+
+
 def _rolling(cells=80, **kwargs) -> RollingCostmap:
     rc = RollingCostmap(cells, AUTHORS, **kwargs)
     rc.reset((0.0, 0.0))
