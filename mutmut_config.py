@@ -322,7 +322,7 @@ _EQUIVALENT_LINES = [
         "an annotation, not evaluated"),
     (_BACKENDS, "self.controls: torch.Tensor | None = None", (1,),
         "perturb() sets the controls with the noise, the first time it needs either"),
-    (_BACKENDS, "self.block_updates: BlockUpdates | None = None", (0,),
+    (_BACKENDS, "self.block_sums: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None", (0,),
         "an annotation, not evaluated"),
     (_BACKENDS, "self.recipe: Perturbations | None = None  # the last one, to draw the plan's "
      "samples", (0,), "an annotation, not evaluated"),
@@ -330,7 +330,7 @@ _EQUIVALENT_LINES = [
      "samples", (1,), "read only to draw again the samples of an iteration that set it"),
     (_BACKENDS, "self.controls = torch.empty(shape, **kw)", (0,),
         "torch.add(..., out=None) allocates the same sums: the buffer only saves page faults"),
-    (_BACKENDS, "out = self.block_updates", (0,),
+    (_BACKENDS, "block_sums = self.block_sums", (0,),
         "None: the block buffers made again at every iteration, the same numbers"),
     (_BACKENDS, "self.r_diag = bool(np.allclose(R, np.diag(np.diag(R))))", (0,),
         "a diagonal R through the matrix products gives the same costs, more slowly"),

@@ -169,7 +169,8 @@ class FusedCPUBackend:
         # iteration that needs them (not at all when the fused driver draws the samples).
         self.noise: torch.Tensor | None = None
         self.controls: torch.Tensor | None = None
-        self.block_updates: BlockUpdates | None = None
+        # The blocks' shifts, norms and sums (BlockUpdates' last three fields), made once.
+        self.block_sums: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.recipe: Perturbations | None = None  # the last one, to draw the plan's samples
 
     def iterate(self, x0: torch.Tensor, U: torch.Tensor, source: CounterNoise) -> Iteration:
@@ -223,18 +224,15 @@ class FusedCPUBackend:
 
         cfg = self.config
         recipe = self.recipe_for(U, source, self.block)
-        out = self.block_updates
-        if out is None:  # made once: the sample count, and so the blocks, are the config's
+        block_sums = self.block_sums
+        if block_sums is None:  # made once: the sample count, and so the blocks, are the config's
             blocks = -(-cfg.num_samples // recipe.block)
             rows = cfg.horizon * self.problem.control_dim
-            out = self.block_updates = BlockUpdates(
-                cost=np.empty(cfg.num_samples, self.np_dtype),
-                shifts=np.empty(blocks),
-                norms=np.empty(blocks),
-                sums=np.empty((blocks, rows)),
-            )
+            block_sums = self.block_sums = (
+                np.empty(blocks), np.empty(blocks), np.empty((blocks, rows))
+            )  # fmt: skip
         # Costs of their own each iteration: the plan keeps them (the blocks' sums are used here).
-        out = out._replace(cost=np.empty(cfg.num_samples, self.np_dtype))
+        out = BlockUpdates(np.empty(cfg.num_samples, self.np_dtype), *block_sums)
         fused.lane_driver(task.module).sampled_cost(task.context, recipe, out)
         self.recipe = recipe
         update = np.empty(U.shape, self.np_dtype)

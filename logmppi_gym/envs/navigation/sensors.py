@@ -226,7 +226,6 @@ class LidarSensor:
                                       config.clear_no_return)  # fmt: skip
         self.ranges = np.full(len(self.lidar.angles), self.lidar.max_range)
         self.hits = np.zeros(len(self.lidar.angles), dtype=bool)
-        self._directions = self.lidar.directions  # the beams' world directions in that scan
         self._unapplied = False  # a scan the costmap has not taken in yet
 
     def spaces(self) -> dict[str, spaces.Space]:
@@ -250,13 +249,12 @@ class LidarSensor:
             centers, radii = moving if moving is not None else (None, None)
             self.ranges, self.hits = self.lidar.scan(pose, rng, centers, radii)
             self.scan_pose = pose
-            self._directions = self.lidar.directions
             self._unapplied = True
         if not self.updates_at(step):
             return
         moved = self.rolling.move_to(pose[:2])
         if self._unapplied:
-            self.rolling.update_along(self.scan_pose[:2], self._directions, self.ranges,
+            self.rolling.update_along(self.scan_pose[:2], self.lidar.directions, self.ranges,
                                       self.hits)  # fmt: skip
             self._unapplied = False
         elif moved:
