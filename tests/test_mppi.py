@@ -209,6 +209,9 @@ def test_shift_warm_starts():
         ("sg_order", 11),
         ("dtype", "float16"),
         ("device", "tpu:7"),
+        ("draw_ahead", 1),
+        ("fused_kernels", "yes"),
+        ("noise_free_sample", None),
     ],
 )
 def test_bad_config_names_the_parameter(field, value):

@@ -15,11 +15,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import torch
 
 from logmppi_gym.agents import fused
 from logmppi_gym.agents.config import MPPIConfig
+from logmppi_gym.agents.fused import ahead
 from logmppi_gym.agents.sampling import CounterNoise, GaussianSampler, NLNSampler, NoiseStreams
 from logmppi_gym.planning import (
     BlockUpdates,
@@ -172,6 +174,13 @@ class FusedCPUBackend:
         # The blocks' shifts, norms and sums (BlockUpdates' last three fields), made once.
         self.block_sums: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.recipe: Perturbations | None = None  # the last one, to draw the plan's samples
+        self.ahead = None
+        if config.draw_ahead and ahead.available():
+            rows = config.horizon * problem.control_dim
+            self.ahead = ahead.NoiseAhead(nln, mu_ln, std_ln, self.block, rows,
+                                          config.num_samples)  # fmt: skip
+        self._no_rows = np.empty((0, config.num_samples), np.float32)
+        self.rows_ahead = 0  # rows of the last iteration's noise the helper had drawn
 
     def iterate(self, x0: torch.Tensor, U: torch.Tensor, source: CounterNoise) -> Iteration:
         """Draw, perturb, roll out and weigh the samples around ``U`` ``(N, m)``: in one pass of
@@ -233,7 +242,15 @@ class FusedCPUBackend:
             )  # fmt: skip
         # Costs of their own each iteration: the plan keeps them (the blocks' sums are used here).
         out = BlockUpdates(np.empty(cfg.num_samples, self.np_dtype), *block_sums)
-        fused.lane_driver(task.module).sampled_cost(task.context, recipe, out)
+        rows, ready = self._no_rows, 0
+        if self.ahead is not None:
+            rows, ready = self.ahead.collect(recipe.key)
+        self.rows_ahead = ready
+        fused.lane_driver(task.module).sampled_cost(task.context, recipe, out, rows, ready)
+        # The next iteration's noise, while the caller is away; not with fewer than two threads,
+        # where the helper would take the caller's core.
+        if self.ahead is not None and numba.get_num_threads() >= 2:
+            self.ahead.start(source.next_key())
         self.recipe = recipe
         update = np.empty(U.shape, self.np_dtype)
         combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.reshape(-1))

@@ -7,6 +7,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from numpy.typing import ArrayLike
 
@@ -14,6 +15,7 @@ from logmppi_gym.agents.smoothing import check_savgol
 from logmppi_gym.checks import is_int, is_number
 
 SAMPLERS = ("gaussian", "nln")
+_SWITCHES = ("nln_shared", "clip_perturbation", "noise_free_sample", "fused_kernels", "draw_ahead")
 TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
@@ -50,6 +52,10 @@ class MPPIConfig:
         fused_kernels: on the CPU, draw, perturb and cost the samples in one numba pass, samples
             last (where the noise and ``R`` are diagonal); ``False`` uses the torch reference
             path. On the CPU both draw the same noise (:class:`CounterNoise`).
+        draw_ahead: on that fused path, draw the next iteration's noise on a helper thread
+            while the caller is between iterations (on a core the kernel's threads use; not
+            with fewer than two numba threads). The same draws either way
+            (:mod:`logmppi_gym.agents.fused.ahead`).
         device: torch device string.
         dtype: ``"float32"`` or ``"float64"``.
     """
@@ -72,6 +78,7 @@ class MPPIConfig:
     noise_free_sample: bool = True
     num_plot_rollouts: int | None = None
     fused_kernels: bool = True
+    draw_ahead: bool = True
     device: str = "cpu"
     dtype: str = "float32"
 
@@ -83,6 +90,10 @@ class MPPIConfig:
             minimum = 0 if name == "num_plot_rollouts" else 1
             if not is_int(value) or value < minimum:
                 raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        for name in _SWITCHES:
+            value = getattr(self, name)
+            if not isinstance(value, bool | np.bool_):
+                raise ValueError(f"{name} must be True or False, got {value!r}")
         if self.num_plot_rollouts is not None and self.num_plot_rollouts > self.num_samples:
             raise ValueError(
                 f"num_plot_rollouts must be at most num_samples ({self.num_samples}), got "

@@ -112,6 +112,12 @@ class CounterNoise:
         self.iteration += 1
         self.key = iteration_key(self.base, self.iteration)
 
+    def next_key(self) -> np.uint64:
+        """The key of the iteration after this one."""
+        from logmppi_gym.agents.fused.sample_kernels import iteration_key
+
+        return iteration_key(self.base, self.iteration + 1)
+
     def get_state(self) -> tuple[int, int]:
         """The seed and iteration count (for an agent that keeps one per env)."""
         return self.base, self.iteration

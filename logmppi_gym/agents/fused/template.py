@@ -39,14 +39,18 @@ def _block(index, block, num_samples):
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates) -> None:
+def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates, ahead: np.ndarray,
+                 ahead_rows: int) -> None:  # fmt: skip
     """Draw, perturb, roll out and weigh the samples by the recipe ``p`` in one pass per block
     of ``p.block`` samples, from the task's ``context`` (Eq. 2-4).
 
     Writes ``out.cost`` ``(M,)``, the total cost ``S`` (state and control, Eq. 3), and block
     ``j``'s share of the update into ``out.shifts[j]``, ``out.norms[j]``, ``out.sums[j]``
     ``(N * m,)`` (:func:`~logmppi_gym.agents.fused.sample_kernels.block_update`). A block's
-    perturbations never leave its task: no ``(N * m, M)`` array is written or read.
+    perturbations never leave its task: no ``(N * m, M)`` array is written or read, but for
+    ``ahead`` ``(>= ahead_rows, M)`` float32: the unscaled noise of the first ``ahead_rows`` rows
+    drawn already (even for Gaussian noise, which draws rows in pairs), the very values the
+    driver would draw (:mod:`logmppi_gym.agents.fused.ahead`); the rest it draws itself.
 
     Rows of the flattened ``(N, m)``: Gaussian noise takes one Box-Muller pair for the rows
     ``2q`` and ``2q + 1`` (the cosine half for the even row), NLN one pair per row.
@@ -74,7 +78,13 @@ def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates) -> None:
         for k in range(rows // dim):
             for j in range(dim):
                 r = k * dim + j
-                if nln:
+                if r < ahead_rows:
+                    # Into the scratch: the noise-free sample writes its noise to 0 there.
+                    if nln or r % 2 == 0:
+                        scratch[0][:count] = ahead[r, first : first + count]
+                        if not nln and r + 1 < rows:
+                            scratch[1][:count] = ahead[r + 1, first : first + count]
+                elif nln:
                     standard_rows(key, r, num_samples, first, count, nln, mu_ln, std_ln,
                                   scratch)  # fmt: skip
                 elif r % 2 == 0:
