@@ -47,10 +47,11 @@ def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates, ahead: np.
     Writes ``out.cost`` ``(M,)``, the total cost ``S`` (state and control, Eq. 3), and block
     ``j``'s share of the update into ``out.shifts[j]``, ``out.norms[j]``, ``out.sums[j]``
     ``(N * m,)`` (:func:`~logmppi_gym.agents.fused.sample_kernels.block_update`). A block's
-    perturbations never leave its task: no ``(N * m, M)`` array is written or read, but for
-    ``ahead`` ``(>= ahead_rows, M)`` float32: the unscaled noise of the first ``ahead_rows`` rows
-    drawn already (even for Gaussian noise, which draws rows in pairs), the very values the
-    driver would draw (:mod:`logmppi_gym.agents.fused.ahead`); the rest it draws itself.
+    perturbations never leave its task: no ``(N * m, M)`` array is written, and one is read
+    only in ``ahead`` ``(>= ahead_rows, M)`` float32: the unscaled noise of the first
+    ``ahead_rows`` rows drawn already (even for Gaussian noise, which draws rows in pairs), the
+    very values the driver would draw (:mod:`logmppi_gym.agents.fused.ahead`); the driver draws
+    the rest itself, and may write the noise-free sample's noise in ``ahead`` to 0.
 
     Rows of the flattened ``(N, m)``: Gaussian noise takes one Box-Muller pair for the rows
     ``2q`` and ``2q + 1`` (the cosine half for the even row), NLN one pair per row.
@@ -79,18 +80,16 @@ def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates, ahead: np.
             for j in range(dim):
                 r = k * dim + j
                 if r < ahead_rows:
-                    # Into the scratch: the noise-free sample writes its noise to 0 there.
-                    if nln or r % 2 == 0:
-                        scratch[0][:count] = ahead[r, first : first + count]
-                        if not nln and r + 1 < rows:
-                            scratch[1][:count] = ahead[r + 1, first : first + count]
-                elif nln:
-                    standard_rows(key, r, num_samples, first, count, nln, mu_ln, std_ln,
-                                  scratch)  # fmt: skip
-                elif r % 2 == 0:
-                    standard_rows(key, r // 2, num_samples, first, count, nln, mu_ln, std_ln,
-                                  scratch)  # fmt: skip
-                z = scratch[1] if not nln and r % 2 == 1 else scratch[0]
+                    # Read in place (the noise-free sample's noise is set to 0 there).
+                    z = ahead[r, first : first + count]
+                else:
+                    if nln:
+                        standard_rows(key, r, num_samples, first, count, nln, mu_ln, std_ln,
+                                      scratch)  # fmt: skip
+                    elif r % 2 == 0:
+                        standard_rows(key, r // 2, num_samples, first, count, nln, mu_ln,
+                                      std_ln, scratch)  # fmt: skip
+                    z = scratch[1] if not nln and r % 2 == 1 else scratch[0]
                 perturb_lanes(z, r, first, count, nominal, std, low, high, fold_low,
                               fold_high, r_diag, r_quad, clip, noise_free, e_block[r],
                               u[j], acc)  # fmt: skip
