@@ -11,21 +11,9 @@ starts quickly.
 from __future__ import annotations
 
 import importlib
-import os
-import sys
 from typing import TYPE_CHECKING, Any
 
-# After a parallel loop, GNU OpenMP's threads spin for GOMP_SPINCOUNT pauses before they sleep;
-# its default, 300000, is several milliseconds, which kept the core the controller's kernel had
-# used busy while the caller stepped its env, the core whose idle time the controller's helper
-# thread draws the next iteration's noise in (logmppi_gym.agents.fused.ahead). OpenMP reads the
-# setting when it loads, with torch (whose copy numba's kernels use too), so it is set here,
-# before torch is imported, unless the environment sets it or OMP_WAIT_POLICY already.
-OPENMP_SPIN_COUNT = 1000
-if "torch" not in sys.modules and not {"GOMP_SPINCOUNT", "OMP_WAIT_POLICY"} & set(os.environ):
-    os.environ["GOMP_SPINCOUNT"] = str(OPENMP_SPIN_COUNT)
-
-from logmppi_gym.envs import ENV_IDS, register_envs  # noqa: E402
+from logmppi_gym.envs import ENV_IDS, register_envs
 
 if TYPE_CHECKING:
     from logmppi_gym.agents import (

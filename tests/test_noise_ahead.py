@@ -4,10 +4,7 @@ seeded episode is the same with and without it."""
 
 import gc
 import multiprocessing
-import os
 import pickle
-import subprocess
-import sys
 import threading
 import time
 
@@ -232,7 +229,9 @@ def test_seeded_controls_are_the_same_with_and_without_the_helper(task, scheme):
                 obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
             actions.append(controller.command(obs))
             rows.append(controller.backend.rows_ahead)
-            time.sleep(0.002)  # the caller away: the helper's time
+            # The caller away, longer than OpenMP's threads spin after the kernel (about 9 ms
+            # by default): the helper's time.
+            time.sleep(0.02)
         runs.append(np.array(actions))
         used.append(rows)
     np.testing.assert_array_equal(runs[0], runs[1])
@@ -254,22 +253,14 @@ def test_no_helper_with_one_numba_thread():
         numba.set_num_threads(before)
 
 
-def _environ_after_import(env, first=""):
-    code = f"{first}import os, logmppi_gym; print(os.environ.get('GOMP_SPINCOUNT'))"
-    clean = {k: v for k, v in os.environ.items() if k not in ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")}
-    result = subprocess.run([sys.executable, "-c", code], env={**clean, **env},
-                            capture_output=True, text=True, check=True)  # fmt: skip
-    return result.stdout.strip()
-
-
-@pytest.mark.parametrize(
-    ("env", "first", "expected"),
-    [
-        ({}, "", "1000"),  # OPENMP_SPIN_COUNT
-        ({"GOMP_SPINCOUNT": "7"}, "", "7"),
-        ({"OMP_WAIT_POLICY": "active"}, "", "None"),
-        ({}, "import torch; ", "None"),  # OpenMP read its settings already
-    ],
-)
-def test_the_package_shortens_openmps_spin_unless_told_or_too_late(env, first, expected):
-    assert _environ_after_import(env, first) == expected
+def test_the_backend_gives_the_helper_up_when_it_never_gets_a_core(monkeypatch):
+    controller, obs = _controller("navigation", "log-mppi", True)
+    noise_ahead = controller.backend.ahead
+    starts = []
+    monkeypatch.setattr(noise_ahead, "collect", lambda key: (np.empty((0, 700), np.float32), 0))
+    original = noise_ahead.start
+    monkeypatch.setattr(noise_ahead, "start", lambda key: (starts.append(key), original(key)))
+    for _ in range(ahead.GIVE_UP_AFTER + 3):
+        controller.command(obs)
+    assert len(starts) == ahead.GIVE_UP_AFTER
+    assert controller.backend.ahead is None

@@ -181,6 +181,7 @@ class FusedCPUBackend:
                                           config.num_samples)  # fmt: skip
         self._no_rows = np.empty((0, config.num_samples), np.float32)
         self.rows_ahead = 0  # rows of the last iteration's noise the helper had drawn
+        self._without_rows = -1  # iterations in a row it had drawn none (the first: no job)
 
     def iterate(self, x0: torch.Tensor, U: torch.Tensor, source: CounterNoise) -> Iteration:
         """Draw, perturb, roll out and weigh the samples around ``U`` ``(N, m)``: in one pass of
@@ -247,10 +248,17 @@ class FusedCPUBackend:
             rows, ready = self.ahead.collect(recipe.key)
         self.rows_ahead = ready
         fused.lane_driver(task.module).sampled_cost(task.context, recipe, out, rows, ready)
-        # The next iteration's noise, while the caller is away; not with fewer than two threads,
-        # where the helper would take the caller's core.
-        if self.ahead is not None and numba.get_num_threads() >= 2:
-            self.ahead.start(source.next_key())
+        # The next iteration's noise, while the caller is away; not with fewer than two threads
+        # (the caller asked for one core), and no more once the helper has found no idle core
+        # for ahead.GIVE_UP_AFTER iterations in a row (OpenMP's threads spinning between
+        # kernels, a busy machine, or no time between iterations).
+        if self.ahead is not None:
+            self._without_rows = 0 if ready else self._without_rows + 1
+            if self._without_rows >= ahead.GIVE_UP_AFTER:
+                self.ahead.close()
+                self.ahead = None
+            elif numba.get_num_threads() >= 2:
+                self.ahead.start(source.next_key())
         self.recipe = recipe
         update = np.empty(U.shape, self.np_dtype)
         combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.reshape(-1))

@@ -11,10 +11,20 @@ without the helper, however far it got.
 
 The helper is a thread that stays inside one ``nogil`` numba call for its whole life: it sleeps
 on a Linux futex between jobs and never takes the GIL, so neither starting a job nor stopping
-one waits for the interpreter. The caller and the helper share an ``int32`` control word array
-and the buffer; each side's accesses to them are ordered by full fences (``fence seq_cst``,
-which is also a compiler barrier). Linux only: elsewhere :func:`available` is false and the
+one waits for the interpreter. It runs at idle priority (``SCHED_IDLE``): it takes only time
+no other thread wants, so it never slows the caller or the kernel's threads. After a job it
+stays awake for a few milliseconds (at that priority), because the caller stops it just
+before its kernel starts, and a virtual CPU that has gone to sleep is slow to wake for the
+kernel's thread. The caller and the helper share an ``int32`` control word array and the
+buffer; each side orders its accesses to them with full fences (``fence seq_cst``, which is
+also a compiler barrier). Linux on x86-64 only: elsewhere :func:`available` is false and the
 driver draws everything itself.
+
+A core is idle between iterations only when OpenMP's threads sleep there: by default GNU
+OpenMP keeps them spinning for several milliseconds after each parallel loop, and then the
+helper draws nothing and the fused backend gives it up (:data:`GIVE_UP_AFTER`). Setting
+``GOMP_SPINCOUNT`` (e.g. 10000) before torch is imported lets it work; whether that pays
+depends on the machine (docs/performance.md, 2026-12-20).
 """
 
 from __future__ import annotations
@@ -47,6 +57,13 @@ _IDLE, _POSTED, _RUNNING, _DONE, _CANCELLED = range(5)
 _SYS_FUTEX = 202  # x86-64
 _FUTEX_WAIT_PRIVATE = 128
 _FUTEX_WAKE_PRIVATE = 129
+# The fused backend stops using the helper after this many iterations in a row in which it drew
+# no row: then it finds no idle core between iterations, and posting and cancelling its jobs
+# (about 30 us an iteration) buys nothing.
+GIVE_UP_AFTER = 16
+# Spin-wait hints the helper lingers awake for after a job: 200000 took 5.5 ms on the AMD EPYC
+# host, longer than an env step.
+_LINGER = 200000
 # How many fenced reads the caller spins for the helper's answer before it sleeps: the helper
 # answers within one row, a few microseconds, and a futex wake-up takes tens.
 _SPINS = 2000
@@ -106,6 +123,22 @@ def _compare_exchange(typingctx, address, expected, desired):
     return sig, codegen
 
 
+@intrinsic
+def _pause(typingctx):
+    """The spin-wait hint (x86 ``pause``), a compiler barrier too."""
+    sig = types.none()
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.VoidType(), [])
+        builder.call(
+            cgutils.get_or_insert_function(builder.module, fnty, "llvm.x86.sse2.pause"), []
+        )
+        builder.fence("seq_cst")
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
 @numba.njit(cache=True)
 def _word_address(control, index):
     return control.ctypes.data + 4 * index
@@ -125,6 +158,13 @@ def _serve(nln, mu_ln, std_ln, block, keys, out, control):  # pragma: no cover -
     while True:
         _fence()
         job = control[_JOB]
+        # Linger awake a while first: the caller stops a job just before its kernel starts, and
+        # a core that has gone to sleep wakes slowly for the kernel's thread.
+        spins = 0
+        while job == seen and spins < _LINGER:
+            _pause()
+            spins += 1
+            job = control[_JOB]
         while job == seen:
             _futex(job_address, _FUTEX_WAIT_PRIVATE, seen)
             job = control[_JOB]
