@@ -52,9 +52,11 @@ class MPPIConfig:
         fused_kernels: on the CPU, draw, perturb and cost the samples in one numba pass, samples
             last (where the noise and ``R`` are diagonal); ``False`` uses the torch reference
             path. On the CPU both draw the same noise (:class:`CounterNoise`).
-        draw_ahead: on that fused path, draw the next iteration's noise on a helper thread
-            while the caller is between iterations (on a core the kernel's threads use; not
-            with fewer than two numba threads). The same draws either way
+        draw_ahead: on that fused path, draw the next iteration's noise on an idle-priority
+            helper thread while the caller is between iterations (not with fewer than two
+            numba threads). It draws only where OpenMP's threads sleep between kernels (e.g.
+            ``GOMP_SPINCOUNT=10000`` set before torch loads) and is given up after 16
+            iterations without a row drawn. The same draws either way
             (:mod:`logmppi_gym.agents.fused.ahead`).
         device: torch device string.
         dtype: ``"float32"`` or ``"float64"``.
