@@ -55,8 +55,8 @@ class MPPIConfig:
         draw_ahead: on that fused path, draw the next iteration's noise on an idle-priority
             helper thread while the caller is between iterations (not with fewer than two
             numba threads). It draws only where OpenMP's threads sleep between kernels (e.g.
-            ``GOMP_SPINCOUNT=10000`` set before torch loads) and is given up after 16
-            iterations without a row drawn. The same draws either way
+            ``GOMP_SPINCOUNT=10000`` set before torch loads) and is given up after
+            ``ahead.GIVE_UP_AFTER`` iterations in a row without one. The same draws either way
             (:mod:`logmppi_gym.agents.fused.ahead`).
         device: torch device string.
         dtype: ``"float32"`` or ``"float64"``.
