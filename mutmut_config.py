@@ -35,6 +35,7 @@ TESTS = {
     "logmppi_gym/agents/smoothing.py": ["test_smoothing.py", "test_mppi.py"],
     "logmppi_gym/agents/sampling.py": [
         "test_sampling.py",
+        "test_noise_ahead.py",
         _EQ,
         "test_validation.py",
         "test_mppi.py",
@@ -45,7 +46,12 @@ TESTS = {
         "test_mppi.py",
         "test_agents.py",
     ],
-    "logmppi_gym/agents/backends.py": [_EQ, "test_mppi.py", "test_fast_path.py"],
+    "logmppi_gym/agents/backends.py": [
+        _EQ,
+        "test_mppi.py",
+        "test_fast_path.py",
+        "test_noise_ahead.py",
+    ],
     # The kernels' own oracles first (tests/test_kernel_oracles.py: each kernel alone against
     # its formula, one small kernel compiled per test), where most other tests compile a whole
     # fused driver (10-20 s a mutant).

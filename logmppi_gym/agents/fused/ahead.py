@@ -50,9 +50,9 @@ _STOP = 2  # nonzero: finish the current row and stop
 _ROWS = 3  # rows of the buffer finished in the current job
 _QUIT = 4  # nonzero with a new job: leave the helper's loop
 _WORDS = 8
-# States: a posted job is taken by the helper or cancelled by the caller, by compare-exchange,
-# so a caller whose helper never got a core does not wait for it.
-_IDLE, _POSTED, _RUNNING, _DONE, _CANCELLED = range(5)
+# States (0 before the first job): a posted job is taken by the helper or cancelled by the
+# caller, by compare-exchange, so a caller whose helper never got a core does not wait for it.
+_POSTED, _RUNNING, _DONE, _CANCELLED = range(1, 5)
 
 _SYS_FUTEX = 202  # x86-64
 _FUTEX_WAIT_PRIVATE = 128
