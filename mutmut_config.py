@@ -566,6 +566,9 @@ _EQUIVALENT_LINES = [
      "clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),",
      (2, 3),
         "standard_noise's control_constant or lambda_: sample_perturbations reads neither"),
+    ("logmppi_gym/agents/backends.py",
+     "self._no_rows = np.empty((0, config.num_samples), np.float32)", (0,),
+        "1 row: the driver reads the rows of that buffer only below the rows ready, 0 with it"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

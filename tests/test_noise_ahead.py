@@ -253,14 +253,23 @@ def test_no_helper_with_one_numba_thread():
         numba.set_num_threads(before)
 
 
-def test_the_backend_gives_the_helper_up_when_it_never_gets_a_core(monkeypatch):
+def test_the_backend_gives_the_helper_up_after_iterations_in_a_row_without_a_row(monkeypatch):
+    """Counted from the last iteration with rows drawn ahead (the third here)."""
     controller, obs = _controller("navigation", "log-mppi", True)
-    noise_ahead = controller.backend.ahead
-    starts = []
-    monkeypatch.setattr(noise_ahead, "collect", lambda key: (np.empty((0, 700), np.float32), 0))
+    backend = controller.backend
+    assert backend.rows_ahead == 0  # before any iteration
+    noise_ahead = backend.ahead
+    calls, starts = [], []
+    zeros = np.zeros((2, 700), np.float32)
+
+    def collect(key):
+        calls.append(key)
+        return (zeros, 2) if len(calls) == 3 else (zeros[:0], 0)
+
+    monkeypatch.setattr(noise_ahead, "collect", collect)
     original = noise_ahead.start
     monkeypatch.setattr(noise_ahead, "start", lambda key: (starts.append(key), original(key)))
-    for _ in range(ahead.GIVE_UP_AFTER + 3):
+    for _ in range(ahead.GIVE_UP_AFTER + 5):
         controller.command(obs)
-    assert len(starts) == ahead.GIVE_UP_AFTER
-    assert controller.backend.ahead is None
+    assert len(starts) == ahead.GIVE_UP_AFTER + 2
+    assert backend.ahead is None and backend.rows_ahead == 0
