@@ -46,6 +46,14 @@ def wait_for_rows(noise_ahead, rows, timeout=60.0):
         time.sleep(0.001)
 
 
+def assert_draws_all(noise_ahead, key, nln, rows, samples):
+    """Wait for the job of ``key`` to finish; its rows are the driver's."""
+    wait_for_rows(noise_ahead, rows)
+    buffer, drawn = noise_ahead.collect(np.uint64(key))
+    assert drawn == rows
+    np.testing.assert_array_equal(buffer, reference(key, nln, rows, samples))
+
+
 def helpers():
     return [t for t in threading.enumerate() if t.name == HELPER]
 
@@ -55,10 +63,7 @@ def test_the_helper_draws_the_rows_the_driver_would(nln, rows):
     """Every row, an odd count included (Gaussian noise draws rows in pairs)."""
     noise_ahead = ahead.NoiseAhead(nln, MU, STD_LN, 64, rows, 300)
     noise_ahead.start(np.uint64(99))
-    wait_for_rows(noise_ahead, rows)
-    buffer, drawn = noise_ahead.collect(np.uint64(99))
-    assert drawn == rows
-    np.testing.assert_array_equal(buffer, reference(99, nln, rows, 300))
+    assert_draws_all(noise_ahead, 99, nln, rows, 300)
     noise_ahead.close()
 
 
@@ -100,10 +105,7 @@ def test_a_new_job_replaces_one_still_running():
     noise_ahead = ahead.NoiseAhead(True, MU, STD_LN, 64, 300, 640)
     noise_ahead.start(np.uint64(1))
     noise_ahead.start(np.uint64(2))
-    wait_for_rows(noise_ahead, 300)
-    buffer, drawn = noise_ahead.collect(np.uint64(2))
-    assert drawn == 300
-    np.testing.assert_array_equal(buffer, reference(2, True, 300, 640))
+    assert_draws_all(noise_ahead, 2, True, 300, 640)
     noise_ahead.close()
 
 
@@ -133,10 +135,7 @@ def test_a_pickled_copy_makes_its_own_helper():
     copy = pickle.loads(pickle.dumps(noise_ahead))
     assert copy.collect(np.uint64(8))[1] == 0  # the job was the original's
     copy.start(np.uint64(8))
-    wait_for_rows(copy, 6)
-    buffer, drawn = copy.collect(np.uint64(8))
-    assert drawn == 6
-    np.testing.assert_array_equal(buffer, reference(8, False, 6, 200))
+    assert_draws_all(copy, 8, False, 6, 200)
     noise_ahead.close()
     copy.close()
 
