@@ -252,8 +252,12 @@ def test_no_helper_with_one_numba_thread():
         numba.set_num_threads(before)
 
 
-def test_the_backend_gives_the_helper_up_after_iterations_in_a_row_without_a_row(monkeypatch):
-    """Counted from the last iteration with rows drawn ahead (the third here)."""
+@pytest.mark.parametrize(("drawn_at", "starts_expected"), [(None, 0), (3, 2)])
+def test_the_backend_gives_the_helper_up_after_iterations_in_a_row_without_a_row(
+    monkeypatch, drawn_at, starts_expected
+):
+    """Counted from the first iteration (which has no job to collect), or from the last one
+    with rows drawn ahead (the third here)."""
     controller, obs = _controller("navigation", "log-mppi", True)
     backend = controller.backend
     assert backend.rows_ahead == 0  # before any iteration
@@ -263,12 +267,12 @@ def test_the_backend_gives_the_helper_up_after_iterations_in_a_row_without_a_row
 
     def collect(key):
         calls.append(key)
-        return (zeros, 2) if len(calls) == 3 else (zeros[:0], 0)
+        return (zeros, 2) if len(calls) == drawn_at else (zeros[:0], 0)
 
     monkeypatch.setattr(noise_ahead, "collect", collect)
     original = noise_ahead.start
     monkeypatch.setattr(noise_ahead, "start", lambda key: (starts.append(key), original(key)))
     for _ in range(ahead.GIVE_UP_AFTER + 5):
         controller.command(obs)
-    assert len(starts) == ahead.GIVE_UP_AFTER + 2
+    assert len(starts) == ahead.GIVE_UP_AFTER + starts_expected
     assert backend.ahead is None and backend.rows_ahead == 0
