@@ -338,6 +338,8 @@ _EQUIVALENT_LINES = [
         "torch.add(..., out=None) allocates the same sums: the buffer only saves page faults"),
     (_BACKENDS, "block_sums = self.block_sums", (0,),
         "None: the block buffers made again at every iteration, the same numbers"),
+    (_BACKENDS, "self._no_rows = np.empty((0, config.num_samples), np.float32)", (0,),
+        "1 row: the driver reads the rows of that buffer only below the rows ready, 0 with it"),
     (_BACKENDS, "self.r_diag = bool(np.allclose(R, np.diag(np.diag(R))))", (0,),
         "a diagonal R through the matrix products gives the same costs, more slowly"),
     (_CARTPOLE, "@cache", (0,),
@@ -566,9 +568,6 @@ _EQUIVALENT_LINES = [
      "clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),",
      (2, 3),
         "standard_noise's control_constant or lambda_: sample_perturbations reads neither"),
-    ("logmppi_gym/agents/backends.py",
-     "self._no_rows = np.empty((0, config.num_samples), np.float32)", (0,),
-        "1 row: the driver reads the rows of that buffer only below the rows ready, 0 with it"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

@@ -275,11 +275,9 @@ class NoiseAhead:
         self._noise = (bool(nln), np.asarray(mu_ln, np.float32), np.asarray(std_ln, np.float32))
         self._block = int(block)
         self.buffer = np.empty((rows, num_samples), np.float32)
-        self._empty = np.empty((0, num_samples), np.float32)
-        self._keys = np.zeros(1, np.uint64)
+        self._keys = np.zeros(1, np.uint64)  # the posted job's key, read by the helper
         self._control = np.zeros(_WORDS, np.int32)
         self._pid: int | None = None
-        self._key: np.uint64 | None = None
         self._busy = False
         self._finalizer: weakref.finalize | None = None
 
@@ -311,19 +309,18 @@ class NoiseAhead:
         self._ensure_helper()
         if self._busy:
             _settle(self._control)
-        self._key = np.uint64(key)
-        _post(self._control, self._key, self._keys)
+        _post(self._control, np.uint64(key), self._keys)
         self._busy = True
 
     def collect(self, key: np.uint64) -> tuple[np.ndarray, int]:
         """Stop the helper; ``(buffer, rows)`` with ``rows`` the rows drawn for ``key`` (the
         buffer is then the caller's until the next :meth:`start`)."""
         if not self._busy or self._pid != os.getpid():
-            return self._empty, 0
+            return self.buffer[:0], 0
         rows = int(_settle(self._control))
         self._busy = False
-        if np.uint64(key) != self._key:
-            return self._empty, 0
+        if np.uint64(key) != self._keys[0]:
+            return self.buffer[:0], 0
         return self.buffer, rows
 
     def close(self) -> None:
@@ -337,7 +334,7 @@ class NoiseAhead:
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
-        state.update(_pid=None, _busy=False, _finalizer=None, _key=None)
+        state.update(_pid=None, _busy=False, _finalizer=None)
         return state
 
 
