@@ -58,12 +58,16 @@ def helpers():
     return [t for t in threading.enumerate() if t.name == HELPER]
 
 
-@pytest.mark.parametrize(("nln", "rows"), [(True, 7), (False, 7), (False, 8)])
-def test_the_helper_draws_the_rows_the_driver_would(nln, rows):
-    """Every row, an odd count included (Gaussian noise draws rows in pairs)."""
-    noise_ahead = ahead.NoiseAhead(nln, MU, STD_LN, 64, rows, 300)
-    noise_ahead.start(np.uint64(99))
-    assert_draws_all(noise_ahead, 99, nln, rows, 300)
+@pytest.mark.parametrize(("nln", "rows", "samples"), [
+    (True, 7, 300), (False, 7, 300), (False, 8, 300), (True, 100, 5), (False, 100, 5)
+])  # fmt: skip
+def test_the_helper_draws_the_rows_the_driver_would(nln, rows, samples):
+    """Every row, an odd count included (Gaussian noise draws rows in pairs), and blocks of
+    fewer samples than a vector's lanes."""
+    noise_ahead = ahead.NoiseAhead(nln, MU, STD_LN, 64, rows, samples)
+    for key in range(20):
+        noise_ahead.start(np.uint64(key))
+        assert_draws_all(noise_ahead, key, nln, rows, samples)
     noise_ahead.close()
 
 

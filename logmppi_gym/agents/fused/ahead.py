@@ -180,15 +180,14 @@ def _serve(nln, mu_ln, std_ln, block, keys, out, control):  # pragma: no cover -
                 break
             row = q * step
             for first in range(0, num_samples, block):
-                last = min(first + block, num_samples)
-                # Drawn into the buffer's rows themselves (a copy from the scratch took an
-                # eighth of the time); NLN's exponent, and a pair's half past the last row,
-                # into the scratch.
-                pair = not nln and row + 1 < rows
-                second = out[row + 1, first:last] if pair else scratch[1][: last - first]
-                into = (out[row, first:last], second, scratch[2], scratch[3], scratch[4])
-                standard_rows(key, q, num_samples, first, last - first, nln, mu_ln, std_ln,
-                              into)  # fmt: skip
+                count = min(block, num_samples - first)
+                # Drawn in the scratch, then copied: drawn into the buffer's rows themselves
+                # (an eighth faster), a Gaussian pair of fewer than 8 samples came out with other
+                # last bits than the driver's own draw.
+                standard_rows(key, q, num_samples, first, count, nln, mu_ln, std_ln, scratch)
+                out[row, first : first + count] = scratch[0][:count]
+                if not nln and row + 1 < rows:
+                    out[row + 1, first : first + count] = scratch[1][:count]
             _fence()
             control[_ROWS] = min(row + step, rows)
         _fence()
