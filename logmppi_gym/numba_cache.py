@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from numba.core.dispatcher import Dispatcher
+from numba.core.extending import _Intrinsic
 
 _STAMP = ".sources-"
 
@@ -41,6 +42,10 @@ def kernel_sources(module: types.ModuleType) -> list[Path]:
             fn = obj.py_func if isinstance(obj, Dispatcher) else obj
             files.add(Path(fn.__code__.co_filename).resolve())
             stack.extend((v, True) for v in _referenced(fn))
+        elif from_kernel and isinstance(obj, _Intrinsic):
+            # An intrinsic's code generator is compiled into the kernel (the kernel team's
+            # atomics): its file counts.
+            files.add(Path(obj._defn.__code__.co_filename).resolve())
         elif isinstance(obj, types.ModuleType):
             # A kernel may read any attribute of a module it holds (numba resolves them when it
             # compiles): every jitted function there counts.

@@ -209,7 +209,7 @@ def test_shift_warm_starts():
         ("sg_order", 11),
         ("dtype", "float16"),
         ("device", "tpu:7"),
-        ("draw_ahead", 1),
+        ("kernel_team", 1),
         ("fused_kernels", "yes"),
         ("noise_free_sample", None),
     ],

@@ -21,7 +21,8 @@ import torch
 
 from logmppi_gym.agents import fused
 from logmppi_gym.agents.config import MPPIConfig
-from logmppi_gym.agents.fused import ahead
+from logmppi_gym.agents.fused import sync
+from logmppi_gym.agents.fused.team import KernelTeam
 from logmppi_gym.agents.sampling import CounterNoise, GaussianSampler, NLNSampler, NoiseStreams
 from logmppi_gym.planning import (
     BlockUpdates,
@@ -174,14 +175,11 @@ class FusedCPUBackend:
         # The blocks' shifts, norms and sums (BlockUpdates' last three fields), made once.
         self.block_sums: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.recipe: Perturbations | None = None  # the last one, to draw the plan's samples
-        self.ahead = None
-        if config.draw_ahead and ahead.available():
-            rows = config.horizon * problem.control_dim
-            self.ahead = ahead.NoiseAhead(nln, mu_ln, std_ln, self.block, rows,
-                                          config.num_samples)  # fmt: skip
+        self.team = None
+        if config.kernel_team and sync.available():
+            self.team = KernelTeam(config.horizon * problem.control_dim, config.num_samples)
         self._no_rows = np.empty((0, config.num_samples), np.float32)
-        self.rows_ahead = 0  # rows of the last iteration's noise the helper had drawn
-        self._without_rows = -1  # iterations in a row it had drawn none (the first: no job)
+        self.rows_ahead = 0  # rows of the last iteration's noise the team's helper had drawn
 
     def iterate(self, x0: torch.Tensor, U: torch.Tensor, source: CounterNoise) -> Iteration:
         """Draw, perturb, roll out and weigh the samples around ``U`` ``(N, m)``: in one pass of
@@ -243,22 +241,14 @@ class FusedCPUBackend:
             )  # fmt: skip
         # Costs of their own each iteration: the plan keeps them (the blocks' sums are used here).
         out = BlockUpdates(np.empty(cfg.num_samples, self.np_dtype), *block_sums)
-        rows, ready = self._no_rows, 0
-        if self.ahead is not None:
-            rows, ready = self.ahead.collect(recipe.key)
-        self.rows_ahead = ready
-        fused.lane_driver(task.module).sampled_cost(task.context, recipe, out, rows, ready)
-        # The next iteration's noise, while the caller is away; not with fewer than two threads
-        # (the caller asked for one core), and no more once the helper has found no idle core
-        # for ahead.GIVE_UP_AFTER iterations in a row (OpenMP's threads spinning between
-        # kernels, a busy machine, or no time between iterations).
-        if self.ahead is not None:
-            self._without_rows = 0 if ready else self._without_rows + 1
-            if self._without_rows >= ahead.GIVE_UP_AFTER:
-                self.ahead.close()
-                self.ahead = None
-            elif numba.get_num_threads() >= 2:
-                self.ahead.start(source.next_key())
+        driver = fused.lane_driver(task.module)
+        # The team with exactly two threads: with more, OpenMP's keeps them all busy in the
+        # kernel; with one, the caller asked for one core.
+        if self.team is not None and numba.get_num_threads() == 2:
+            self.rows_ahead = self.team.run(driver, task.context, recipe, out, source.next_key())
+        else:
+            self.rows_ahead = 0
+            driver.sampled_cost(task.context, recipe, out, self._no_rows, 0)
         self.recipe = recipe
         update = np.empty(U.shape, self.np_dtype)
         combine_block_updates(out.shifts, out.norms, out.sums, cfg.lambda_, update.reshape(-1))

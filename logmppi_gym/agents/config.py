@@ -15,7 +15,7 @@ from logmppi_gym.agents.smoothing import check_savgol
 from logmppi_gym.checks import is_int, is_number
 
 SAMPLERS = ("gaussian", "nln")
-_SWITCHES = ("nln_shared", "clip_perturbation", "noise_free_sample", "fused_kernels", "draw_ahead")
+_SWITCHES = ("nln_shared", "clip_perturbation", "noise_free_sample", "fused_kernels", "kernel_team")
 TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
@@ -52,12 +52,11 @@ class MPPIConfig:
         fused_kernels: on the CPU, draw, perturb and cost the samples in one numba pass, samples
             last (where the noise and ``R`` are diagonal); ``False`` uses the torch reference
             path. On the CPU both draw the same noise (:class:`CounterNoise`).
-        draw_ahead: on that fused path, draw the next iteration's noise on an idle-priority
-            helper thread while the caller is between iterations (not with fewer than two
-            numba threads). It draws only where OpenMP's threads sleep between kernels (e.g.
-            ``GOMP_SPINCOUNT=10000`` set before torch loads) and is given up after
-            ``ahead.GIVE_UP_AFTER`` iterations in a row without one. The same draws either way
-            (:mod:`logmppi_gym.agents.fused.ahead`).
+        kernel_team: on that fused path with two numba threads, run the driver's blocks on
+            the caller and a helper thread of the backend's own instead of OpenMP's, and let
+            the helper draw the next iteration's noise while the caller is between iterations
+            (Linux on x86-64; :mod:`logmppi_gym.agents.fused.team`). The same results to the
+            bit either way.
         device: torch device string.
         dtype: ``"float32"`` or ``"float64"``.
     """
@@ -80,7 +79,7 @@ class MPPIConfig:
     noise_free_sample: bool = True
     num_plot_rollouts: int | None = None
     fused_kernels: bool = True
-    draw_ahead: bool = True
+    kernel_team: bool = True
     device: str = "cpu"
     dtype: str = "float32"
 

@@ -27,6 +27,15 @@ from logmppi_gym.agents.fused.sample_kernels import (
     scratch_buffers,
     standard_rows,
 )
+from logmppi_gym.agents.fused.team import (
+    HELPED,
+    block_done,
+    claim_block,
+    draw_ahead,
+    post,
+    wait_blocks,
+    wait_job,
+)
 from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import BlockUpdates, Perturbations
 
@@ -38,27 +47,12 @@ def _block(index, block, num_samples):
     return first, min(block, num_samples - first)
 
 
-@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates, ahead: np.ndarray,
-                 ahead_rows: int) -> None:  # fmt: skip
-    """Draw, perturb, roll out and weigh the samples by the recipe ``p`` in one pass per block
-    of ``p.block`` samples, from the task's ``context`` (Eq. 2-4).
-
-    Writes ``out.cost`` ``(M,)``, the total cost ``S`` (state and control, Eq. 3), and block
-    ``j``'s share of the update into ``out.shifts[j]``, ``out.norms[j]``, ``out.sums[j]``
-    ``(N * m,)`` (:func:`~logmppi_gym.agents.fused.sample_kernels.block_update`). A block's
-    perturbations never leave its task: no ``(N * m, M)`` array is written, and one is read
-    only in ``ahead`` ``(>= ahead_rows, M)`` float32: the unscaled noise of the first
-    ``ahead_rows`` rows drawn already (even for Gaussian noise, which draws rows in pairs), the
-    very values the driver would draw (:mod:`logmppi_gym.agents.fused.ahead`); the driver draws
-    the rest itself, and may write the noise-free sample's noise in ``ahead`` to 0.
-
-    Rows of the flattened ``(N, m)``: Gaussian noise takes one Box-Muller pair for the rows
-    ``2q`` and ``2q + 1`` (the cosine half for the even row), NLN one pair per row.
-    """
-    # The recipe's fields into names before the parallel loop: numba drops writes made inside
-    # a prange to arrays reached through a tuple, and reading a tuple's arrays there at every
-    # step takes a reference each time (docs/performance.md).
+@numba.njit(fastmath=True, error_model="numpy", cache=True)
+def _run_block(index, context, p, out, ahead, ahead_rows):
+    """Block ``index`` of :func:`sampled_cost`: draw, perturb, roll out and weigh its
+    samples."""
+    # The recipe's fields into names first: reading a tuple's arrays at every step takes a
+    # reference each time (docs/performance.md).
     key, nominal, nln, std = p.key, p.nominal, p.nln, p.std
     mu_ln, std_ln, low, high = p.mu_ln, p.std_ln, p.low, p.high
     fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad
@@ -69,36 +63,95 @@ def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates, ahead: np.
     rows = nominal.shape[0]
     dim = std.shape[0]
     dt = time_step(context)
-    for index in numba.prange((num_samples + block - 1) // block):
-        first, count = _block(index, block, num_samples)
-        scratch = scratch_buffers(block)
-        u = np.empty((dim, block), cost_out.dtype)
-        e_block = np.empty((rows, block), cost_out.dtype)
-        acc = np.zeros(block, cost_out.dtype)
-        lanes = start(context, count)
-        for k in range(rows // dim):
-            for j in range(dim):
-                r = k * dim + j
-                if r < ahead_rows:
-                    # Read in place (the noise-free sample's noise is set to 0 there).
-                    z = ahead[r, first : first + count]
-                else:
-                    if nln:
-                        standard_rows(key, r, num_samples, first, count, nln, mu_ln, std_ln,
-                                      scratch)  # fmt: skip
-                    elif r % 2 == 0:
-                        standard_rows(key, r // 2, num_samples, first, count, nln, mu_ln,
-                                      std_ln, scratch)  # fmt: skip
-                    z = scratch[1] if not nln and r % 2 == 1 else scratch[0]
-                perturb_lanes(z, r, first, count, nominal, std, low, high, fold_low,
-                              fold_high, r_diag, r_quad, clip, noise_free, e_block[r],
-                              u[j], acc)  # fmt: skip
-            advance(context, lanes, u, count)
-        state = finish(context, lanes, count)
-        costs = cost_out[first : first + count]
-        for b in range(count):
-            costs[b] = (state[b] + acc[b] + control_constant) * dt
-        block_update(costs, e_block, count, lambda_, index, shifts, norms, sums)
+    first, count = _block(index, block, num_samples)
+    scratch = scratch_buffers(block)
+    u = np.empty((dim, block), cost_out.dtype)
+    e_block = np.empty((rows, block), cost_out.dtype)
+    acc = np.zeros(block, cost_out.dtype)
+    lanes = start(context, count)
+    for k in range(rows // dim):
+        for j in range(dim):
+            r = k * dim + j
+            if r < ahead_rows:
+                # Read in place (the noise-free sample's noise is set to 0 there).
+                z = ahead[r, first : first + count]
+            else:
+                if nln:
+                    standard_rows(key, r, num_samples, first, count, nln, mu_ln, std_ln,
+                                  scratch)  # fmt: skip
+                elif r % 2 == 0:
+                    standard_rows(key, r // 2, num_samples, first, count, nln, mu_ln,
+                                  std_ln, scratch)  # fmt: skip
+                z = scratch[1] if not nln and r % 2 == 1 else scratch[0]
+            perturb_lanes(z, r, first, count, nominal, std, low, high, fold_low,
+                          fold_high, r_diag, r_quad, clip, noise_free, e_block[r],
+                          u[j], acc)  # fmt: skip
+        advance(context, lanes, u, count)
+    state = finish(context, lanes, count)
+    costs = cost_out[first : first + count]
+    for b in range(count):
+        costs[b] = (state[b] + acc[b] + control_constant) * dt
+    block_update(costs, e_block, count, lambda_, index, shifts, norms, sums)
+
+
+@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates, ahead: np.ndarray,
+                 ahead_rows: int) -> None:  # fmt: skip
+    """Draw, perturb, roll out and weigh the samples by the recipe ``p`` in one pass per block
+    of ``p.block`` samples, from the task's ``context`` (Eq. 2-4), the blocks in parallel.
+
+    Writes ``out.cost`` ``(M,)``, the total cost ``S`` (state and control, Eq. 3), and block
+    ``j``'s share of the update into ``out.shifts[j]``, ``out.norms[j]``, ``out.sums[j]``
+    ``(N * m,)`` (:func:`~logmppi_gym.agents.fused.sample_kernels.block_update`). A block's
+    perturbations never leave its task: no ``(N * m, M)`` array is written, and one is read
+    only in ``ahead`` ``(>= ahead_rows, M)`` float32: the unscaled noise of the first
+    ``ahead_rows`` rows drawn already (even for Gaussian noise, which draws rows in pairs), the
+    very values the driver would draw (:mod:`logmppi_gym.agents.fused.team`); the driver draws
+    the rest itself, and may write the noise-free sample's noise in ``ahead`` to 0.
+
+    Rows of the flattened ``(N, m)``: Gaussian noise takes one Box-Muller pair for the rows
+    ``2q`` and ``2q + 1`` (the cosine half for the even row), NLN one pair per row.
+    """
+    blocks = (out.cost.shape[0] + p.block - 1) // p.block
+    for index in numba.prange(blocks):
+        _run_block(index, context, p, out, ahead, ahead_rows)
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True, nogil=True)
+def team_run(words: np.ndarray, job: int, context: tuple, p: Perturbations, out: BlockUpdates,
+             ahead: np.ndarray, ahead_rows: int) -> None:  # fmt: skip
+    """:func:`sampled_cost` as job ``job`` of a kernel team (:mod:`logmppi_gym.agents.fused.
+    team`): post it, take blocks until none is left, and wait for the helper's."""
+    blocks = (out.cost.shape[0] + p.block - 1) // p.block
+    post(words, job)
+    while True:
+        index = claim_block(words, job, blocks)
+        if index < 0:
+            break
+        _run_block(index, context, p, out, ahead, ahead_rows)
+        block_done(words)
+    wait_blocks(words, blocks)
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True, nogil=True)
+def team_help(words: np.ndarray, job: int, context: tuple, p: Perturbations, out: BlockUpdates,
+              ahead: np.ndarray, ahead_rows: int, next_key: np.uint64, following: np.ndarray,
+              linger: int) -> int:  # fmt: skip
+    """The helper's part of job ``job`` (:func:`team_run`'s arguments): take blocks until none
+    is left, then draw the rows of ``next_key`` into ``following`` until stopped, then wait
+    for the next job. Returns its number (-1: quit)."""
+    blocks = (out.cost.shape[0] + p.block - 1) // p.block
+    helped = 0
+    while True:
+        index = claim_block(words, job, blocks)
+        if index < 0:
+            break
+        _run_block(index, context, p, out, ahead, ahead_rows)
+        helped += 1
+        words[HELPED] = helped
+        block_done(words)
+    draw_ahead(words, job, next_key, p.nln, p.mu_ln, p.std_ln, p.block, following)
+    return wait_job(words, job, linger)
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
