@@ -8,7 +8,8 @@ processes load them from the cache. From the shell: ``python -m logmppi_gym.warm
 
 Each group runs the public code paths that reach its kernels at small sizes (the compiled code
 depends on the argument types, not on the sizes): both schemes, float32 and float64, the fused
-one-pass driver, the two-pass kernels and the lane rollout of the torch backend.
+one-pass driver (on the kernel team and on OpenMP), the two-pass kernels and the lane rollout of
+the torch backend.
 """
 
 from __future__ import annotations
@@ -32,11 +33,13 @@ def _controllers(problem, preset_name: str, state: object, two_pass: bool = Fals
     from logmppi_gym.agents import MPPIConfig, MPPIController
     from logmppi_gym.agents.presets import preset
 
+    # The fused driver both ways: on the kernel team (two threads) and on OpenMP.
+    paths = [(True, False)] if two_pass else [(True, True), (True, False), (False, False)]
     for scheme in _SCHEMES:
         for dtype in _DTYPES:
-            for fused in (True,) if two_pass else (True, False):
+            for fused, team in paths:
                 config = MPPIConfig(**{**preset(preset_name, scheme), **_SMALL, "dtype": dtype,
-                                       "fused_kernels": fused})  # fmt: skip
+                                       "fused_kernels": fused, "kernel_team": team})  # fmt: skip
                 MPPIController(problem, config, seed=0).command(state)
 
 

@@ -62,12 +62,14 @@ def test_the_cartpole_kernels_reach_the_model_the_cost_and_the_lane_math():
     assert names == ["kernels.py", "cost.py", "lane_math.py", "cartpole.py"]
 
 
-def test_the_generated_driver_reaches_the_task_and_the_lanes():
+def test_the_generated_driver_reaches_the_task_the_lanes_and_the_teams_intrinsics():
+    """The team's atomics are numba intrinsics, not jitted functions: their file counts too."""
     driver = lane_driver("logmppi_gym.envs.cartpole.kernels")
     files = kernel_sources(driver)
     assert files[0] == Path(driver.__file__).resolve()
     assert sorted(p.name for p in files[1:]) == ["cartpole.py", "cost.py", "kernels.py",
-                                                  "lane_math.py", "sample_kernels.py"]  # fmt: skip
+                                                  "lane_math.py", "sample_kernels.py", "sync.py",
+                                                  "team.py"]  # fmt: skip
 
 
 def test_a_kernel_calling_lane_math_by_name_reaches_it_and_plain_helpers_do_not_count(tmp_path):

@@ -61,7 +61,8 @@ def drivers_dir() -> Path:
 
 def lane_driver(module: str) -> types.ModuleType:
     """The driver module of the lane task ``module`` (an importable module name): its
-    ``sampled_cost(context, p, out)`` and ``rollout_cost(context, controls, m, block, out)``
+    ``sampled_cost(context, p, out, ahead, ahead_rows)`` (and ``team_run``, ``team_help``, the
+    same on a kernel team) and ``rollout_cost(context, controls, m, block, out)``
     (:mod:`.template`). Generated once per template version and task, then cached by numba
     like any other kernel; an edit of the task's module recompiles it
     (:mod:`logmppi_gym.numba_cache`)."""

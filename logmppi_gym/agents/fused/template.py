@@ -13,6 +13,11 @@ count) -> (count,)`` (``sum_k q(x_k) + phi(x_N) / dt`` of each lane), ``time_ste
 dt``.
 
 Samples are last everywhere (``(N * m, M)`` rows), so that the inner loops run over lanes.
+
+One iteration runs block by block (:func:`_run_block`), the blocks in parallel either on
+OpenMP's threads (:func:`sampled_cost`) or on a kernel team, the caller and a helper thread
+(:func:`team_run` and :func:`team_help`, :mod:`logmppi_gym.agents.fused.team`); a block's results
+do not depend on the thread that ran it.
 """
 
 from __future__ import annotations
