@@ -13,7 +13,6 @@ picks one at construction and keeps the nominal sequence, the smoothing and the 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -33,26 +32,52 @@ from logmppi_gym.planning import (
 )
 
 
-@dataclass
 class Iteration:
     """One iteration's outcome.
 
     Attributes:
         costs: ``(M,)`` each sample's total cost ``S`` (state and control).
         update: ``(N, m)`` the weighted mean perturbation (Eq. 4) to add to ``U``.
+        controls: ``(M, N, m)`` the sampled controls, or ``None`` when the fused driver drew
+            them and kept none.
         weights: ``(M,)`` float64, normalised.
         ess: effective sample size ``1 / sum w^2``.
         best: index of the largest weight.
-        controls: ``(M, N, m)`` the sampled controls, or ``None`` when the fused driver drew
-            them and kept none.
+
+    The weights, ``ess`` and ``best`` are the backend's when it needed them for the update,
+    else (the fused driver, whose update comes from its blocks' sums) computed from the costs
+    on first access: an episode that reads only the controls spends nothing on them.
     """
 
-    costs: torch.Tensor
-    update: torch.Tensor
-    weights: torch.Tensor
-    ess: float
-    best: int
-    controls: torch.Tensor | None
+    def __init__(self, costs: torch.Tensor, update: torch.Tensor, controls: torch.Tensor | None,
+                 lambda_: float, weights: torch.Tensor | None = None, ess: float | None = None,
+                 best: int | None = None) -> None:  # fmt: skip
+        self.costs = costs
+        self.update = update
+        self.controls = controls
+        self._lambda = lambda_
+        self._weighed = None if weights is None else (weights, ess, best)
+
+    def _weigh(self) -> tuple[torch.Tensor, float, int]:
+        if self._weighed is None:
+            from logmppi_gym.agents.kernels import importance_weights_into
+
+            weights = np.empty(self.costs.shape[0], np.float64)
+            ess, best = importance_weights_into(self.costs.numpy(), self._lambda, weights)
+            self._weighed = (torch.from_numpy(weights), float(ess), int(best))
+        return self._weighed
+
+    @property
+    def weights(self) -> torch.Tensor:
+        return self._weigh()[0]
+
+    @property
+    def ess(self) -> float:
+        return self._weigh()[1]
+
+    @property
+    def best(self) -> int:
+        return self._weigh()[2]
 
 
 class TorchBackend:
@@ -94,7 +119,7 @@ class TorchBackend:
         weights = importance_weights(costs, self.config.lambda_)
         ess, best = float(1.0 / weights.square().sum()), int(torch.argmax(weights))
         update = torch.tensordot(weights.to(self.dtype), du, dims=1)  # (N, m)
-        return Iteration(costs, update, weights, ess, best, v)
+        return Iteration(costs, update, v, self.config.lambda_, weights, ess, best)
 
     def perturb(
         self, U: torch.Tensor, source: NoiseStreams | CounterNoise
@@ -132,10 +157,12 @@ class TorchBackend:
         constant = 0.5 * (U * r_u).sum()
         return per_sample.add_(constant).mul_(self.problem.dt)
 
-    def sample_controls(self, it: Iteration, idx: torch.Tensor) -> Callable[[], torch.Tensor]:
-        """A function giving ``(K, N, m)`` the controls of samples ``idx``, copied now (the
-        buffer is reused by the next iteration)."""
-        copy = it.controls[idx]
+    def sample_controls(
+        self, it: Iteration, index: Callable[[], torch.Tensor]
+    ) -> Callable[[], torch.Tensor]:
+        """A function giving ``(K, N, m)`` the controls of the samples ``index()``, copied now
+        (the buffer is reused by the next iteration)."""
+        copy = it.controls[index()]
         return lambda: copy
 
 
@@ -189,16 +216,14 @@ class FusedCPUBackend:
         cfg = self.config
         drawn = self.draw_in_one_pass(x0, U, source)
         if drawn is not None:
-            (costs, update), v = drawn, None
-        else:
-            _, v, control_cost = self.perturb(U, source)
-            costs, update = fused.evaluate(self.problem, x0, v).cost + control_cost, None
+            return Iteration(*drawn, None, cfg.lambda_)
+        _, v, control_cost = self.perturb(U, source)
+        costs = fused.evaluate(self.problem, x0, v).cost + control_cost
         weights = np.empty(cfg.num_samples, np.float64)
         ess, best = importance_weights_into(costs.numpy(), cfg.lambda_, weights)
-        if update is None:
-            update = torch.empty_like(U)
-            weighted_sum(self.noise.numpy(), weights, update.view(-1).numpy())
-        return Iteration(costs, update, torch.from_numpy(weights), ess, best, v)
+        update = torch.empty_like(U)
+        weighted_sum(self.noise.numpy(), weights, update.view(-1).numpy())
+        return Iteration(costs, update, v, cfg.lambda_, torch.from_numpy(weights), ess, best)
 
     def recipe_for(self, U: torch.Tensor, source: CounterNoise, block: int) -> Perturbations:
         """This iteration's recipe for the samples, ``block`` samples per parallel task; it
@@ -274,21 +299,24 @@ class FusedCPUBackend:
         v = self.controls.view(shape).permute(2, 0, 1)
         return du, v, cost.add_(recipe.control_constant).mul_(self.problem.dt)
 
-    def sample_controls(self, it: Iteration, idx: torch.Tensor) -> Callable[[], torch.Tensor]:
-        """A function giving ``(K, N, m)`` the controls of samples ``idx``: copied now, or,
-        when the fused driver drew the samples and kept none, drawn again from this
+    def sample_controls(
+        self, it: Iteration, index: Callable[[], torch.Tensor]
+    ) -> Callable[[], torch.Tensor]:
+        """A function giving ``(K, N, m)`` the controls of the samples ``index()``: copied now,
+        or, when the fused driver drew the samples and kept none, drawn again from this
         iteration's recipe when first asked for (a cost an iteration nobody plots need not
         spend)."""
         if it.controls is not None:
-            copy = it.controls[idx]
+            copy = it.controls[index()]
             return lambda: copy
         recipe, num_samples = self.recipe, self.config.num_samples
-        shape = (idx.numel(), self.config.horizon, self.problem.control_dim)
-        dtype = self.dtype
+        horizon, dim, dtype = self.config.horizon, self.problem.control_dim, self.dtype
 
         def draw() -> torch.Tensor:
             from logmppi_gym.agents.fused.sample_kernels import sample_controls
 
+            idx = index()
+            shape = (idx.numel(), horizon, dim)
             out = torch.empty(shape, dtype=dtype)
             samples = idx.numpy().astype(np.int64)
             sample_controls(recipe, num_samples, samples, out.view(shape[0], -1).numpy())

@@ -201,20 +201,31 @@ class MPPIController:
         self.U[-1].zero_()
 
     def _make_plan(self, x0: torch.Tensor, it: Iteration, start: float) -> Plan:
-        idx = self._plot_index
-        if idx.numel() > 0:
-            # The best sample goes first (in place of one of the others), so a viewer can always
-            # show it.
-            idx = idx.clone()
-            idx[0] = it.best
+        index = _BestFirst(self._plot_index, it)
         return Plan(
             x0=x0.clone(),
             nominal_controls_t=self.U.clone(),
-            _make_sample_controls=self.backend.sample_controls(it, idx),
-            sample_index_t=idx,
-            costs_t=it.costs,
-            weights_t=it.weights,
-            ess=it.ess,
             iteration_ms=(time.perf_counter() - start) * 1e3,
+            _iteration=it,
+            _index=index,
+            _make_sample_controls=self.backend.sample_controls(it, index),
             _problem=self.problem,
         )
+
+
+class _BestFirst:
+    """The kept samples' indices, made on first call: ``base`` with the best sample first (in
+    place of one of the others), so that a viewer can always show it."""
+
+    def __init__(self, base: torch.Tensor, it: Iteration) -> None:
+        self._base, self._it = base, it
+        self._index: torch.Tensor | None = None
+
+    def __call__(self) -> torch.Tensor:
+        if self._index is None:
+            index = self._base
+            if index.numel() > 0:
+                index = index.clone()
+                index[0] = self._it.best
+            self._index = index
+        return self._index

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import torch
@@ -13,8 +14,9 @@ from logmppi_gym.planning import PlanningProblem
 
 @dataclass
 class Plan:
-    """What the controller did in its last iteration. Tensors stay on the device; the picks of
-    the kept samples and the numpy views are made on first access.
+    """What the controller did in its last iteration. Tensors stay on the device; the weights
+    (on the fused path), the picks of the kept samples and the numpy views are made on first
+    access.
 
     Attributes:
         nominal_controls: ``(N, m)`` the updated sequence before the shift, ``[0]`` was applied.
@@ -33,17 +35,35 @@ class Plan:
 
     x0: torch.Tensor
     nominal_controls_t: torch.Tensor
-    _make_sample_controls: Callable[[], torch.Tensor] = field(repr=False)
-    # Arrays the iteration made for itself: no later iteration writes into them.
-    sample_index_t: torch.Tensor = field(repr=False)
-    costs_t: torch.Tensor = field(repr=False)
-    weights_t: torch.Tensor = field(repr=False)
-    ess: float
     iteration_ms: float
+    _iteration: Any = field(repr=False)  # the backend's Iteration: costs, weights, ess, best
+    _index: Callable[[], torch.Tensor] = field(repr=False)  # the kept samples' indices
+    _make_sample_controls: Callable[[], torch.Tensor] = field(repr=False)
     _problem: PlanningProblem = field(repr=False)
     _nominal_states: np.ndarray | None = field(default=None, repr=False)
     _sample_states: np.ndarray | None = field(default=None, repr=False)
     _sample_controls_t: torch.Tensor | None = field(default=None, repr=False)
+
+    # Arrays the iteration made for itself: no later iteration writes into them.
+    @property
+    def costs_t(self) -> torch.Tensor:
+        """``(M,)`` all samples' total costs ``S``, on the device."""
+        return self._iteration.costs
+
+    @property
+    def weights_t(self) -> torch.Tensor:
+        """``(M,)`` all samples' normalised weights, on the device."""
+        return self._iteration.weights
+
+    @property
+    def ess(self) -> float:
+        """Effective sample size ``1 / sum w^2`` of all ``M`` weights."""
+        return self._iteration.ess
+
+    @property
+    def sample_index_t(self) -> torch.Tensor:
+        """``(K,)`` the kept samples' indices into :attr:`costs_t` and :attr:`weights_t`."""
+        return self._index()
 
     @property
     def sample_costs_t(self) -> torch.Tensor:
