@@ -35,7 +35,7 @@ TESTS = {
     "logmppi_gym/agents/smoothing.py": ["test_smoothing.py", "test_mppi.py"],
     "logmppi_gym/agents/sampling.py": [
         "test_sampling.py",
-        "test_noise_ahead.py",
+        "test_kernel_team.py",
         _EQ,
         "test_validation.py",
         "test_mppi.py",
@@ -50,7 +50,7 @@ TESTS = {
         _EQ,
         "test_mppi.py",
         "test_fast_path.py",
-        "test_noise_ahead.py",
+        "test_kernel_team.py",
     ],
     # The kernels' own oracles first (tests/test_kernel_oracles.py: each kernel alone against
     # its formula, one small kernel compiled per test), where most other tests compile a whole
