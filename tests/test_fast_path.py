@@ -502,3 +502,19 @@ def test_the_recipe_and_the_lane_context_are_in_the_controls_dtype(dtype, scheme
     for asked in (np.float32, np.float64):  # lane_task takes any dtype, not only the bound one
         context = problem.lane_task(torch.zeros(3, dtype=torch.float64), np.dtype(asked)).context
         assert [a.dtype for a in context[:3]] == [np.dtype(asked)] * 3  # pose, params, mask
+
+
+def test_an_iterations_weights_are_the_backends_when_given_else_made_from_the_costs():
+    from logmppi_gym.agents.backends import Iteration
+    from logmppi_gym.agents.kernels import importance_weights_into
+
+    costs = torch.tensor([3.0, 1.0, float("nan"), 2.0, 1.0])
+    weights = torch.full((5,), 0.2, dtype=torch.float64)
+    given = Iteration(costs, torch.zeros(2, 2), None, 0.5, weights, 4.5, 3)
+    assert given.weights is weights and (given.ess, given.best) == (4.5, 3)
+    made = Iteration(costs, torch.zeros(2, 2), None, 0.5)
+    expected = np.empty(5)
+    ess, best = importance_weights_into(costs.numpy(), 0.5, expected)
+    assert made.weights.tolist() == expected.tolist()
+    assert (made.ess, made.best) == (ess, best) and made.best == 1
+    assert made.weights is made.weights  # made once

@@ -89,12 +89,14 @@ def test_a_ticket_cancelled_before_the_helper_took_it_draws_nothing():
 
 @pytest.mark.parametrize("nln", [True, False])
 def test_settle_stops_a_drawing_helper_after_whole_rows(nln):
-    rows, samples = 400, 640
+    """Stopped at each try after a little longer, until once it stopped part-way: the rows
+    drawn are whole (whole pairs for Gaussian noise), the driver's, and nothing moves after."""
+    rows, samples = 1200, 2500
     expected = reference(5, nln, rows, samples)
     words = np.zeros(16, np.int64)
     out = np.zeros((rows, samples), np.float32)
-    seen = set()
-    for job in range(1, 16):
+    part_way = False
+    for job in range(1, 41):
         out[:] = 0
         team.post(words, job)
         # draw_ahead runs without the GIL, so this thread is a helper of its own.
@@ -102,7 +104,7 @@ def test_settle_stops_a_drawing_helper_after_whole_rows(nln):
             target=team.draw_ahead, args=(words, job, np.uint64(5), nln, MU, STD_LN, 64, out)
         )
         thread.start()
-        time.sleep(0.0003 * job)
+        time.sleep(0.0002 * job)
         drawn = int(team.settle(words, job))
         assert 0 <= drawn <= rows
         assert nln or drawn % 2 == 0  # whole pairs
@@ -111,8 +113,10 @@ def test_settle_stops_a_drawing_helper_after_whole_rows(nln):
         thread.join(30)
         np.testing.assert_array_equal(out, before)  # stopped: nothing moved afterwards
         assert words[team.ROWS] == drawn
-        seen.add(drawn)
-    assert len(seen) > 1
+        if 0 < drawn < rows:
+            part_way = True
+            break
+    assert part_way
 
 
 def test_wait_job_returns_the_next_job_or_quits():
@@ -210,7 +214,7 @@ def test_the_team_gives_openmps_results_to_the_bit(task, scheme):
         got = outputs()
         rows.append(kernel_team.run(driver, context, p, got, next_key))
         _assert_same(got, expected)
-        time.sleep(0.01)
+        time.sleep(0.02)
     assert rows[0] == 0 and max(rows) > 0
     assert kernel_team.rows_ahead == rows[-1]
     kernel_team.close()
@@ -263,12 +267,20 @@ def test_seeded_controls_are_the_same_with_and_without_the_team(task, scheme):
                 obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
             actions.append(controller.command(obs))
             rows.append(controller.backend.rows_ahead)
-            time.sleep(0.01)  # the caller away: the helper's time
+            time.sleep(0.02)  # the caller away: the helper's time
         runs.append(np.array(actions))
         used.append(rows)
     np.testing.assert_array_equal(runs[0], runs[1])
     assert max(used[0]) > 0  # the helper did draw rows that the driver used
     assert max(used[1]) == 0 and controller.backend.team is None
+
+
+def test_the_backends_team_holds_every_row_of_an_iteration():
+    controller, obs = _controller("navigation", "log-mppi", True)
+    backend = controller.backend
+    assert backend.rows_ahead == 0  # before any iteration
+    controller.command(obs)
+    assert [b.shape for b in backend.team.buffers] == [(122, 700)] * 2  # N m rows, M samples
 
 
 def test_no_team_with_one_numba_thread():
@@ -324,7 +336,7 @@ def _child_runs(kernel_team, driver_module, context, recipe, outputs, queue):
         out = outputs()
         kernel_team.run(driver, context, recipe._replace(key=key), out, key + np.uint64(1))
         results.append(out.cost.copy())
-        time.sleep(0.01)
+        time.sleep(0.03)
     queue.put((results, kernel_team.rows_ahead))
 
 

@@ -219,7 +219,7 @@ class _BestFirst:
 
     def __init__(self, base: torch.Tensor, it: Iteration) -> None:
         self._base, self._it = base, it
-        self._index: torch.Tensor | None = None
+        self._index = None  # made on the first call
 
     def __call__(self) -> torch.Tensor:
         if self._index is None:
