@@ -299,8 +299,7 @@ class KernelTeam:
         """One iteration of ``driver`` by the recipe ``p`` into ``out`` (as its
         ``sampled_cost``), then the rows of ``next_key`` drawn ahead. Returns the rows of
         ``p.key``'s noise that were drawn already."""
-        if self._errors:
-            raise RuntimeError("the kernel team's helper thread failed") from self._errors[0]
+        self._raise_failure()
         if self.buffers is None:
             self.buffers = (np.empty(self._shape, np.float32), np.empty(self._shape, np.float32))
         job = self._job + 1
@@ -315,11 +314,17 @@ class KernelTeam:
         self._job = job
         self._ahead_key = np.uint64(next_key)
         driver.team_run(self.words, job, context, p, out, ahead, rows)
-        if self._errors:
-            raise RuntimeError("the kernel team's helper thread failed") from self._errors[0]
+        self._raise_failure()
         self.rows_ahead = rows
         self.helped = int(self.words[HELPED])
         return rows
+
+    def _raise_failure(self) -> None:
+        if self._errors:
+            raise RuntimeError(
+                "the kernel team's helper thread failed; MPPIConfig(kernel_team=False) runs the "
+                "fused driver on OpenMP's threads instead"
+            ) from self._errors[0]
 
     def close(self) -> None:
         """Stop the helper's drawing and let the thread leave (a new one is made by the next
