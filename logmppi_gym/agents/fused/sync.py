@@ -1,5 +1,5 @@
 """numba intrinsics for threads that share ``int64`` control words: full fences, compare-exchange,
-atomic add, the spin-wait hint and the Linux futex, all usable without the GIL.
+atomic add, the spin-wait hint, ``sched_yield`` and the Linux futex, all usable without the GIL.
 
 The kernel team (:mod:`logmppi_gym.agents.fused.team`) coordinates the caller and its helper
 thread with them. Each side orders its accesses to shared words and buffers with full fences
@@ -19,7 +19,8 @@ from numba.extending import intrinsic
 
 from logmppi_gym.numba_cache import follow_sources
 
-_SYS_FUTEX = 202  # x86-64
+_SYS_SCHED_YIELD = 24  # x86-64
+_SYS_FUTEX = 202
 FUTEX_WAIT = 128  # FUTEX_WAIT | FUTEX_PRIVATE_FLAG
 FUTEX_WAKE = 129  # FUTEX_WAKE | FUTEX_PRIVATE_FLAG
 
@@ -49,6 +50,21 @@ def futex(typingctx, address, op, value):
                                    zero, zero])  # fmt: skip
         builder.fence("seq_cst")
         return result
+
+    return sig, codegen
+
+
+@intrinsic
+def yield_cpu(typingctx):
+    """``sched_yield()``: let another thread that waits for this core run first."""
+    sig = types.none()
+
+    def codegen(context, builder, signature, args):
+        i64 = ir.IntType(64)
+        fnty = ir.FunctionType(i64, [i64], var_arg=True)
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "syscall")
+        builder.call(fn, [ir.Constant(i64, _SYS_SCHED_YIELD)])
+        return context.get_dummy_value()
 
     return sig, codegen
 

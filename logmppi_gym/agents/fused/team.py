@@ -55,6 +55,7 @@ from logmppi_gym.agents.fused.sync import (
     futex,
     pause,
     word_address,
+    yield_cpu,
 )
 from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import BlockUpdates, Perturbations
@@ -74,8 +75,8 @@ CLAIM_SHIFT = 24  # up to 2^24 blocks a job
 # Spin-wait hints the helper stays awake for after a job: 200000 took 5.5 ms on the AMD EPYC
 # host, longer than an env step and the controller's work around the kernel.
 LINGER = 200000
-# How many fenced reads the caller spins for the drawing helper to stop before it sleeps: the
-# helper stops within one row, a few microseconds, and a futex wake-up takes tens.
+# How many fenced reads the caller spins for the helper (to stop drawing: within one row, a few
+# microseconds; to finish a block) before it sleeps or yields: a futex wake-up takes tens.
 _SPINS = 2000
 
 
@@ -120,12 +121,18 @@ def post(words: np.ndarray, job: int) -> None:
 
 @numba.njit(cache=True, nogil=True)
 def wait_blocks(words: np.ndarray, blocks: int) -> None:
-    """Spin until ``blocks`` blocks of the current job are finished (or the helper failed)."""
+    """Spin until ``blocks`` blocks of the current job are finished (or the helper failed),
+    yielding the core after a while: on a busy machine the helper may be waiting for it."""
+    spins = 0
     while True:
         fence()
         if words[DONE] >= blocks or words[FAILED] != 0:
             return
-        pause()
+        if spins < _SPINS:
+            spins += 1
+            pause()
+        else:
+            yield_cpu()
 
 
 @numba.njit(cache=True, nogil=True)
@@ -302,17 +309,17 @@ class KernelTeam:
         self._raise_failure()
         if self.buffers is None:
             self.buffers = (np.empty(self._shape, np.float32), np.empty(self._shape, np.float32))
+        next_key = np.uint64(next_key)
+        self._ensure_helper(driver, (context, p, out, *self.buffers[:1], 0, next_key,
+                                     self.buffers[1]))  # fmt: skip
         job = self._job + 1
         ahead, following = self.buffers[job % 2], self.buffers[(job + 1) % 2]
-        args = (context, p, out, ahead, 0, np.uint64(next_key), following)
-        self._ensure_helper(driver, args)
         rows = int(settle(self.words, self._job))
         if self._ahead_key is None or np.uint64(p.key) != self._ahead_key:
             rows = 0
-        self._slot[0] = (job, driver, (context, p, out, ahead, rows, np.uint64(next_key),
-                                       following))  # fmt: skip
+        self._slot[0] = (job, driver, (context, p, out, ahead, rows, next_key, following))
         self._job = job
-        self._ahead_key = np.uint64(next_key)
+        self._ahead_key = next_key
         driver.team_run(self.words, job, context, p, out, ahead, rows)
         self._raise_failure()
         self.rows_ahead = rows
