@@ -291,40 +291,78 @@ def test_no_team_with_one_numba_thread():
         for _ in range(3):
             controller.command(obs)
             assert controller.backend.rows_ahead == 0
-        assert controller.backend.team._pid is None  # never started
+        assert controller.backend.team.buffers is None  # never ran
     finally:
         numba.set_num_threads(before)
 
 
-def test_the_helper_leaves_on_close_and_when_collected():
+def test_a_caller_threads_teams_share_its_helper_and_it_leaves_with_the_thread():
     driver, context, recipe, outputs = _iteration("navigation", "mppi")
+    size = (recipe.nominal.shape[0], outputs().cost.size)
+    first, second = team.KernelTeam(*size), team.KernelTeam(*size)
+    first.run(driver, context, recipe, outputs(), np.uint64(9))
+    ours = team.helper()
+    second.run(driver, context, recipe, outputs(), np.uint64(9))
+    assert team.helper() is ours  # one helper for the thread's teams
     others = set(helpers())
-    kernel_team = team.KernelTeam(recipe.nominal.shape[0], outputs().cost.size)
-    kernel_team.run(driver, context, recipe, outputs(), np.uint64(9))
-    (thread,) = set(helpers()) - others
-    kernel_team.close()
-    thread.join(30)
-    assert not thread.is_alive()
-    # Made again by the next run, and gone with the object.
-    kernel_team.run(driver, context, recipe, outputs(), np.uint64(9))
-    (thread,) = set(helpers()) - others
-    del kernel_team
+
+    def elsewhere(result):
+        team.KernelTeam(*size).run(driver, context, recipe, outputs(), np.uint64(9))
+        result.append(team.helper())
+
+    result = []
+    thread = threading.Thread(target=elsewhere, args=(result,))
+    thread.start()
+    thread.join(60)
+    assert result[0] is not ours  # a thread of its own
+    (its_helper,) = set(helpers()) - others
+    del result
     gc.collect()
-    thread.join(30)
-    assert not thread.is_alive()
+    its_helper.join(30)
+    assert not its_helper.is_alive()  # gone with its caller thread
+    # Closed, the thread's helper leaves, and the next run makes another.
+    ours.close()
+    first.run(driver, context, recipe, outputs(), np.uint64(9))
+    assert team.helper() is not ours
 
 
-def test_a_pickled_copy_makes_its_own_helper():
+def test_two_teams_in_turns_get_openmps_results_and_their_own_rows():
+    """Two agents stepped in turns on one thread: the helper draws for whichever ran last, and
+    each team reads only rows drawn for its own key."""
+    driver, context, recipe, outputs = _iteration("navigation", "log-mppi")
+    size = (recipe.nominal.shape[0], outputs().cost.size)
+    teams = [team.KernelTeam(*size), team.KernelTeam(*size)]
+    keys = [[np.uint64(200 + 10 * t + k) for k in range(8)] for t in range(2)]
+    rows = [[], []]
+    for k in range(7):
+        for t, kernel_team in enumerate(teams):
+            p = recipe._replace(key=keys[t][k])
+            expected = outputs()
+            driver.sampled_cost(context, p, expected,
+                                np.empty((0, expected.cost.size), np.float32), 0)  # fmt: skip
+            time.sleep(0.01)
+            got = outputs()
+            rows[t].append(kernel_team.run(driver, context, p, got, keys[t][k + 1]))
+            _assert_same(got, expected)
+            time.sleep(0.01)
+    assert max(rows[0]) > 0 and max(rows[1]) > 0
+    for kernel_team in teams:
+        kernel_team.close()
+
+
+def test_a_pickled_copy_runs_without_the_originals_rows():
     driver, context, recipe, outputs = _iteration("navigation", "mppi")
     kernel_team = team.KernelTeam(recipe.nominal.shape[0], outputs().cost.size)
     first = outputs()
     kernel_team.run(driver, context, recipe, first, np.uint64(9))
     copy = pickle.loads(pickle.dumps(kernel_team))
-    others = set(helpers())
     again = outputs()
-    assert copy.run(driver, context, recipe, again, np.uint64(9)) == 0  # a job of its own
-    assert len(set(helpers()) - others) == 1
-    _assert_same(again, first)
+    # The original's next key, but the rows were drawn into the original's buffer.
+    assert copy.run(driver, context, recipe._replace(key=np.uint64(9)), again, np.uint64(10)) == 0
+    expected = outputs()
+    driver.sampled_cost(context, recipe._replace(key=np.uint64(9)), expected,
+                        np.empty((0, expected.cost.size), np.float32), 0)  # fmt: skip
+    _assert_same(again, expected)
     kernel_team.close()
     copy.close()
 
@@ -369,7 +407,7 @@ def test_a_forked_child_makes_its_own_helper():
     kernel_team.close()
 
 
-def test_a_failed_helper_is_raised_by_the_caller():
+def test_a_failed_helper_is_raised_by_the_caller_and_replaced():
     driver, context, recipe, outputs = _iteration("navigation", "mppi")
     failure = ValueError("injected")
 
@@ -381,10 +419,15 @@ def test_a_failed_helper_is_raised_by_the_caller():
     broken = types.SimpleNamespace(__name__="broken", team_run=driver.team_run,
                                    team_help=team_help)  # fmt: skip
     kernel_team = team.KernelTeam(recipe.nominal.shape[0], outputs().cost.size)
+    failed = team.helper()
     with pytest.raises(RuntimeError, match="helper thread failed") as raised:
         for _ in range(50):  # until the helper has taken a job
             kernel_team.run(broken, context, recipe, outputs(), np.uint64(9))
             time.sleep(0.005)
     assert raised.value.__cause__ is failure
-    with pytest.raises(RuntimeError, match="helper thread failed"):
-        kernel_team.run(broken, context, recipe, outputs(), np.uint64(9))
+    # Raised once: the next run has a new helper, and works.
+    got, expected = outputs(), outputs()
+    kernel_team.run(driver, context, recipe, got, np.uint64(9))
+    assert team.helper() is not failed
+    driver.sampled_cost(context, recipe, expected, np.empty((0, got.cost.size), np.float32), 0)
+    _assert_same(got, expected)

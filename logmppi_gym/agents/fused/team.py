@@ -5,7 +5,7 @@ With two threads, OpenMP's way of running the driver's blocks wastes the second 
 iterations: GNU OpenMP keeps its worker spinning for several milliseconds after each parallel
 loop, longer than the env step and the controller's other work, and nothing else can use that
 core meanwhile (docs/performance.md, 2026-12-20). A :class:`KernelTeam` runs the blocks on the
-caller and a helper thread of its own instead, and lets the helper use the time between
+caller and a helper thread instead, and lets the helper use the time between
 iterations: an iteration's unscaled noise (:func:`~logmppi_gym.agents.fused.sample_kernels.
 standard_rows`) depends on the iteration's key alone, so the helper draws the next iteration's
 rows in order until the caller comes back, and the driver reads the rows done and draws the
@@ -29,8 +29,10 @@ How the two threads meet, through ``int64`` words (:mod:`~logmppi_gym.agents.fus
 - The helper returns to Python once per job, to read the job's arguments (its only use of the
   GIL), while the caller runs its own blocks without the GIL.
 
-The helper is made on the first :meth:`KernelTeam.run` in a process (again in a forked child,
-which has none) and leaves when the team is closed or garbage-collected. Linux on x86-64 only
+There is one helper per caller thread (:class:`Helper`), shared by the thread's teams: two
+agents stepped in turns keep it busy in turn, where a helper each would spin on the one spare
+core while the other agent's kernel needs it. It is made on first use in a process (again in a
+forked child, which has none) and leaves when its caller thread ends. Linux on x86-64 only
 (:func:`~logmppi_gym.agents.fused.sync.available`).
 """
 
@@ -240,110 +242,151 @@ def _helper(words: np.ndarray, slot: list, linger: int, errors: list) -> None:
         words[FAILED] = 1
 
 
-class KernelTeam:
-    """Runs the fused driver's blocks on the caller and a helper thread.
+class Helper:
+    """The helper thread of one caller thread, shared by all its kernel teams (two agents
+    stepped in turns then keep one helper busy, not two spinning on one spare core).
 
-    Args:
-        rows: ``N * m``.
-        num_samples: ``M``.
-        linger: spin-wait hints the helper stays awake for after a job.
-
-    :meth:`run` runs one iteration's driver (a module from
-    :func:`~logmppi_gym.agents.fused.lane_driver`) and lets the helper draw the noise of the
-    key after it. :attr:`rows_ahead` and :attr:`helped` say what the helper did for the last
-    iteration: rows of its noise drawn before it began, and blocks run.
+    :func:`helper` gives the calling thread's; it is made on first use in each process (again
+    in a forked child, which has none) and leaves when its caller thread ends, or with the
+    process.
     """
 
-    def __init__(self, rows: int, num_samples: int, linger: int = LINGER) -> None:
-        self._shape = (int(rows), int(num_samples))
-        # Made at the first run: a controller whose problem has no lane task never needs them.
-        self.buffers: tuple[np.ndarray, np.ndarray] | None = None
-        self.linger = int(linger)
-        self.rows_ahead = 0
-        self.helped = 0
-        self._start_fresh()
-        self._pid: int | None = None
-        self._finalizer: weakref.finalize | None = None
-
-    def _start_fresh(self) -> None:
+    def __init__(self, linger: int = LINGER) -> None:
         self.words = np.zeros(_WORDS, np.int64)
-        self._slot: list = [None]  # (job, driver, team_help's arguments) of the last job
-        self._errors: list = []
-        self._job = 0
-        self._ahead_key: np.uint64 | None = None  # the key the helper draws for
+        self.slot: list = [None]  # (job, driver, team_help's arguments) of the last job
+        self.errors: list = []
+        self.job = 0
+        self.owner: weakref.ref | None = None  # the team whose job it drew for last
+        self.linger = int(linger)
+        self.pid = os.getpid()
         self._compiled: set[str] = set()
+        # Compiled (or loaded) here, on words that make it return at once, before the thread.
+        idle = np.zeros(_WORDS, np.int64)
+        idle[QUIT] = 1
+        wait_job(idle, 0, 0)
+        thread = threading.Thread(
+            target=_helper,
+            name="logmppi-gym kernel team",
+            daemon=True,
+            args=(self.words, self.slot, self.linger, self.errors),
+        )
+        thread.start()
+        self._finalizer = weakref.finalize(self, _shut_down, self.words)
+        # Not at exit: the process ends the daemon thread, which then has nothing to finish.
+        self._finalizer.atexit = False
 
-    def _ensure_helper(self, driver: types.ModuleType, args: tuple) -> None:
-        """Make the helper thread unless this process has one; compile (or load) the driver's
-        helper part here first."""
-        if self._pid != os.getpid():
-            if self._finalizer is not None:  # a forked child: the helper is its parent's
-                self._finalizer.detach()
-            # Fresh words: a forked child's copy may hold a job its parent had posted.
-            self._start_fresh()
-            idle = np.zeros(_WORDS, np.int64)
-            idle[QUIT] = 1
-            wait_job(idle, 0, 0)
-            thread = threading.Thread(target=_helper, name="logmppi-gym kernel team",
-                                      daemon=True, args=(self.words, self._slot, self.linger,
-                                                         self._errors))  # fmt: skip
-            thread.start()
-            self._pid = os.getpid()
-            self._finalizer = weakref.finalize(self, _shut_down, self.words)
-            # Not at exit: the process ends the daemon thread, which then has nothing to finish.
-            self._finalizer.atexit = False
+    def compile_for(self, driver: types.ModuleType, args: tuple) -> None:
+        """Compile (or load) ``driver``'s helper part in the caller, on words that make it
+        return at once: the helper then never compiles, and a process forking meanwhile cannot
+        copy numba's lock held. (The context's types are fixed per problem and dtype.)"""
         if driver.__name__ not in self._compiled:
-            # Compiled (or loaded) by the caller, on words that make it return at once: the
-            # helper then never compiles, and a process forking meanwhile cannot copy numba's
-            # lock held. (The context's types are fixed per problem and dtype.)
             idle = np.zeros(_WORDS, np.int64)
             idle[QUIT] = 1
             driver.team_help(idle, 1, *args, 0)
             self._compiled.add(driver.__name__)
+
+    def settle(self) -> None:
+        """End the last job's drawing and hand the rows drawn to the team that posted it."""
+        rows = int(settle(self.words, self.job))
+        owner = self.owner() if self.owner is not None else None
+        if owner is not None:
+            owner._drawn = rows
+        self.owner = None
+
+    def close(self) -> None:
+        """Stop the drawing and let the thread leave (:func:`helper` then makes a new one)."""
+        if self.pid == os.getpid():
+            self.settle()
+            self._finalizer()
+
+
+_LOCAL = threading.local()
+
+
+def _raise_failure(shared: Helper) -> None:
+    """Raise the error of a helper whose thread failed, once: the thread's next team run makes
+    a new helper."""
+    if shared.errors:
+        if getattr(_LOCAL, "helper", None) is shared:
+            _LOCAL.helper = None
+        raise RuntimeError(
+            "the kernel team's helper thread failed; MPPIConfig(kernel_team=False) runs the "
+            "fused driver on OpenMP's threads instead"
+        ) from shared.errors[0]
+
+
+def helper() -> Helper:
+    """The calling thread's helper (made on first use in this process)."""
+    current = getattr(_LOCAL, "helper", None)
+    if current is None or current.pid != os.getpid() or not current._finalizer.alive:
+        if current is not None and current.pid != os.getpid():
+            current._finalizer.detach()  # a forked child: the thread is its parent's
+        current = _LOCAL.helper = Helper()
+    return current
+
+
+class KernelTeam:
+    """Runs the fused driver's blocks on the caller and its thread's :class:`Helper`.
+
+    Args:
+        rows: ``N * m``.
+        num_samples: ``M``.
+
+    :meth:`run` runs one iteration's driver (a module from
+    :func:`~logmppi_gym.agents.fused.lane_driver`) and lets the helper draw the noise of the
+    key after it into this team's other buffer, until the helper is needed again (by this team
+    or another of the thread's). :attr:`rows_ahead` and :attr:`helped` say what the helper did
+    for the last iteration: rows of its noise drawn before it began, and blocks run.
+    """
+
+    def __init__(self, rows: int, num_samples: int) -> None:
+        self._shape = (int(rows), int(num_samples))
+        # Made at the first run: a controller whose problem has no lane task never needs them.
+        self.buffers: tuple[np.ndarray, np.ndarray] | None = None
+        self.rows_ahead = 0
+        self.helped = 0
+        self._turn = 0  # iterations run: the buffers take turns
+        self._drawn = 0  # rows of _drawn_key's noise in the buffer of the next turn
+        self._drawn_key: np.uint64 | None = None
 
     def run(self, driver: types.ModuleType, context: tuple, p: Perturbations, out: BlockUpdates,
             next_key: np.uint64) -> int:  # fmt: skip
         """One iteration of ``driver`` by the recipe ``p`` into ``out`` (as its
         ``sampled_cost``), then the rows of ``next_key`` drawn ahead. Returns the rows of
         ``p.key``'s noise that were drawn already."""
-        self._raise_failure()
+        shared = helper()
+        _raise_failure(shared)
         if self.buffers is None:
             self.buffers = (np.empty(self._shape, np.float32), np.empty(self._shape, np.float32))
         next_key = np.uint64(next_key)
-        self._ensure_helper(driver, (context, p, out, *self.buffers[:1], 0, next_key,
-                                     self.buffers[1]))  # fmt: skip
-        job = self._job + 1
-        ahead, following = self.buffers[job % 2], self.buffers[(job + 1) % 2]
-        rows = int(settle(self.words, self._job))
-        if self._ahead_key is None or np.uint64(p.key) != self._ahead_key:
-            rows = 0
-        self._slot[0] = (job, driver, (context, p, out, ahead, rows, next_key, following))
-        self._job = job
-        self._ahead_key = next_key
-        driver.team_run(self.words, job, context, p, out, ahead, rows)
-        self._raise_failure()
+        shared.compile_for(driver, (context, p, out, self.buffers[0], 0, next_key,
+                                    self.buffers[1]))  # fmt: skip
+        shared.settle()
+        ours = self._drawn_key is not None and np.uint64(p.key) == self._drawn_key
+        rows = self._drawn if ours else 0
+        turn = self._turn + 1
+        ahead, following = self.buffers[turn % 2], self.buffers[(turn + 1) % 2]
+        job = shared.job + 1
+        shared.slot[0] = (job, driver, (context, p, out, ahead, rows, next_key, following))
+        shared.job, shared.owner = job, weakref.ref(self)
+        self._turn, self._drawn, self._drawn_key = turn, 0, next_key
+        driver.team_run(shared.words, job, context, p, out, ahead, rows)
+        _raise_failure(shared)
         self.rows_ahead = rows
-        self.helped = int(self.words[HELPED])
+        self.helped = int(shared.words[HELPED])
         return rows
 
-    def _raise_failure(self) -> None:
-        if self._errors:
-            raise RuntimeError(
-                "the kernel team's helper thread failed; MPPIConfig(kernel_team=False) runs the "
-                "fused driver on OpenMP's threads instead"
-            ) from self._errors[0]
-
     def close(self) -> None:
-        """Stop the helper's drawing and let the thread leave (a new one is made by the next
-        :meth:`run`)."""
-        if self._finalizer is not None and self._pid == os.getpid():
-            settle(self.words, self._job)
-            self._finalizer()
-        self._pid = None
+        """Stop the helper drawing into this team's buffers (the thread stays for the caller
+        thread's other teams)."""
+        team = getattr(_LOCAL, "helper", None)
+        if team is not None and team.pid == os.getpid() and team.owner is not None:
+            if team.owner() is self:
+                team.settle()
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        state.update(_pid=None, _finalizer=None, _slot=[None], _errors=[], _compiled=set())
+        state.update(_drawn=0, _drawn_key=None)
         return state
 
 
