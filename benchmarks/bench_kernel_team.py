@@ -6,6 +6,11 @@ spins into the other's chunk), and the first 5 steps of a chunk are left out. On
 per scheme: median step (act and env step), iteration and env step [ms], and the rows of each
 iteration's noise the team's helper had drawn. ``python benchmarks/bench_kernel_team.py
 [--rounds 16] [--schemes log-mppi,mppi]``.
+
+``--in-turns``: instead, an MPPI and a log-MPPI agent stepped in turns, one step each, as two
+agents compared side by side are (their teams share the thread's helper); the pair with the
+team and the pair on OpenMP take turns in chunks of 40 rounds. One JSON line: each agent's
+median step either way.
 """
 
 import argparse
@@ -39,19 +44,50 @@ def _chunk(run: dict) -> None:
             agent.reset(seed=1)
 
 
+def _run(scheme: str, team: bool) -> dict:
+    env = gym.make("logmppi_gym/ForestNav-v0")
+    obs, _ = env.reset(seed=1)
+    agent = make_agent(scheme, env, seed=1, kernel_team=team)
+    return {"env": env, "obs": obs, "agent": agent, "step": [], "env_ms": [], "iteration": [],
+            "rows": []}  # fmt: skip
+
+
+def in_turns(rounds: int) -> None:
+    """Two agents in turns, one step each, the team's pair and OpenMP's pair in chunks."""
+    pairs = {team: [_run("mppi", team), _run("log-mppi", team)] for team in (True, False)}
+    for _ in range(rounds):
+        for pair in pairs.values():
+            for i in range(CHUNK):
+                for run in pair:
+                    start = time.perf_counter()
+                    action = run["agent"].act(run["obs"])
+                    run["obs"], _, terminated, truncated, _ = run["env"].step(action)
+                    if i >= SKIP:
+                        run["step"].append(time.perf_counter() - start)
+                    if terminated or truncated:
+                        run["obs"], _ = run["env"].reset(seed=1)
+                        run["agent"].reset(seed=1)
+            time.sleep(PAUSE)
+    record = {"case": "kernel-team-vs-openmp-in-turns"}
+    for team, label in ((True, "team"), (False, "openmp")):
+        for run in pairs[team]:
+            name = run["agent"].name.replace("-", "_")
+            steps = run["step"][CHUNK - SKIP :]
+            record[f"{label}_{name}_step_ms"] = round(statistics.median(steps) * 1e3, 3)
+    print(json.dumps(record))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--rounds", type=int, default=16)
     parser.add_argument("--schemes", default="log-mppi,mppi")
+    parser.add_argument("--in-turns", action="store_true")
     args = parser.parse_args()
+    if args.in_turns:
+        in_turns(args.rounds)
+        return
     for scheme in args.schemes.split(","):
-        runs = {}
-        for team in (True, False):
-            env = gym.make("logmppi_gym/ForestNav-v0")
-            obs, _ = env.reset(seed=1)
-            agent = make_agent(scheme, env, seed=1, kernel_team=team)
-            runs[team] = {"env": env, "obs": obs, "agent": agent, "step": [], "env_ms": [],
-                          "iteration": [], "rows": []}  # fmt: skip
+        runs = {team: _run(scheme, team) for team in (True, False)}
         for _ in range(args.rounds):
             for run in runs.values():
                 _chunk(run)
