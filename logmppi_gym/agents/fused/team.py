@@ -29,10 +29,10 @@ How the two threads meet, through ``int64`` words (:mod:`~logmppi_gym.agents.fus
 - The helper returns to Python once per job, to read the job's arguments (its only use of the
   GIL), while the caller runs its own blocks without the GIL.
 
-There is one helper per caller thread (:class:`Helper`), shared by the thread's teams: two
-agents stepped in turns keep it busy in turn, where a helper each would spin on the one spare
-core while the other agent's kernel needs it. It is made on first use in a process (again in a
-forked child, which has none) and leaves when its caller thread ends. Linux on x86-64 only
+There is one helper per caller thread (:class:`Helper`), shared by the thread's teams, so that
+a process with many agents has one helper thread per caller thread, not one per agent; it draws
+for whichever team ran last. It is made on first use in a process (again in a forked child,
+which has none) and leaves when its caller thread ends. Linux on x86-64 only
 (:func:`~logmppi_gym.agents.fused.sync.available`).
 """
 
@@ -243,8 +243,8 @@ def _helper(words: np.ndarray, slot: list, linger: int, errors: list) -> None:
 
 
 class Helper:
-    """The helper thread of one caller thread, shared by all its kernel teams (two agents
-    stepped in turns then keep one helper busy, not two spinning on one spare core).
+    """The helper thread of one caller thread, shared by all its kernel teams (agents stepped
+    in turns keep one helper busy in turn).
 
     :func:`helper` gives the calling thread's; it is made on first use in each process (again
     in a forked child, which has none) and leaves when its caller thread ends, or with the
