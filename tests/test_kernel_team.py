@@ -167,6 +167,13 @@ def _iteration(task, scheme, **kw):
     return fused.lane_driver(lane_task.module), lane_task.context, recipe, outputs
 
 
+def _by_openmp(driver, context, p, outputs):
+    """The outputs of ``driver``'s OpenMP pass by the recipe ``p``, no rows drawn ahead."""
+    out = outputs()
+    driver.sampled_cost(context, p, out, np.empty((0, out.cost.size), np.float32), 0)
+    return out
+
+
 def _assert_same(got, expected):
     for name in ("cost", "shifts", "norms", "sums"):
         np.testing.assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
@@ -208,8 +215,7 @@ def test_the_team_gives_openmps_results_to_the_bit(task, scheme):
     rows = []
     for key, next_key in itertools.pairwise(keys):
         p = recipe._replace(key=key)
-        expected = outputs()
-        driver.sampled_cost(context, p, expected, np.empty((0, expected.cost.size), np.float32), 0)
+        expected = _by_openmp(driver, context, p, outputs)
         time.sleep(0.01)  # OpenMP's threads spin after the kernel: out of the helper's way
         got = outputs()
         rows.append(kernel_team.run(driver, context, p, got, next_key))
@@ -226,8 +232,7 @@ def test_the_helper_runs_blocks():
     driver, context, recipe, outputs = _iteration("navigation", "log-mppi", num_samples=2500,
                                                   horizon=250, sg_window=51)  # fmt: skip
     kernel_team = team.KernelTeam(recipe.nominal.shape[0], outputs().cost.size)
-    expected = outputs()
-    driver.sampled_cost(context, recipe, expected, np.empty((0, 2500), np.float32), 0)
+    expected = _by_openmp(driver, context, recipe, outputs)
     time.sleep(0.01)
     helped = []
     for _ in range(20):
@@ -246,9 +251,8 @@ def test_rows_drawn_for_another_key_are_not_used():
     kernel_team = team.KernelTeam(recipe.nominal.shape[0], outputs().cost.size)
     kernel_team.run(driver, context, recipe._replace(key=np.uint64(1)), outputs(), np.uint64(2))
     time.sleep(0.02)
-    expected = outputs()
     p = recipe._replace(key=np.uint64(3))
-    driver.sampled_cost(context, p, expected, np.empty((0, expected.cost.size), np.float32), 0)
+    expected = _by_openmp(driver, context, p, outputs)
     got = outputs()
     assert kernel_team.run(driver, context, p, got, np.uint64(4)) == 0
     _assert_same(got, expected)
@@ -337,9 +341,7 @@ def test_two_teams_in_turns_get_openmps_results_and_their_own_rows():
     for k in range(7):
         for t, kernel_team in enumerate(teams):
             p = recipe._replace(key=keys[t][k])
-            expected = outputs()
-            driver.sampled_cost(context, p, expected,
-                                np.empty((0, expected.cost.size), np.float32), 0)  # fmt: skip
+            expected = _by_openmp(driver, context, p, outputs)
             time.sleep(0.01)
             got = outputs()
             rows[t].append(kernel_team.run(driver, context, p, got, keys[t][k + 1]))
@@ -359,9 +361,7 @@ def test_a_pickled_copy_runs_without_the_originals_rows():
     again = outputs()
     # The original's next key, but the rows were drawn into the original's buffer.
     assert copy.run(driver, context, recipe._replace(key=np.uint64(9)), again, np.uint64(10)) == 0
-    expected = outputs()
-    driver.sampled_cost(context, recipe._replace(key=np.uint64(9)), expected,
-                        np.empty((0, expected.cost.size), np.float32), 0)  # fmt: skip
+    expected = _by_openmp(driver, context, recipe._replace(key=np.uint64(9)), outputs)
     _assert_same(again, expected)
     kernel_team.close()
     copy.close()
@@ -384,12 +384,8 @@ def test_a_forked_child_makes_its_own_helper():
     process that used OpenMP, the team's do not.)"""
     driver, context, recipe, outputs = _iteration("navigation", "log-mppi")
     kernel_team = team.KernelTeam(recipe.nominal.shape[0], outputs().cost.size)
-    expected = []
-    for key in (np.uint64(9), np.uint64(10)):
-        out = outputs()
-        driver.sampled_cost(context, recipe._replace(key=key), out,
-                            np.empty((0, out.cost.size), np.float32), 0)  # fmt: skip
-        expected.append(out.cost)
+    expected = [_by_openmp(driver, context, recipe._replace(key=k), outputs).cost
+                for k in (np.uint64(9), np.uint64(10))]  # fmt: skip
     kernel_team.run(driver, context, recipe, outputs(), np.uint64(9))  # drawing as it forks
     module = "logmppi_gym.envs.navigation.kernels"
     mp = multiprocessing.get_context("fork")
@@ -426,8 +422,7 @@ def test_a_failed_helper_is_raised_by_the_caller_and_replaced():
             time.sleep(0.005)
     assert raised.value.__cause__ is failure
     # Raised once: the next run has a new helper, and works.
-    got, expected = outputs(), outputs()
+    got = outputs()
     kernel_team.run(driver, context, recipe, got, np.uint64(9))
     assert team.helper() is not failed
-    driver.sampled_cost(context, recipe, expected, np.empty((0, got.cost.size), np.float32), 0)
-    _assert_same(got, expected)
+    _assert_same(got, _by_openmp(driver, context, recipe, outputs))

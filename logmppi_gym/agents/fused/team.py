@@ -242,6 +242,14 @@ def _helper(words: np.ndarray, slot: list, linger: int, errors: list) -> None:
         words[FAILED] = 1
 
 
+def _quitting_words() -> np.ndarray:
+    """Control words on which the helper's functions return at once (told to quit, no job
+    posted), to compile them in the caller."""
+    words = np.zeros(_WORDS, np.int64)
+    words[QUIT] = 1
+    return words
+
+
 class Helper:
     """The helper thread of one caller thread, shared by all its kernel teams (agents stepped
     in turns keep one helper busy in turn).
@@ -261,9 +269,7 @@ class Helper:
         self.pid = os.getpid()
         self._compiled: set[str] = set()
         # Compiled (or loaded) here, on words that make it return at once, before the thread.
-        idle = np.zeros(_WORDS, np.int64)
-        idle[QUIT] = 1
-        wait_job(idle, 0, 0)
+        wait_job(_quitting_words(), 0, 0)
         thread = threading.Thread(
             target=_helper,
             name="logmppi-gym kernel team",
@@ -280,9 +286,7 @@ class Helper:
         return at once: the helper then never compiles, and a process forking meanwhile cannot
         copy numba's lock held. (The context's types are fixed per problem and dtype.)"""
         if driver.__name__ not in self._compiled:
-            idle = np.zeros(_WORDS, np.int64)
-            idle[QUIT] = 1
-            driver.team_help(idle, 1, *args, 0)
+            driver.team_help(_quitting_words(), 1, *args, 0)
             self._compiled.add(driver.__name__)
 
     def settle(self) -> None:
