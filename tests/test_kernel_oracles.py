@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 import pytest
+from numba import njit
 from oracles import GOLDEN, MASK64, splitmix64_box_muller, splitmix64_output
 
 from logmppi_gym.agents.fused.sample_kernels import (
@@ -37,6 +38,7 @@ from logmppi_gym.agents.kernels import (
 )
 from logmppi_gym.envs.cartpole import kernels as cartpole_lanes
 from logmppi_gym.envs.cartpole.cost import SwingUpCost
+from logmppi_gym.envs.navigation import footprint_window
 from logmppi_gym.envs.navigation import kernels as nav
 from logmppi_gym.models import cartpole
 from logmppi_gym.models.cartpole import CartPoleParams
@@ -466,15 +468,25 @@ ORIGIN, RES, FOOTPRINT = (-1.0, -1.5), 0.1, 0.22
 
 
 def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
-    """The lane context ``(pose, params, mask, constants, padded width)`` of a costmap, float64."""
+    """The lane context ``(pose, params, mask, constants, padded width, mask bits)`` of a
+    costmap, float64."""
     h, w = data.shape
     mask = np.empty((h + 2) * (w + 2))
     nav.occupancy_mask(data, unknown, mask)
+    bits = np.empty(mask.size + footprint_window.WINDOW, np.uint32)
+    footprint_window.column_bits(mask, w + 2, bits)
     values = dict(dt=DT, goal_x=GOAL[0], goal_y=GOAL[1], heading_target=TARGET, q_xy=Q_XY,
                   q_theta=Q_THETA, origin_x=ORIGIN[0], origin_y=ORIGIN[1], inv_resolution=1 / RES,
                   footprint_cells=FOOTPRINT / RES, collision_cost=COLLISION)  # fmt: skip
     params = np.array([values[name] for name in nav.PARAMS])
-    return (np.array(pose), params, mask, nav.lane_constants(w, h, params.dtype), np.int32(w + 2))
+    return (
+        np.array(pose),
+        params,
+        mask,
+        nav.lane_constants(w, h, params.dtype),
+        np.int32(w + 2),
+        bits,
+    )
 
 
 def footprint_cells(x: float, y: float, th: float, shape) -> list:
@@ -514,18 +526,22 @@ def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
 
 @pytest.mark.parametrize("max_turn", [1.5, 4.0])  # below and above TAYLOR_LIMIT / dt = 2 rad/s
 @pytest.mark.parametrize("unknown_is_obstacle", [False, True])
-def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle):
+@pytest.mark.parametrize("spread", [4.0, 0.05])  # most groups of 16 lanes wider than a window; none
+def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle, spread):
     rng = np.random.default_rng(11)
     data = rng.choice(np.array([0, 0, 0, 0, 0, 0, 1, 50, 253, 254, 255], np.uint8), size=(30, 40))
     pose, count, steps = (0.2, 0.1, 0.3), 37, 25
-    controls = np.stack(
-        [rng.uniform(0.0, 2.0, (count, steps)), rng.uniform(-max_turn, max_turn, (count, steps))],
+    base = np.stack([rng.uniform(0.0, 2.0, steps), rng.uniform(-max_turn, max_turn, steps)], -1)
+    noise = np.stack(
+        [rng.uniform(-1.0, 1.0, (count, steps)), rng.uniform(-max_turn, max_turn, (count, steps))],
         axis=-1,
     )
+    controls = base + spread * noise
     context = nav_context(data, pose, 256 if unknown_is_obstacle else 255)
     lanes = nav.start(context, count)
-    # The documented state: x, y, theta, cos, sin, summed cost, crashes; four footprint cells.
-    assert lanes[0].shape == (7, count) and lanes[1].shape == (4, count)
+    # The documented state: x, y, theta, cos, sin, summed cost, crashes; the four footprint
+    # points' columns and rows.
+    assert lanes[0].shape == (7, count) and lanes[1].shape == (8, count)
     for k in range(steps):
         nav.advance(context, lanes, np.ascontiguousarray(controls[:, k].T), count)
     costs = nav.finish(context, lanes, count)
@@ -534,6 +550,66 @@ def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle):
     np.testing.assert_array_equal(lanes[0][6], crashes)
     np.testing.assert_allclose(costs, totals + COLLISION * crashes, rtol=1e-9)
     assert nav.time_step(context) == DT
+
+
+def test_column_bits_are_the_mask_down_each_column():
+    rng = np.random.default_rng(3)
+    for rows, width in ((1, 1), (5, 7), (30, 42), (17, 16)):
+        mask = (rng.random(rows * width) < 0.3) * rng.choice([1.0, 0.5], rows * width)
+        out = np.full(rows * width + 16, 7, np.uint32)
+        footprint_window.column_bits(mask, width, out)
+        grid = mask.reshape(rows, width) > 0
+        expected = np.zeros((rows, width), np.uint32)
+        for k in range(16):
+            shifted = np.zeros_like(grid)
+            shifted[: max(rows - k, 0)] = grid[k:]
+            expected |= shifted.astype(np.uint32) << np.uint32(k)
+        assert out[: rows * width].tolist() == expected.reshape(-1).tolist()
+        assert not out[rows * width :].any()
+
+
+@njit
+def _add_window_hits(bits, width, cells, crashes, first):
+    return footprint_window.add_window_hits(bits.ctypes.data, width, cells.ctypes.data,
+                                            cells.ctypes.data + 4 * cells.strides[0],
+                                            cells.strides[0], crashes, first)  # fmt: skip
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("seed", range(4))
+def test_window_hits_are_the_points_lookups_or_nothing(seed, dtype):
+    """Points of 16 lanes within 16 x 16 cells (at the map's corners too): lane b's count goes
+    up by 1 where one of its points is occupied; one point a cell too far: -1, no count."""
+    rng = np.random.default_rng(seed)
+    rows, width = 40, 50
+    mask = (rng.random(rows * width) < 0.2).astype(np.float32)
+    bits = np.empty(mask.size + 16, np.uint32)
+    footprint_window.column_bits(mask, width, bits)
+    grid = mask.reshape(rows, width)
+    inside = (rng.integers(0, rows - 16), rng.integers(0, width - 16))
+    corners = ((0, 0), (rows - 16, width - 16), inside)
+    for corner in corners:
+        cols = corner[1] + rng.integers(0, 16, (4, 16))
+        rws = corner[0] + rng.integers(0, 16, (4, 16))
+        cols[0, 0], rws[1, 3] = corner[1] + 15, corner[0] + 15  # the window's far edges
+        cells = np.ascontiguousarray(np.concatenate([cols, rws]).astype(np.int32))
+        before = rng.integers(0, 5, 20).astype(dtype)
+        crashes = before.copy()
+        answer = _add_window_hits(bits, width, cells, crashes, 3)
+        if not footprint_window.has_window_lookups():
+            assert answer == -1 and crashes.tolist() == before.tolist()
+            continue
+        hit = [float((grid[rws[:, b], cols[:, b]] > 0).any()) for b in range(16)]
+        assert answer == 0
+        expected = before.copy()
+        expected[3:19] += hit
+        assert crashes.tolist() == expected.tolist()
+        for axis in (0, 4):  # a column, then a row, one past the window
+            wide = cells.copy()
+            wide[axis + 2, 7] = wide[axis : axis + 4].min() + 16
+            crashes = before.copy()
+            assert _add_window_hits(bits, width, wide, crashes, 3) == -1
+            assert crashes.tolist() == before.tolist()
 
 
 def one_step(data: np.ndarray, poses, controls) -> np.ndarray:

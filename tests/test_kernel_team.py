@@ -58,7 +58,9 @@ def test_blocks_are_claimed_once_each_and_only_for_the_current_job():
     for _ in range(3):
         team.block_done(words)
     assert words[team.DONE] == 3
-    team.wait_blocks(words, 3)  # returns: all done
+    out = np.zeros((4, 100), np.float32)
+    team.wait_blocks(words, 2, 3, np.uint64(3), True, MU, STD_LN, 64, out)  # returns: all done
+    assert words[team.ROWS] == 0 and words[team.TICKET] == 2 and not out.any()  # drew nothing
 
 
 @pytest.mark.parametrize(("nln", "rows", "samples"), [
@@ -117,6 +119,57 @@ def test_settle_stops_a_drawing_helper_after_whole_rows(nln):
             part_way = True
             break
     assert part_way
+
+
+@pytest.mark.parametrize("nln", [True, False])
+@pytest.mark.parametrize("then", ["helper", "cancelled"])
+def test_the_caller_draws_while_it_waits_and_hands_the_ticket_back(nln, then):
+    """The caller, waiting for the helper's last block, draws the next key's rows until the
+    block is done (a row it leaves unfinished is not counted), then gives the ticket back: the
+    helper's drawing goes on from there, or, cancelled, the caller's rows still count."""
+    rows, samples = 1200, 2500
+    expected = reference(5, nln, rows, samples)
+    words = np.zeros(16, np.int64)
+    out = np.zeros((rows, samples), np.float32)
+    team.post(words, 1)
+    waiting = threading.Thread(
+        target=team.wait_blocks, args=(words, 1, 1, np.uint64(5), nln, MU, STD_LN, 64, out)
+    )
+    waiting.start()
+    time.sleep(0.002)
+    team.block_done(words)  # the helper's block
+    waiting.join(30)
+    drawn = int(words[team.ROWS])
+    assert 0 < drawn < rows and (nln or drawn % 2 == 0)
+    assert words[team.TICKET] == 1  # handed back
+    np.testing.assert_array_equal(out[:drawn], expected[:drawn])
+    if then == "helper":
+        team.draw_ahead(words, 1, np.uint64(5), nln, MU, STD_LN, 64, out)
+        assert (words[team.ROWS], words[team.TICKET]) == (rows, 0)
+        np.testing.assert_array_equal(out, expected)
+        assert team.settle(words, 1) == rows
+    else:
+        assert team.settle(words, 1) == drawn
+        assert words[team.TICKET] == 0
+
+
+def test_the_helper_waits_for_the_ticket_the_caller_holds():
+    words = np.zeros(16, np.int64)
+    out = np.zeros((6, 100), np.float32)
+    team.post(words, 1)
+    words[team.TICKET] = -1  # the caller is drawing
+    helper = threading.Thread(
+        target=team.draw_ahead, args=(words, 1, np.uint64(3), True, MU, STD_LN, 64, out)
+    )
+    helper.start()
+    time.sleep(0.01)
+    assert helper.is_alive() and words[team.ROWS] == 0
+    words[team.ROWS] = 2  # the caller's rows (zeros here: not redrawn)
+    words[team.TICKET] = 1
+    helper.join(30)
+    assert (words[team.ROWS], words[team.TICKET]) == (6, 0)
+    assert not out[:2].any()
+    np.testing.assert_array_equal(out[2:], reference(3, True, 6, 100)[2:])
 
 
 def test_wait_job_returns_the_next_job_or_quits():

@@ -122,28 +122,16 @@ def post(words: np.ndarray, job: int) -> None:
 
 
 @numba.njit(cache=True, nogil=True)
-def wait_blocks(words: np.ndarray, blocks: int) -> None:
-    """Spin until ``blocks`` blocks of the current job are finished (or the helper failed),
-    yielding the core after a while: on a busy machine the helper may be waiting for it."""
-    spins = 0
-    while True:
-        fence()
-        if words[DONE] >= blocks or words[FAILED] != 0:
-            return
-        if spins < _SPINS:
-            spins += 1
-            pause()
-        else:
-            yield_cpu()
-
-
-@numba.njit(cache=True, nogil=True)
 def settle(words: np.ndarray, job: int) -> int:
     """End job ``job``'s drawing: cancel the ticket if the helper never took it, else stop the
-    helper and wait until it has left its row. Returns the rows drawn."""
+    helper and wait until it has left its row. Returns the rows drawn (by the caller while it
+    waited, and by the helper)."""
     ticket = word_address(words, TICKET)
-    if job == 0 or compare_exchange(ticket, job, 0):
+    if job == 0:
         return 0
+    if compare_exchange(ticket, job, 0):
+        fence()
+        return words[ROWS]
     fence()
     words[STOP] = 1
     spins = 0
@@ -162,22 +150,25 @@ def settle(words: np.ndarray, job: int) -> int:
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True, nogil=True)
-def draw_ahead(words: np.ndarray, job: int, key: np.uint64, nln: bool, mu_ln: np.ndarray,
+def _draw_rows(words: np.ndarray, blocks: int, key: np.uint64, nln: bool, mu_ln: np.ndarray,
                std_ln: np.ndarray, block: int, out: np.ndarray) -> None:  # fmt: skip
-    """With job ``job``'s drawing ticket, draw the rows of ``key`` into ``out`` ``(N m, M)``
-    float32 in order until done or stopped, counting them in ``ROWS``."""
-    ticket = word_address(words, TICKET)
-    if not compare_exchange(ticket, job, -job):
-        return
+    """Draw the rows of ``key`` into ``out`` ``(N m, M)`` float32 in order from row ``ROWS`` on,
+    counting them in ``ROWS``, until done or stopped: by ``STOP`` (``blocks < 0``: the helper)
+    or, for the caller waiting for the helper's blocks, once ``blocks`` blocks are done, at the
+    next piece of ``block`` samples (a row left unfinished is not counted)."""
     rows, num_samples = out.shape
     step = 1 if nln else 2
     scratch = scratch_buffers(block)
-    for q in range((rows + step - 1) // step):
-        fence()
-        if words[STOP] != 0:
-            break
+    fence()
+    for q in range(words[ROWS] // step, (rows + step - 1) // step):
         row = q * step
         for first in range(0, num_samples, block):
+            fence()
+            if blocks < 0:
+                if words[STOP] != 0:
+                    return
+            elif words[DONE] >= blocks or words[FAILED] != 0:
+                return
             count = min(block, num_samples - first)
             # Drawn in the scratch, then copied: drawn into the buffer's rows themselves (an
             # eighth faster), a Gaussian pair of fewer than 8 samples came out with other last
@@ -188,9 +179,51 @@ def draw_ahead(words: np.ndarray, job: int, key: np.uint64, nln: bool, mu_ln: np
                 out[row + 1, first : first + count] = scratch[1][:count]
         fence()
         words[ROWS] = min(row + step, rows)
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True, nogil=True)
+def draw_ahead(words: np.ndarray, job: int, key: np.uint64, nln: bool, mu_ln: np.ndarray,
+               std_ln: np.ndarray, block: int, out: np.ndarray) -> None:  # fmt: skip
+    """The helper's drawing: with job ``job``'s ticket, draw the rows of ``key`` into ``out``
+    ``(N m, M)`` float32 in order, after those the caller drew while it waited, until done or
+    stopped, counting them in ``ROWS``."""
+    ticket = word_address(words, TICKET)
+    while True:  # the caller, drawing while it waited, hands the ticket back within a piece
+        fence()
+        if words[TICKET] != -job:
+            break
+        pause()
+    if not compare_exchange(ticket, job, -job):
+        return
+    _draw_rows(words, -1, key, nln, mu_ln, std_ln, block, out)
     fence()
     words[TICKET] = 0
     futex(ticket, FUTEX_WAKE, 1)
+
+
+@numba.njit(fastmath=True, error_model="numpy", cache=True, nogil=True)
+def wait_blocks(words: np.ndarray, job: int, blocks: int, key: np.uint64, nln: bool,
+                mu_ln: np.ndarray, std_ln: np.ndarray, block: int,
+                out: np.ndarray) -> None:  # fmt: skip
+    """The caller's wait until ``blocks`` blocks of job ``job`` are finished (or the helper
+    failed): it draws the helper's rows of ``key`` into ``out`` meanwhile (:func:`draw_ahead`'s
+    arguments), with the job's ticket, which it hands back for the helper; then it spins,
+    yielding the core after a while (on a busy machine the helper may be waiting for it)."""
+    fence()
+    if words[DONE] < blocks and compare_exchange(word_address(words, TICKET), job, -job):
+        _draw_rows(words, blocks, key, nln, mu_ln, std_ln, block, out)
+        fence()
+        words[TICKET] = job
+    spins = 0
+    while True:
+        fence()
+        if words[DONE] >= blocks or words[FAILED] != 0:
+            return
+        if spins < _SPINS:
+            spins += 1
+            pause()
+        else:
+            yield_cpu()
 
 
 @numba.njit(cache=True, nogil=True)
@@ -374,7 +407,7 @@ class KernelTeam:
         shared.slot[0] = (job, driver, (context, p, out, ahead, rows, next_key, following))
         shared.job, shared.owner = job, weakref.ref(self)
         self._turn, self._drawn, self._drawn_key = turn, 0, next_key
-        driver.team_run(shared.words, job, context, p, out, ahead, rows)
+        driver.team_run(shared.words, job, context, p, out, ahead, rows, next_key, following)
         _raise_failure(shared)
         self.rows_ahead = rows
         self.helped = int(shared.words[HELPED])

@@ -124,9 +124,11 @@ def sampled_cost(context: tuple, p: Perturbations, out: BlockUpdates, ahead: np.
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True, nogil=True)
 def team_run(words: np.ndarray, job: int, context: tuple, p: Perturbations, out: BlockUpdates,
-             ahead: np.ndarray, ahead_rows: int) -> None:  # fmt: skip
+             ahead: np.ndarray, ahead_rows: int, next_key: np.uint64,
+             following: np.ndarray) -> None:  # fmt: skip
     """:func:`sampled_cost` as job ``job`` of a kernel team (:mod:`logmppi_gym.agents.fused.
-    team`): post it, take blocks until none is left, and wait for the helper's."""
+    team`): post it, take blocks until none is left, and wait for the helper's, drawing the
+    rows of ``next_key`` into ``following`` meanwhile (as the helper does after its blocks)."""
     blocks = (out.cost.shape[0] + p.block - 1) // p.block
     post(words, job)
     while True:
@@ -135,7 +137,7 @@ def team_run(words: np.ndarray, job: int, context: tuple, p: Perturbations, out:
             break
         _run_block(index, context, p, out, ahead, ahead_rows)
         block_done(words)
-    wait_blocks(words, blocks)
+    wait_blocks(words, job, blocks, next_key, p.nln, p.mu_ln, p.std_ln, p.block, following)
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True, nogil=True)

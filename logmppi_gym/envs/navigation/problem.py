@@ -102,6 +102,7 @@ class NavigationProblem:
         self.goal = np.zeros(3)
         self.heading_target = 0.0
         self._mask_np: np.ndarray | None = None
+        self._bits_np: np.ndarray | None = None  # the mask's column bits, for the lane task
         self._mask: torch.Tensor | None = None
 
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:
@@ -112,6 +113,7 @@ class NavigationProblem:
 
     def set_costmap(self, costmap: Costmap) -> None:
         """Use ``costmap`` for the collision cost (an env's obs does this through ``update``)."""
+        from logmppi_gym.envs.navigation.footprint_window import WINDOW, column_bits
         from logmppi_gym.envs.navigation.kernels import occupancy_mask
 
         data = np.ascontiguousarray(costmap.data, dtype=np.uint8)
@@ -125,6 +127,9 @@ class NavigationProblem:
         # 256 matches no uint8 value: unknown cells then count as obstacles like any cost > 0.
         occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION,
                        self._mask_np)  # fmt: skip
+        if self._bits_np is None or self._bits_np.shape != (size + WINDOW,):
+            self._bits_np = np.empty(size + WINDOW, dtype=np.uint32)
+        column_bits(self._mask_np, w + 2, self._bits_np)
         self._mask = None
         self._map_shape = (h, w)
         self._origin = (float(costmap.origin[0]), float(costmap.origin[1]))
@@ -162,7 +167,7 @@ class NavigationProblem:
         h, w = self._map_shape
         params = self._kernel_params(dtype)
         context = (self._kernel_pose(x0, dtype), params, self._kernel_mask(dtype),
-                   lane_constants(w, h, dtype), np.int32(w + 2))  # fmt: skip
+                   lane_constants(w, h, dtype), np.int32(w + 2), self._bits_np)  # fmt: skip
         return LaneTask("logmppi_gym.envs.navigation.kernels", context)
 
     def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
