@@ -471,6 +471,30 @@ def test_seeded_controls_do_not_depend_on_the_thread_count(task, scheme):
     np.testing.assert_array_equal(runs[0], runs[1])
 
 
+@pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
+def test_seeded_forest_steps_are_the_same_with_the_footprint_windows_or_without(scheme):
+    """The footprint lookups in 16 x 16 windows of the mask (AVX-512) or one by one: the same
+    actions to the bit, at the paper's size in Forest #1 (where the samples' points do fit in
+    windows: the window path runs)."""
+    import gymnasium as gym
+
+    from logmppi_gym.agents import make_agent
+
+    runs = []
+    for window in (True, False):
+        env = gym.make("logmppi_gym/ForestNav-v0")
+        obs, _ = env.reset(seed=4)
+        agent = make_agent(scheme, env, seed=4)
+        agent.controller.problem.window_lookups = window
+        actions = []
+        for _ in range(12):
+            actions.append(agent.act(obs))
+            obs, *_ = env.step(actions[-1])
+        runs.append(np.array(actions))
+        env.close()
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
 @pytest.mark.parametrize(
     ("samples", "max_block", "tasks", "block"),
     [(2500, 1024, 4, 640), (1000, 1024, 4, 256), (2500, 256, 8, 160), (5, 256, 8, 16),

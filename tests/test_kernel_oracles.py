@@ -539,9 +539,8 @@ def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle, spread
     controls = base + spread * noise
     context = nav_context(data, pose, 256 if unknown_is_obstacle else 255)
     lanes = nav.start(context, count)
-    # The documented state: x, y, theta, cos, sin, summed cost, crashes; the four footprint
-    # points' columns and rows.
-    assert lanes[0].shape == (7, count) and lanes[1].shape == (8, count)
+    # The documented state: x, y, theta, cos, sin, summed cost, crashes; four footprint cells.
+    assert lanes[0].shape == (7, count) and lanes[1].shape == (4, count)
     for k in range(steps):
         nav.advance(context, lanes, np.ascontiguousarray(controls[:, k].T), count)
     costs = nav.finish(context, lanes, count)
@@ -571,8 +570,12 @@ def test_column_bits_are_the_mask_down_each_column():
 @njit
 def _add_window_hits(bits, width, cells, crashes, first):
     return footprint_window.add_window_hits(bits.ctypes.data, width, cells.ctypes.data,
-                                            cells.ctypes.data + 4 * cells.strides[0],
                                             cells.strides[0], crashes, first)  # fmt: skip
+
+
+def _cells(cols, rows, width):
+    """The ``(4, 16)`` int32 flat cells of 4 points of 16 lanes."""
+    return np.ascontiguousarray((rows * width + cols).astype(np.int32))
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -592,10 +595,9 @@ def test_window_hits_are_the_points_lookups_or_nothing(seed, dtype):
         cols = corner[1] + rng.integers(0, 16, (4, 16))
         rws = corner[0] + rng.integers(0, 16, (4, 16))
         cols[0, 0], rws[1, 3] = corner[1] + 15, corner[0] + 15  # the window's far edges
-        cells = np.ascontiguousarray(np.concatenate([cols, rws]).astype(np.int32))
         before = rng.integers(0, 5, 20).astype(dtype)
         crashes = before.copy()
-        answer = _add_window_hits(bits, width, cells, crashes, 3)
+        answer = _add_window_hits(bits, width, _cells(cols, rws, width), crashes, 3)
         if not footprint_window.has_window_lookups():
             assert answer == -1 and crashes.tolist() == before.tolist()
             continue
@@ -604,11 +606,12 @@ def test_window_hits_are_the_points_lookups_or_nothing(seed, dtype):
         expected = before.copy()
         expected[3:19] += hit
         assert crashes.tolist() == expected.tolist()
-        for axis in (0, 4):  # a column, then a row, one past the window
-            wide = cells.copy()
-            wide[axis + 2, 7] = wide[axis : axis + 4].min() + 16
+        for far in (cols, rws):  # a column, then a row, one past the window
+            wide = far.copy()
+            wide[2, 7] = far.min() + 16
+            cells = _cells(wide, rws, width) if far is cols else _cells(cols, wide, width)
             crashes = before.copy()
-            assert _add_window_hits(bits, width, wide, crashes, 3) == -1
+            assert _add_window_hits(bits, width, cells, crashes, 3) == -1
             assert crashes.tolist() == before.tolist()
 
 

@@ -27,6 +27,9 @@ from numba.extending import intrinsic
 from logmppi_gym.numba_cache import follow_sources
 
 WINDOW = 16  # lanes per group, and the window's side [cells]
+# Maps of fewer cells (2^22, 2048 x 2048) than this only: below it a cell's row comes exactly from
+# its flat index in float32 arithmetic.
+MAX_CELLS = 1 << 22
 _BITS = np.uint32((1 << WINDOW) - 1)
 
 
@@ -68,15 +71,15 @@ def has_window_lookups() -> bool:
 
 
 @intrinsic
-def add_window_hits(typingctx, bits_addr, width, cols_addr, rows_addr, stride, crashes, first):
+def add_window_hits(typingctx, bits_addr, width, cells_addr, stride, crashes, first):
     """Count the occupancy of 16 lanes' 4 points each, looked up in one 16 x 16 window.
 
     Args:
         bits_addr: the address (``array.ctypes.data``) of the mask's :func:`column_bits`.
         width: the mask's row length [cells].
-        cols_addr, rows_addr: addresses of the points' columns and rows, int32: point ``q``
-            of the 16 lanes at ``cols_addr + q * stride`` (and ``rows_addr + ...``), ``q < 4``,
-            16 in a row.
+        cells_addr: the address of the points' cells, int32 flat indices ``row * width +
+            column`` below ``MAX_CELLS``: point ``q`` of the 16 lanes at ``cells_addr + q *
+            stride``, ``q < 4``, 16 in a row.
         stride: bytes from one point's 16 lanes to the next point's.
         crashes: the lanes' crash counts (float32 or float64); ``crashes[first + b]`` gets 1
             more where any of lane ``b``'s points is occupied.
@@ -88,8 +91,7 @@ def add_window_hits(typingctx, bits_addr, width, cols_addr, rows_addr, stride, c
     """
     if not (isinstance(crashes, types.Array) and crashes.dtype in (types.float32, types.float64)):
         return None
-    sig = types.int64(types.intp, types.int64, types.intp, types.intp, types.int64, crashes,
-                      types.intp)  # fmt: skip
+    sig = types.int64(types.intp, types.int64, types.intp, types.int64, crashes, types.intp)
 
     def codegen(context, builder, signature, args):
         i32, i64 = ir.IntType(32), ir.IntType(64)
@@ -107,7 +109,7 @@ def add_window_hits(typingctx, bits_addr, width, cols_addr, rows_addr, stride, c
         smin = declare("llvm.smin.v16i32", vec, vec, vec)
         umax = declare("llvm.umax.v16i32", vec, vec, vec)
         any_of = declare("llvm.vector.reduce.or.v16i1", ir.IntType(1), flags)
-        bits, width_, cols, rows, stride_, crashes_, first_ = args
+        bits, width_, cells, stride_, crashes_, first_ = args
 
         def points(base):
             return [
@@ -127,13 +129,25 @@ def add_window_hits(typingctx, bits_addr, width, cols_addr, rows_addr, stride, c
                 acc = builder.call(fn, [acc, value])
             return acc
 
-        def splat(value):
-            one = builder.insert_element(ir.Constant(vec, ir.Undefined), value,
+        def splat(value, kind=vec):
+            one = builder.insert_element(ir.Constant(kind, ir.Undefined), value,
                                          ir.Constant(i32, 0))  # fmt: skip
-            return builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined),
+            return builder.shuffle_vector(one, ir.Constant(kind, ir.Undefined),
                                           ir.Constant(vec, [0] * WINDOW))  # fmt: skip
 
-        col_q, row_q = points(cols), points(rows)
+        # Row and column from the flat index: row = (index + 1/2) / width in float32 is at
+        # least 1 / (2 width) from a whole number, more than float32's error below MAX_CELLS.
+        f32 = ir.FloatType()
+        floats = ir.VectorType(f32, WINDOW)
+        width_i = builder.trunc(width_, i32)
+        inverse = splat(builder.fdiv(ir.Constant(f32, 1.0), builder.sitofp(width_i, f32)), floats)
+        half = ir.Constant(floats, [0.5] * WINDOW)
+        index_q = points(cells)
+        row_q = [builder.fptosi(builder.fmul(builder.fadd(builder.sitofp(index, floats), half),
+                                             inverse), vec)
+                 for index in index_q]  # fmt: skip
+        col_q = [builder.sub(index, builder.mul(row, splat(width_i)))
+                 for index, row in zip(index_q, row_q, strict=True)]  # fmt: skip
         col0 = builder.call(lowest, [fold(smin, col_q)])
         row0 = builder.call(lowest, [fold(smin, row_q)])
         # Offsets in the window; unsigned, so that one compare bounds them on both sides.
@@ -144,7 +158,7 @@ def add_window_hits(typingctx, bits_addr, width, cols_addr, rows_addr, stride, c
                               builder.icmp_unsigned(">", fold(umax, i_q), side))  # fmt: skip
         result = cgutils.alloca_once_value(builder, ir.Constant(i64, -1))
         with builder.if_then(builder.not_(builder.call(any_of, [outside])), likely=True):
-            corner = builder.add(builder.mul(row0, builder.trunc(width_, i32)), col0)
+            corner = builder.add(builder.mul(row0, width_i), col0)
             address = builder.add(bits, builder.mul(builder.sext(corner, i64), ir.Constant(i64, 4)))
             window = builder.load(builder.inttoptr(address, vec.as_pointer()), align=4)
             hit = None
@@ -153,8 +167,7 @@ def add_window_hits(typingctx, bits_addr, width, cols_addr, rows_addr, stride, c
                 bit = builder.lshr(word, i)
                 hit = bit if hit is None else builder.or_(hit, bit)
             hit = builder.and_(hit, ir.Constant(vec, [1] * WINDOW))
-            real = context.get_value_type(crashes.dtype)
-            lanes = ir.VectorType(real, WINDOW)
+            lanes = ir.VectorType(context.get_value_type(crashes.dtype), WINDOW)
             array = context.make_array(crashes)(context, builder, value=crashes_)
             at = builder.bitcast(builder.gep(array.data, [first_]), lanes.as_pointer())
             total = builder.fadd(builder.load(at, align=4), builder.uitofp(hit, lanes))

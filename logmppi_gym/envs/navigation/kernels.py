@@ -12,7 +12,8 @@ The controller's fused driver (:mod:`logmppi_gym.agents.fused`) draws the sample
 :func:`start`, :func:`advance`, :func:`finish` and :func:`time_step` with the context
 ``(pose (3,), params (len(PARAMS),), mask, constants, padded_width, mask_bits)`` that
 :meth:`~logmppi_gym.envs.navigation.problem.NavigationProblem.lane_task` builds (``mask_bits``:
-the mask's :func:`~logmppi_gym.envs.navigation.footprint_window.column_bits`). The torch path
+the mask's :func:`~logmppi_gym.envs.navigation.footprint_window.column_bits`, or none, to look
+every point up alone). The torch path
 of that problem computes the same cost and is the reference.
 """
 
@@ -23,8 +24,16 @@ import math
 import numba
 import numpy as np
 
-from logmppi_gym.envs.navigation.footprint_window import WINDOW, add_window_hits
+from logmppi_gym.envs.navigation.footprint_window import (
+    WINDOW,
+    add_window_hits,
+    has_window_lookups,
+)
 from logmppi_gym.numba_cache import follow_sources
+
+# Without AVX-512 the window code is left out of the kernels altogether (a constant to numba): its
+# mere presence made LLVM's code for the rest of the step 5-7 % slower.
+_WINDOWS = has_window_lookups()
 
 # Rotation by the Taylor series is exact to < 1e-12 per step below this |dt w| [rad]; a block's
 # step with a larger turn uses cos and sin.
@@ -61,10 +70,11 @@ def occupancy_mask(data: np.ndarray, unknown: int, out: np.ndarray) -> None:
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
-def _cell(fx, fy, zero, max_col, max_row):
-    """Column and row of the padded-map cell under ``(fx, fy)`` [cells], clamped onto the
-    border."""
-    return np.int32(min(max(fx, zero), max_col)), np.int32(min(max(fy, zero), max_row))
+def _cell(fx, fy, zero, max_col, max_row, padded_w):
+    """Flat index of the padded-map cell under ``(fx, fy)`` [cells], clamped onto the border."""
+    col = np.int32(min(max(fx, zero), max_col))
+    row = np.int32(min(max(fy, zero), max_row))
+    return np.int32(row * padded_w + col)
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
@@ -79,27 +89,29 @@ def _goal_cost(x, y, th, goal_x, goal_y, target, q_xy, q_theta, two_pi, inv_two_
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
 def _footprint_cells(b, x, y, c, s, origin_x, origin_y, inv_res, r_cells, one, zero, max_col,
-                     max_row, cells):  # fmt: skip
-    """Cells of the footprint points ahead, behind, left and right at the footprint radius:
-    their columns in ``cells[0:4, b]``, their rows in ``cells[4:8, b]``."""
+                     max_row, padded_w, cells):  # fmt: skip
+    """Cells of the footprint points ahead, behind, left and right at the footprint radius."""
     a = c * r_cells
     e = s * r_cells
     gx = (x - origin_x) * inv_res + one
     gy = (y - origin_y) * inv_res + one
-    cells[0, b], cells[4, b] = _cell(gx + a, gy + e, zero, max_col, max_row)
-    cells[1, b], cells[5, b] = _cell(gx - a, gy - e, zero, max_col, max_row)
-    cells[2, b], cells[6, b] = _cell(gx - e, gy + a, zero, max_col, max_row)
-    cells[3, b], cells[7, b] = _cell(gx + e, gy - a, zero, max_col, max_row)
+    cells[0, b] = _cell(gx + a, gy + e, zero, max_col, max_row, padded_w)
+    cells[1, b] = _cell(gx - a, gy - e, zero, max_col, max_row, padded_w)
+    cells[2, b] = _cell(gx - e, gy + a, zero, max_col, max_row, padded_w)
+    cells[3, b] = _cell(gx + e, gy - a, zero, max_col, max_row, padded_w)
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
-def _footprint_hit(cells, b, mask, padded_w, zero):
-    """1 where any footprint point of lane ``b`` is on an occupied cell, looked up one by one.
-    (Unsigned indices skip numba's negative-index fix-up: the cells are never negative.)"""
-    hit = zero
-    for q in range(4):
-        hit = max(hit, mask[np.uint32(cells[4 + q, b] * padded_w + cells[q, b])])
-    return hit
+def _footprint_hits(cells, first, last, mask, crashes):
+    """Add 1 to ``crashes[b]`` where any footprint point of lane ``b`` is on an occupied cell,
+    for ``first <= b < last``, looked up one by one. (Unsigned indices skip numba's
+    negative-index fix-up: the cells are never negative. Two pairs, not a running maximum,
+    whose chain of compares took twice as long.)"""
+    ahead, behind, left, right = cells[0], cells[1], cells[2], cells[3]
+    for b in range(first, last):
+        hit_ab = max(mask[np.uint32(ahead[b])], mask[np.uint32(behind[b])])
+        hit_lr = max(mask[np.uint32(left[b])], mask[np.uint32(right[b])])
+        crashes[b] += max(hit_ab, hit_lr)
 
 
 # The lane task's functions are inlined into the driver by numba itself: the arrays they read
@@ -167,7 +179,7 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
             total[b] += _goal_cost(xb, yb, thb, goal_x, goal_y, target, q_xy, q_theta, two_pi,
                                    inv_two_pi, pi)  # fmt: skip
             _footprint_cells(b, xb, yb, cb, sb, origin_x, origin_y, inv_res, r_cells, one, zero,
-                             max_col, max_row, cells)  # fmt: skip
+                             max_col, max_row, padded_w, cells)  # fmt: skip
     else:
         for b in range(count):
             step = dt * v_row[b]
@@ -180,29 +192,27 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
             total[b] += _goal_cost(x[b], y[b], th[b], goal_x, goal_y, target, q_xy, q_theta,
                                    two_pi, inv_two_pi, pi)  # fmt: skip
             _footprint_cells(b, x[b], y[b], c[b], s[b], origin_x, origin_y, inv_res, r_cells,
-                             one, zero, max_col, max_row, cells)  # fmt: skip
+                             one, zero, max_col, max_row, padded_w, cells)  # fmt: skip
     # The lookups are indirect loads, which would keep LLVM from vectorising the arithmetic
     # with them: loops of their own.
-    groups = count - count % WINDOW
-    bits_at, stride = bits.ctypes.data, cells.strides[0]
-    cols_at = cells.ctypes.data
-    rows_at = cols_at + 4 * stride
-    for first in range(0, groups, WINDOW):
-        offset = 4 * first  # bytes: the cells are int32
-        if add_window_hits(bits_at, padded_w, cols_at + offset, rows_at + offset, stride,
-                           crashes, first) < 0:  # fmt: skip
-            for b in range(first, first + WINDOW):
-                crashes[b] += _footprint_hit(cells, b, mask, padded_w, zero)
-    for b in range(groups, count):
-        crashes[b] += _footprint_hit(cells, b, mask, padded_w, zero)
+    groups = 0
+    if _WINDOWS and bits.shape[0] > 0:  # no bits: one by one
+        groups = count - count % WINDOW
+        bits_at, cells_at, stride = bits.ctypes.data, cells.ctypes.data, cells.strides[0]
+        for first in range(0, groups, WINDOW):
+            # (4 * first: bytes, the cells are int32)
+            if add_window_hits(bits_at, padded_w, cells_at + 4 * first, stride, crashes,
+                               first) < 0:  # fmt: skip
+                _footprint_hits(cells, first, first + WINDOW, mask, crashes)
+    _footprint_hits(cells, groups, count, mask, crashes)
 
 
 @_lane
 def start(context, count):
     """The lanes of a block of ``count`` samples at the context's pose: ``(7, count)`` state
-    and cost rows, and the ``(8, count)`` footprint cells of the last step (columns, rows)."""
+    and cost rows, and the ``(4, count)`` footprint cells of the last step."""
     pose, params = context[0], context[1]
-    return _start_lanes(pose, count, params), np.empty((8, count), np.int32)
+    return _start_lanes(pose, count, params), np.empty((4, count), np.int32)
 
 
 @_lane

@@ -56,6 +56,10 @@ class NavigationCost:
         return (5.0, 5.0, 2.0) if v_des <= 1.0 else (2.5, 2.5, 2.0)
 
 
+# Mask bits that tell the lane kernels to look each footprint point up alone.
+_NO_BITS = np.zeros(0, np.uint32)
+
+
 class NavigationProblem:
     """Unicycle with ``[v, w]`` in ``[v_min, v_des] x [-w_max, w_max]`` on a costmap.
 
@@ -73,6 +77,11 @@ class NavigationProblem:
             (:mod:`~logmppi_gym.envs.navigation.kernels`, :meth:`lane_task`), which the
             controller's fused driver runs; ``False``: only the torch path, which also serves
             CUDA and is the reference the kernels are tested against.
+
+    Attribute ``window_lookups`` (default ``True``): the kernels look up the footprint points
+    of 16 samples at once where the target has AVX-512
+    (:mod:`~logmppi_gym.envs.navigation.footprint_window`); ``False`` looks every point up
+    alone, the same costs (for comparing the two).
     """
 
     state_dim = 3
@@ -103,6 +112,7 @@ class NavigationProblem:
         self.heading_target = 0.0
         self._mask_np: np.ndarray | None = None
         self._bits_np: np.ndarray | None = None  # the mask's column bits, for the lane task
+        self.window_lookups = True
         self._mask: torch.Tensor | None = None
 
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:
@@ -162,12 +172,15 @@ class NavigationProblem:
         costmap arrives."""
         if not (self.use_kernel and self.device.type == "cpu" and self._mask_np is not None):
             return None
+        from logmppi_gym.envs.navigation.footprint_window import MAX_CELLS
         from logmppi_gym.envs.navigation.kernels import lane_constants
 
         h, w = self._map_shape
         params = self._kernel_params(dtype)
         context = (self._kernel_pose(x0, dtype), params, self._kernel_mask(dtype),
-                   lane_constants(w, h, dtype), np.int32(w + 2), self._bits_np)  # fmt: skip
+                   lane_constants(w, h, dtype), np.int32(w + 2),
+                   self._bits_np if self.window_lookups and self._mask_np.size < MAX_CELLS
+                   else _NO_BITS)  # fmt: skip
         return LaneTask("logmppi_gym.envs.navigation.kernels", context)
 
     def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
