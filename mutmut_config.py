@@ -120,6 +120,7 @@ TESTS = {
         _EQ,
         "test_fast_path.py::test_the_recipe_and_the_lane_context_are_in_the_controls_dtype",
         "test_navigation.py",
+        "test_fast_path.py::test_seeded_forest_steps_are_the_same_with_the_footprint_windows_or_without",
     ],
     # The cartpole's lanes on the fast path: the model's sine and cosine, and the lane task
     # that compiles the model and Eq. 10 from their own source.
@@ -479,6 +480,12 @@ _EQUIVALENT_LINES = [
         _UNCACHED),
     (_NAV_KERNELS_MODULE, "@numba.njit(cache=True)", (0,),
         _UNCACHED),
+    (_NAV_KERNELS_MODULE, "if _WINDOWS and bits.shape[0] > 0:  # no bits: one by one", (2,),
+        "> 1: the mask bits are either none or (H + 2) (W + 2) + 16 >= 25 words"),
+    (_NAV_KERNELS_MODULE, "_WINDOWS = has_window_lookups()", (0,),
+        "no footprint windows: every point looked up alone, the same costs by design (tested: "
+        "a seeded forest episode either way); only the speed differs, which "
+        "benchmarks/bench_footprint_window.py shows"),
     (_NAV_KERNELS_MODULE, "@numba.njit(cache=True)", (1,),
         "occupancy_mask in Python: the same loop over the cells, slower"),
     (_NAV_KERNELS_MODULE,

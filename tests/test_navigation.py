@@ -435,9 +435,11 @@ def test_occupancy_is_the_grid_the_collision_cost_reads(unknown_is_obstacle):
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_occupancy_follows_maps_of_another_size_and_the_bound_dtype(dtype):
     # The problem keeps its occupancy buffer from map to map of one size; a map of another
-    # size or a new dtype gets a buffer of its own.
+    # size or a new dtype gets a buffer of its own. The same for the lane task's mask bits.
+    from logmppi_gym.envs.navigation.footprint_window import column_bits
+
     p = NavigationProblem(1.0)
-    seen = []
+    seen, seen_bits = [], []
     for shape in ((3, 4), (3, 4), (6, 2), (2, 9)):
         data = np.zeros(shape, dtype=np.uint8)
         data[-1, -1] = 254
@@ -451,8 +453,33 @@ def test_occupancy_follows_maps_of_another_size_and_the_bound_dtype(dtype):
         np.testing.assert_array_equal(grid.mask.reshape(want.shape), want)
         assert (grid.height, grid.width) == shape
         seen.append(grid.mask)
+        bits = p.lane_task(torch.zeros(3), np.dtype(np.float32)).context[5]
+        expected = np.empty(grid.mask.size + 16, np.uint32)
+        column_bits(grid.mask, shape[1] + 2, expected)
+        assert bits.tolist() == expected.tolist()
+        seen_bits.append(bits)
     assert seen[1] is seen[0]  # the same size: the same buffer
+    assert seen_bits[1] is seen_bits[0] and seen_bits[2] is not seen_bits[1]
     assert seen[2].dtype == seen[3].dtype == np.dtype(str(dtype).removeprefix("torch."))
+
+
+def test_footprint_windows_are_on_by_default_and_off_leave_the_lane_task_no_bits():
+    from logmppi_gym.envs.navigation.footprint_window import MAX_CELLS
+
+    p = NavigationProblem(1.0)
+    assert p.window_lookups is True
+    p.set_costmap(Costmap(np.zeros((5, 7), np.uint8), np.array([0.0, 0.0]), 0.5))
+    x0 = torch.zeros(3)
+    assert p.lane_task(x0, np.dtype(np.float32)).context[5].shape == ((5 + 2) * (7 + 2) + 16,)
+    p.window_lookups = False
+    bits = p.lane_task(x0, np.dtype(np.float32)).context[5]
+    assert bits.shape == (0,) and bits.dtype == np.uint32
+    # Windows only on maps of fewer cells than MAX_CELLS, where float32 finds a cell's row.
+    p.window_lookups = True
+    for side, windows in ((2046, False), (2045, True)):  # padded: 2048 x 2048 = 2^22, one less
+        p.set_costmap(Costmap(np.zeros((2046, side), np.uint8), np.array([0.0, 0.0]), 0.5))
+        assert (2048 * (side + 2) < MAX_CELLS) == windows
+        assert (p.lane_task(x0, np.dtype(np.float32)).context[5].size > 0) == windows
 
 
 def test_heading_error_wraps_to_half_a_turn_and_switches_at_the_exact_distance():

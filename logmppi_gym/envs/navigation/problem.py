@@ -111,7 +111,7 @@ class NavigationProblem:
         self.goal = np.zeros(3)
         self.heading_target = 0.0
         self._mask_np: np.ndarray | None = None
-        self._bits_np: np.ndarray | None = None  # the mask's column bits, for the lane task
+        self._bits_np = None  # the mask's column bits (an array), for the lane task
         self.window_lookups = True
         self._mask: torch.Tensor | None = None
 
