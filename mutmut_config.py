@@ -137,6 +137,18 @@ TESTS = {
         "test_fast_path.py",
         "test_cartpole.py",
     ],
+    # The footprint windows: the bits and the window's lookups first (small kernels), then the
+    # lanes that use them and an episode either way.
+    "logmppi_gym/envs/navigation/footprint_window.py": [
+        "test_kernel_oracles.py::test_column_bits_are_the_mask_down_each_column",
+        "test_kernel_oracles.py::test_window_lookups_are_on_where_the_host_has_avx512",
+        "test_kernel_oracles.py::test_window_hits_count_only_into_float_lanes",
+        "test_kernel_oracles.py::test_window_hits_are_the_points_lookups_or_nothing",
+        "test_kernel_oracles.py::test_navigation_lanes_by_eq11_and_eq12",
+        "test_navigation.py::test_footprint_windows_are_on_by_default_and_off_leave_the_lane_task_no_bits",
+        "test_navigation.py::test_occupancy_follows_maps_of_another_size_and_the_bound_dtype",
+        "test_fast_path.py::test_seeded_forest_steps_are_the_same_with_the_footprint_windows_or_without",
+    ],
     "logmppi_gym/envs/navigation/kernels.py": [
         "test_kernel_oracles.py::test_navigation_lanes_by_eq11_and_eq12",
         f"{_EQ}::test_eq12_navigation_cost",
@@ -480,6 +492,32 @@ _EQUIVALENT_LINES = [
         _UNCACHED),
     (_NAV_KERNELS_MODULE, "@numba.njit(cache=True)", (0,),
         _UNCACHED),
+    ("logmppi_gym/envs/navigation/footprint_window.py",
+        '@numba.njit(fastmath=True, error_model="numpy", cache=True)', (0,),
+        "column_bits in strict IEEE: integer shifts and ors, and one comparison with 0, the "
+        "same words"),
+    ("logmppi_gym/envs/navigation/footprint_window.py",
+        '@numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,), _UNCACHED),
+    ("logmppi_gym/envs/navigation/footprint_window.py",
+        "for index, row in zip(index_q, row_q, strict=True)]  # fmt: skip", (0,),
+        "strict=False: the code generator zips two lists of the four points"),
+    ("logmppi_gym/envs/navigation/footprint_window.py",
+        "for i, j in zip(i_q, j_q, strict=True):", (0,),
+        "strict=False: the code generator zips two lists of the four points"),
+    ("logmppi_gym/envs/navigation/footprint_window.py",
+        "with builder.if_then(builder.not_(builder.call(any_of, [outside])), likely=True):", (0,),
+        "likely=False: a branch weight for LLVM's code layout, the same results"),
+    ("logmppi_gym/envs/navigation/footprint_window.py", "return ir.Constant(i64, -1)", (0, 1),
+        "generated only for a target without AVX-512, where the kernels never call it "
+        "(kernels._WINDOWS); this host has AVX-512 (the window test checks the -1 on one "
+        "without)"),
+    ("logmppi_gym/envs/navigation/footprint_window.py",
+        "for r in range(size // width - 1, -1, -1):", (0,),
+        "size / width: the mask is whole rows, so the same count (numba's range takes the "
+        "float)"),
+    ("logmppi_gym/envs/navigation/footprint_window.py",
+        '@numba.njit(fastmath=True, error_model="numpy", cache=True)', (3,),
+        "column_bits without the decorator runs in Python: the same words, slowly"),
     (_NAV_KERNELS_MODULE, "if _WINDOWS and bits.shape[0] > 0:  # no bits: one by one", (2,),
         "> 1: the mask bits are either none or (H + 2) (W + 2) + 16 >= 25 words"),
     (_NAV_KERNELS_MODULE, "_WINDOWS = has_window_lookups()", (0,),

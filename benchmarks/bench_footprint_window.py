@@ -28,7 +28,7 @@ import time
 
 import gymnasium as gym
 import numpy as np
-from bench_kernel_team import CHUNK, PAUSE, SKIP, _chunk
+from bench_kernel_team import median_ms, take_turns
 
 import logmppi_gym  # noqa: F401
 from logmppi_gym.agents import fused, make_agent
@@ -119,16 +119,8 @@ def main() -> None:
         return
     for scheme in args.schemes.split(","):
         runs = {window: _run(scheme, window) for window in (True, False)}
-        for _ in range(args.rounds):
-            for run in runs.values():
-                _chunk(run)
-                time.sleep(PAUSE)
+        take_turns(runs, args.rounds)
         same = np.array_equal(np.array(runs[True]["actions"]), np.array(runs[False]["actions"]))
-
-        def median_ms(run: dict, key: str) -> float:
-            # The first chunk warms up (and compiles) and is left out.
-            return round(statistics.median(run[key][CHUNK - SKIP :]) * 1e3, 3)
-
         record = {"case": "footprint-window-vs-one-by-one", "scheme": scheme,
                   "window_lookups_here": has_window_lookups(), "steps": len(runs[True]["step"]),
                   "same_actions": bool(same)}  # fmt: skip

@@ -44,6 +44,19 @@ def _chunk(run: dict) -> None:
             agent.reset(seed=1)
 
 
+def take_turns(runs: dict, rounds: int) -> None:
+    """Step the runs in turns, a chunk each, ``rounds`` times, the process idle in between."""
+    for _ in range(rounds):
+        for run in runs.values():
+            _chunk(run)
+            time.sleep(PAUSE)
+
+
+def median_ms(run: dict, key: str) -> float:
+    """The median of ``run[key]`` [ms]; the first chunk warms up (and compiles) and is left out."""
+    return round(statistics.median(run[key][CHUNK - SKIP :]) * 1e3, 3)
+
+
 def _run(scheme: str, team: bool) -> dict:
     env = gym.make("logmppi_gym/ForestNav-v0")
     obs, _ = env.reset(seed=1)
@@ -88,15 +101,7 @@ def main() -> None:
         return
     for scheme in args.schemes.split(","):
         runs = {team: _run(scheme, team) for team in (True, False)}
-        for _ in range(args.rounds):
-            for run in runs.values():
-                _chunk(run)
-                time.sleep(PAUSE)
-
-        def median_ms(run: dict, key: str) -> float:
-            # The first chunk warms up (and compiles) and is left out.
-            return round(statistics.median(run[key][CHUNK - SKIP :]) * 1e3, 3)
-
+        take_turns(runs, args.rounds)
         steps = len(runs[True]["step"])
         record = {"case": "kernel-team-vs-openmp", "scheme": scheme, "steps": steps}
         for team, label in ((True, "team"), (False, "openmp")):

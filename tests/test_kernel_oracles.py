@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 
+import numba
 import numpy as np
 import pytest
 from numba import njit
@@ -576,6 +577,25 @@ def _add_window_hits(bits, width, cells, crashes, first):
 def _cells(cols, rows, width):
     """The ``(4, 16)`` int32 flat cells of 4 points of 16 lanes."""
     return np.ascontiguousarray((rows * width + cols).astype(np.int32))
+
+
+@pytest.mark.skipif(
+    bool(os.environ.get("NUMBA_CPU_NAME") or os.environ.get("NUMBA_CPU_FEATURES")),
+    reason="numba compiles for another CPU than the host's",
+)
+def test_window_lookups_are_on_where_the_host_has_avx512():
+    import llvmlite.binding as llvm
+
+    assert footprint_window.has_window_lookups() == bool(
+        llvm.get_host_cpu_features().get("avx512f", False)
+    )
+
+
+def test_window_hits_count_only_into_float_lanes():
+    bits = np.zeros(64, np.uint32)
+    cells = np.zeros((4, 16), np.int32)
+    with pytest.raises(numba.core.errors.TypingError):
+        _add_window_hits(bits, 4, cells, np.zeros(16, np.int64), 0)
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])

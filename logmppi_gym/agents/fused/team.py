@@ -22,7 +22,10 @@ How the two threads meet, through ``int64`` words (:mod:`~logmppi_gym.agents.fus
 - After its blocks the helper (the driver's ``team_help``) takes the job's drawing ticket by
   compare-exchange and draws the next key's rows into the other of two buffers, until done or
   told to stop. The caller's next iteration cancels the ticket if the helper never took it,
-  else stops it and waits the one row it is finishing.
+  else stops it and waits the one piece of a row it is finishing.
+- A caller that has run its blocks while the helper is still in its last one takes the ticket
+  itself and draws rows until that block is done, then hands the ticket back: the helper's
+  drawing goes on from the caller's rows (whole rows only count).
 - Between jobs the helper stays awake for a few milliseconds, spinning on the job number, then
   sleeps on a Linux futex. Awake, it takes a job at once; a virtual CPU that has gone to sleep
   wakes slowly.
@@ -124,8 +127,8 @@ def post(words: np.ndarray, job: int) -> None:
 @numba.njit(cache=True, nogil=True)
 def settle(words: np.ndarray, job: int) -> int:
     """End job ``job``'s drawing: cancel the ticket if the helper never took it, else stop the
-    helper and wait until it has left its row. Returns the rows drawn (by the caller while it
-    waited, and by the helper)."""
+    helper and wait until it has left its piece of a row. Returns the whole rows drawn (by the
+    caller while it waited, and by the helper)."""
     ticket = word_address(words, TICKET)
     if job == 0:
         return 0

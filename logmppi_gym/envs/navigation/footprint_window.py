@@ -40,7 +40,7 @@ def column_bits(mask: np.ndarray, width: int, out: np.ndarray) -> None:
     into ``out`` ``(H * width + 16,)`` uint32 (the last 16 are 0: a window at the last cell
     reads them)."""
     size = mask.shape[0]
-    for i in range(size - size % width, out.shape[0]):
+    for i in range(size, out.shape[0]):
         out[i] = 0
     if size == 0:
         return
@@ -51,10 +51,10 @@ def column_bits(mask: np.ndarray, width: int, out: np.ndarray) -> None:
     words = np.zeros(width, np.uint32)
     for r in range(size // width - 1, -1, -1):
         row = mask[r * width : (r + 1) * width]
-        for c in range(width):
+        for c in range(row.shape[0]):
             words[c] = ((words[c] << one) | np.uint32(one if row[c] > zero else 0)) & _BITS
         at = out[r * width : (r + 1) * width]
-        for c in range(width):
+        for c in range(at.shape[0]):
             at[c] = words[c]
 
 
