@@ -126,31 +126,45 @@ def test_settle_stops_a_drawing_helper_after_whole_rows(nln):
 def test_the_caller_draws_while_it_waits_and_hands_the_ticket_back(nln, then):
     """The caller, waiting for the helper's last block, draws the next key's rows until the
     block is done (a row it leaves unfinished is not counted), then gives the ticket back: the
-    helper's drawing goes on from there, or, cancelled, the caller's rows still count."""
+    helper's drawing goes on from there, or, cancelled, the caller's rows still count. Tried
+    until once the block ended while the caller was part-way (a busy machine may let the
+    caller draw none or all first)."""
     rows, samples = 1200, 2500
     expected = reference(5, nln, rows, samples)
     words = np.zeros(16, np.int64)
     out = np.zeros((rows, samples), np.float32)
     team.post(words, 1)
-    waiting = threading.Thread(
-        target=team.wait_blocks, args=(words, 1, 1, np.uint64(5), nln, MU, STD_LN, 64, out)
-    )
-    waiting.start()
-    time.sleep(0.002)
-    team.block_done(words)  # the helper's block
-    waiting.join(30)
-    drawn = int(words[team.ROWS])
-    assert 0 < drawn < rows and (nln or drawn % 2 == 0)
-    assert words[team.TICKET] == 1  # handed back
-    np.testing.assert_array_equal(out[:drawn], expected[:drawn])
-    if then == "helper":
-        team.draw_ahead(words, 1, np.uint64(5), nln, MU, STD_LN, 64, out)
-        assert (words[team.ROWS], words[team.TICKET]) == (rows, 0)
-        np.testing.assert_array_equal(out, expected)
-        assert team.settle(words, 1) == rows
-    else:
-        assert team.settle(words, 1) == drawn
-        assert words[team.TICKET] == 0
+    team.block_done(words)
+    team.wait_blocks(words, 1, 1, np.uint64(5), nln, MU, STD_LN, 64, out)  # compiled, done
+    part_way = False
+    for job in range(2, 22):
+        out[:] = 0
+        team.post(words, job)
+        waiting = threading.Thread(
+            target=team.wait_blocks, args=(words, job, 1, np.uint64(5), nln, MU, STD_LN, 64, out)
+        )
+        waiting.start()
+        deadline = time.monotonic() + 5.0
+        while words[team.ROWS] == 0 and waiting.is_alive() and time.monotonic() < deadline:
+            time.sleep(0)
+        team.block_done(words)  # the helper's block
+        waiting.join(30)
+        drawn = int(words[team.ROWS])
+        assert 0 <= drawn <= rows and (nln or drawn % 2 == 0)
+        assert words[team.TICKET] == job  # handed back
+        np.testing.assert_array_equal(out[:drawn], expected[:drawn])
+        if then == "helper":
+            team.draw_ahead(words, job, np.uint64(5), nln, MU, STD_LN, 64, out)
+            assert (words[team.ROWS], words[team.TICKET]) == (rows, 0)
+            np.testing.assert_array_equal(out, expected)
+            assert team.settle(words, job) == rows
+        else:
+            assert team.settle(words, job) == drawn
+            assert words[team.TICKET] == 0
+        if 0 < drawn < rows:
+            part_way = True
+            break
+    assert part_way
 
 
 def test_the_helper_waits_for_the_ticket_the_caller_holds():
