@@ -3,7 +3,8 @@ in one AVX-512 register.
 
 The navigation rollout (:mod:`~logmppi_gym.envs.navigation.kernels`) checks four footprint
 points per sample and step against the occupancy mask. Looked up one by one, those are four
-scalar loads a lane, the largest part of the rollout's time (x86 has no fast vector gather).
+scalar loads a lane, the largest part of the rollout's time (the vector gathers of the AMD
+EPYC host were slower than those loads).
 But the samples of an iteration stay close together: in ForestNav-v0's episodes every group of
 16 lanes had all of its 64 points within 16 x 16 cells of each other (at the paper's settings,
 both schemes). So a group's points are looked up in a window whose corner is their lowest
@@ -27,8 +28,8 @@ from numba.extending import intrinsic
 from logmppi_gym.numba_cache import follow_sources
 
 WINDOW = 16  # lanes per group, and the window's side [cells]
-# Maps of fewer cells (2^22, 2048 x 2048) than this only: below it a cell's row comes exactly from
-# its flat index in float32 arithmetic.
+# Windows only on maps of fewer cells than this (2^22, 2048 x 2048): below it, float32 finds a
+# cell's row from its flat index exactly.
 MAX_CELLS = 1 << 22
 _BITS = np.uint32((1 << WINDOW) - 1)
 
