@@ -111,7 +111,8 @@ class NavigationProblem:
         self.goal = np.zeros(3)
         self.heading_target = 0.0
         self._mask_np: np.ndarray | None = None
-        self._bits_np = None  # the mask's column bits (an array), for the lane task
+        # The mask's column bits (an array) for the lane task; None for a map too large.
+        self._bits_np = None
         self.window_lookups = True
         self._mask: torch.Tensor | None = None
 
@@ -123,7 +124,7 @@ class NavigationProblem:
 
     def set_costmap(self, costmap: Costmap) -> None:
         """Use ``costmap`` for the collision cost (an env's obs does this through ``update``)."""
-        from logmppi_gym.envs.navigation.footprint_window import WINDOW, column_bits
+        from logmppi_gym.envs.navigation.footprint_window import MAX_CELLS, WINDOW, column_bits
         from logmppi_gym.envs.navigation.kernels import occupancy_mask
 
         data = np.ascontiguousarray(costmap.data, dtype=np.uint8)
@@ -137,9 +138,12 @@ class NavigationProblem:
         # 256 matches no uint8 value: unknown cells then count as obstacles like any cost > 0.
         occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION,
                        self._mask_np)  # fmt: skip
-        if self._bits_np is None or self._bits_np.shape != (size + WINDOW,):
-            self._bits_np = np.empty(size + WINDOW, dtype=np.uint32)
-        column_bits(self._mask_np, w + 2, self._bits_np)
+        if size >= MAX_CELLS:  # too large for the footprint windows: no bits to make
+            self._bits_np = None
+        else:
+            if self._bits_np is None or self._bits_np.shape != (size + WINDOW,):
+                self._bits_np = np.empty(size + WINDOW, dtype=np.uint32)
+            column_bits(self._mask_np, w + 2, self._bits_np)
         self._mask = None
         self._map_shape = (h, w)
         self._origin = (float(costmap.origin[0]), float(costmap.origin[1]))
@@ -172,14 +176,13 @@ class NavigationProblem:
         costmap arrives."""
         if not (self.use_kernel and self.device.type == "cpu" and self._mask_np is not None):
             return None
-        from logmppi_gym.envs.navigation.footprint_window import MAX_CELLS
         from logmppi_gym.envs.navigation.kernels import lane_constants
 
         h, w = self._map_shape
         params = self._kernel_params(dtype)
         context = (self._kernel_pose(x0, dtype), params, self._kernel_mask(dtype),
                    lane_constants(w, h, dtype), np.int32(w + 2),
-                   self._bits_np if self.window_lookups and self._mask_np.size < MAX_CELLS
+                   self._bits_np if self.window_lookups and self._bits_np is not None
                    else _NO_BITS)  # fmt: skip
         return LaneTask("logmppi_gym.envs.navigation.kernels", context)
 
