@@ -173,6 +173,10 @@ def _oracles(*names: str) -> list[str]:
 
 
 _PAIRS = _oracles("pairs_are_splitmix64_box_muller", "the_polynomials_at_their_worst_points")
+_MIXINGS = _oracles(
+    "both_mixings_give_splitmix64s_bits",
+    "the_words_are_mixed_whole_where_the_host_multiplies_64_bit_lanes",
+)
 _BLOCK_UPDATE = _oracles(
     "block_update_by_the_formula",
     "block_update_counts_nan_and_inf_as_the_largest_finite_cost",
@@ -192,8 +196,9 @@ FIRST_TESTS = {
     "logmppi_gym/agents/fused/sample_kernels.py": {
         "mix64": _oracles("iteration_key_mixes_the_seed_with_the_mixed_iteration"),
         "iteration_key": _oracles("iteration_key_mixes_the_seed_with_the_mixed_iteration"),
-        "_times_halves": _PAIRS,
-        "_mixed_counters": _PAIRS,
+        "_times_halves": _MIXINGS + _PAIRS,
+        "_mixed_counters": _MIXINGS + _PAIRS,
+        "_mixed_words": _MIXINGS + _PAIRS,
         "_gaussian_pairs": _PAIRS,
         "_exp_inplace": _oracles(
             "the_exp_polynomial_is_libms_exp_to_its_documented_error",
@@ -417,6 +422,12 @@ _EQUIVALENT_LINES = [
     (_COSTMAP, "for k in range(4):", (0,),
         "range(5): the fifth turn takes the last branch and queues the cell above again, which "
         "is skipped as seen when read (a fuller queue only reruns with more room)"),
+    (_SAMPLE_KERNELS, '_WHOLE_WORDS = target_has("avx512dq")', (0,),
+        "the other mixing: the same bits by design (tested: both mixings against SplitMix64 in "
+        "Python integers); only the speed differs"),
+    (_SAMPLE_KERNELS, "if _WHOLE_WORDS:", (0,),
+        "the other mixing: the same bits by design (tested: both mixings against SplitMix64 in "
+        "Python integers); only the speed differs"),
     (_SAMPLE_KERNELS, "WEIGHT_FLOOR = -600.0", (1,),
         "-601: weights between exp(-601) and exp(-600) are 1e-261 of the best sample's 1, "
         "nothing in a float64 sum; the floor only has to keep the products above -708"),

@@ -22,6 +22,8 @@ from logmppi_gym.agents.fused.sample_kernels import (
     WEIGHT_FLOOR,
     _exp_inplace,
     _gaussian_pairs,
+    _mixed_counters,
+    _mixed_words,
     block_update,
     iteration_key,
     perturb_block,
@@ -43,6 +45,7 @@ from logmppi_gym.envs.navigation import footprint_window
 from logmppi_gym.envs.navigation import kernels as nav
 from logmppi_gym.models import cartpole
 from logmppi_gym.models.cartpole import CartPoleParams
+from logmppi_gym.numba_target import target_has
 from logmppi_gym.planning import Perturbations
 
 BIG = np.finfo(np.float64).max
@@ -78,6 +81,46 @@ def test_pairs_are_splitmix64_box_muller(seed, first):
     key = int(iteration_key(seed, 3))
     expected = oracle_pairs_at(key, range(first, first + 2000))
     np.testing.assert_allclose(pairs(key, first, 2000), expected, atol=5e-6)
+
+
+def mixed(whole_words: bool, key: int, first: int, count: int) -> tuple[np.ndarray, ...]:
+    """``(u1 bits, low bits)`` of pairs ``first .. first + count`` by one of the two mixings."""
+    u1_bits, low_bits = np.empty(count, np.uint32), np.empty(count, np.uint32)
+    if whole_words:
+        _mixed_words(np.uint64(key), np.uint64(first), count, u1_bits, low_bits)
+    else:
+        scratch = np.empty(count, np.uint32), np.empty(count, np.uint32)
+        _mixed_counters(np.uint64(key), np.uint64(first), count, *scratch, u1_bits, low_bits)
+    return u1_bits, low_bits
+
+
+@pytest.mark.parametrize("whole_words", [True, False])
+@pytest.mark.parametrize(("key", "first"), [(0, 0), (0xFFFFFFFFFFFFFFFF, 2**64 - 300),
+                                            (0x0123456789ABCDEF, 2**33 - 100)])  # fmt: skip
+def test_both_mixings_give_splitmix64s_bits(whole_words, key, first):
+    # The bits exactly: u1's float32 from the top 24 bits plus 1/2, the low 32 bits as they are.
+    # The counters run past 2^64 and over a carry into the high half.
+    words = [splitmix64_output((key + ((first + b) & MASK64) * GOLDEN) & MASK64)
+             for b in range(600)]  # fmt: skip
+    u1_bits, low_bits = mixed(whole_words, key, first, 600)
+    expected_u1 = np.array([(z >> 40) + 0.5 for z in words], np.float32).view(np.uint32)
+    np.testing.assert_array_equal(u1_bits, expected_u1)
+    np.testing.assert_array_equal(low_bits, np.array([z & 0xFFFFFFFF for z in words], np.uint32))
+
+
+@pytest.mark.skipif(
+    bool(os.environ.get("NUMBA_CPU_NAME") or os.environ.get("NUMBA_CPU_FEATURES")),
+    reason="numba compiles for another CPU than the host's",
+)
+def test_the_words_are_mixed_whole_where_the_host_multiplies_64_bit_lanes():
+    import llvmlite.binding as llvm
+
+    from logmppi_gym.agents.fused import sample_kernels
+
+    host = llvm.get_host_cpu_features()
+    assert sample_kernels._WHOLE_WORDS == bool(host.get("avx512dq", False))
+    assert target_has("avx512f") == bool(host.get("avx512f", False))
+    assert not target_has("no-such-feature")
 
 
 @pytest.mark.parametrize(

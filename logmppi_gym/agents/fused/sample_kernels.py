@@ -33,6 +33,7 @@ import numba
 import numpy as np
 
 from logmppi_gym.numba_cache import follow_sources
+from logmppi_gym.numba_target import target_has
 
 if TYPE_CHECKING:
     from logmppi_gym.planning import Perturbations
@@ -48,6 +49,10 @@ _MASK64 = (1 << 64) - 1
 _MIX1_HI, _MIX1_LO = np.uint32(int(_MIX1) >> 32), np.uint32(int(_MIX1) & 0xFFFFFFFF)
 _MIX2_HI, _MIX2_LO = np.uint32(int(_MIX2) >> 32), np.uint32(int(_MIX2) & 0xFFFFFFFF)
 _u32 = np.uint32
+# AVX-512DQ multiplies 64-bit lanes (vpmullq): there the words are mixed whole
+# (:func:`_mixed_words`, 0.41 against 0.59 ns a pair on the AMD EPYC host), elsewhere in 32-bit
+# halves (:func:`_mixed_counters`). The same bits either way.
+_WHOLE_WORDS = target_has("avx512dq")
 _LN2 = math.log(2.0)
 _LOG2E = 1.0 / _LN2
 # Importance weights exp(-(S - min S) / lambda) at or below exp(WEIGHT_FLOOR) are set to 0: next
@@ -120,14 +125,31 @@ def _mixed_counters(key, first, count, high, low, u1_bits, low_bits):
 
 
 @_jit
+def _mixed_words(key, first, count, u1_bits, low_bits):
+    """:func:`_mixed_counters` on whole 64-bit words, for targets with vector 64 x 64-bit
+    multiplies (no scratch)."""
+    as_float = u1_bits.view(np.float32)
+    for b in range(count):
+        z = key + (first + np.uint64(b)) * _GOLDEN
+        z = (z ^ (z >> np.uint64(30))) * _MIX1
+        z = (z ^ (z >> np.uint64(27))) * _MIX2
+        z ^= z >> np.uint64(31)
+        as_float[b] = _f32(_u32(z >> np.uint64(40))) + _f32(0.5)  # the top 24 bits, as there
+        low_bits[b] = _u32(z & _LOW32)
+
+
+@_jit
 def _gaussian_pairs(key, first, count, cos_out, sin_out, bits, low_bits, expo):
     """Fill ``cos_out[:count]``, ``sin_out[:count]`` with the pairs ``first .. first + count``.
 
     ``bits``, ``low_bits`` (uint32) and ``expo`` (float32) are scratch of at least ``count``.
     Written as separate simple loops so that each one vectorises.
     """
-    _mixed_counters(key, first, count, cos_out.view(np.uint32), sin_out.view(np.uint32), bits,
-                    low_bits)  # fmt: skip
+    if _WHOLE_WORDS:
+        _mixed_words(key, first, count, bits, low_bits)
+    else:
+        _mixed_counters(key, first, count, cos_out.view(np.uint32), sin_out.view(np.uint32),
+                        bits, low_bits)  # fmt: skip
     as_float = bits.view(np.float32)
     for b in range(count):
         word = bits[b]

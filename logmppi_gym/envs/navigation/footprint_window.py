@@ -26,6 +26,7 @@ from numba.core import cgutils, types
 from numba.extending import intrinsic
 
 from logmppi_gym.numba_cache import follow_sources
+from logmppi_gym.numba_target import target_has
 
 WINDOW = 16  # lanes per group, and the window's side [cells]
 # Windows only on maps of fewer cells than this (2^22, 2048 x 2048): below it, float32 finds a
@@ -59,16 +60,10 @@ def column_bits(mask: np.ndarray, width: int, out: np.ndarray) -> None:
             at[c] = words[c]
 
 
-def _has_avx512(context) -> bool:
-    return "+avx512f" in context.codegen().magic_tuple()[2].split(",")
-
-
 def has_window_lookups() -> bool:
     """Whether the kernels compile for a target with AVX-512 here, so that
     :func:`add_window_hits` looks points up (else it always answers -1)."""
-    from numba.core.registry import cpu_target
-
-    return _has_avx512(cpu_target.target_context)
+    return target_has("avx512f")
 
 
 @intrinsic
@@ -96,7 +91,7 @@ def add_window_hits(typingctx, bits_addr, width, cells_addr, stride, crashes, fi
 
     def codegen(context, builder, signature, args):
         i32, i64 = ir.IntType(32), ir.IntType(64)
-        if not _has_avx512(context):
+        if not target_has("avx512f", context):
             return ir.Constant(i64, -1)
         vec = ir.VectorType(i32, WINDOW)
         flags = ir.VectorType(ir.IntType(1), WINDOW)
