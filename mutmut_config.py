@@ -371,8 +371,8 @@ _EQUIVALENT_LINES = [
         "an annotation, not evaluated"),
     (_PROBLEM, "self._mask: torch.Tensor | None = None", (1,),
         "set_costmap, which any use of the mask needs first, sets it to None"),
-    (_PROBLEM, "size, dtype = (h + 2) * (w + 2), numpy_dtype(self.dtype)", (1, 4),
-        "a larger buffer: the padded map's cells are addressed row * (w + 2) + col, the rest is "
+    (_PROBLEM, "size, dtype = (h + 2) * length, numpy_dtype(self.dtype)", (1,),
+        "a larger buffer: the padded map's cells are addressed row * length + col, the rest is "
         "never read"),
     (_PROBLEM, "self.goal = np.zeros(3)", (0, 1),
         "update() sets the goal from the first observation, before any rollout"),
@@ -530,7 +530,7 @@ _EQUIVALENT_LINES = [
         '@numba.njit(fastmath=True, error_model="numpy", cache=True)', (3,),
         "column_bits without the decorator runs in Python: the same words, slowly"),
     (_NAV_KERNELS_MODULE, "if _WINDOWS and bits.shape[0] > 0:  # no bits: one by one", (2,),
-        "> 1: the mask bits are either none or (H + 2) (W + 2) + 16 >= 25 words"),
+        "> 1: the mask bits are either none or (H + 2) L + 16 >= 19 words (L >= 3 + 2 > 4)"),
     (_NAV_KERNELS_MODULE, "_WINDOWS = has_window_lookups()", (0,),
         "no footprint windows: every point looked up alone, the same costs by design (tested: "
         "a seeded forest episode either way); only the speed differs, which "

@@ -512,13 +512,14 @@ ORIGIN, RES, FOOTPRINT = (-1.0, -1.5), 0.1, 0.22
 
 
 def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
-    """The lane context ``(pose, params, mask, constants, padded width, mask bits)`` of a
+    """The lane context ``(pose, params, mask, constants, row length, mask bits)`` of a
     costmap, float64."""
     h, w = data.shape
-    mask = np.empty((h + 2) * (w + 2))
-    nav.occupancy_mask(data, unknown, mask)
+    length = footprint_window.row_length(w + 2)
+    mask = np.empty((h + 2) * length)
+    nav.occupancy_mask(data, unknown, length, mask)
     bits = np.empty(mask.size + footprint_window.WINDOW, np.uint32)
-    footprint_window.column_bits(mask, w + 2, bits)
+    footprint_window.column_bits(mask, length, bits)
     values = dict(dt=DT, goal_x=GOAL[0], goal_y=GOAL[1], heading_target=TARGET, q_xy=Q_XY,
                   q_theta=Q_THETA, origin_x=ORIGIN[0], origin_y=ORIGIN[1], inv_resolution=1 / RES,
                   footprint_cells=FOOTPRINT / RES, collision_cost=COLLISION)  # fmt: skip
@@ -528,7 +529,7 @@ def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
         params,
         mask,
         nav.lane_constants(w, h, params.dtype),
-        np.int32(w + 2),
+        np.int32(length),
         bits,
     )
 
@@ -647,7 +648,7 @@ def test_window_hits_are_the_points_lookups_or_nothing(seed, dtype):
     """Points of 16 lanes within 16 x 16 cells (at the map's corners too): lane b's count goes
     up by 1 where one of its points is occupied; one point a cell too far: -1, no count."""
     rng = np.random.default_rng(seed)
-    rows, width = 40, 50
+    rows, width = 40, 64
     mask = (rng.random(rows * width) < 0.2).astype(np.float32)
     bits = np.empty(mask.size + 16, np.uint32)
     footprint_window.column_bits(mask, width, bits)
@@ -676,6 +677,23 @@ def test_window_hits_are_the_points_lookups_or_nothing(seed, dtype):
             crashes = before.copy()
             assert _add_window_hits(bits, width, cells, crashes, 3) == -1
             assert crashes.tolist() == before.tolist()
+        # Rows of a length not a power of two: no window (its row and column would be wrong).
+        for length in (width - 1, 48, 0):
+            crashes = before.copy()
+            assert _add_window_hits(bits, length, _cells(cols, rws, length), crashes, 3) == -1
+            assert crashes.tolist() == before.tolist()
+
+
+@pytest.mark.parametrize(("columns", "length"), [(1, 1), (2, 2), (3, 4), (16, 16), (17, 32),
+                                                 (242, 256), (122, 128), (2049, 4096)])  # fmt: skip
+def test_row_length_is_the_power_of_two_at_or_above(columns, length):
+    assert footprint_window.row_length(columns) == length
+
+
+@pytest.mark.parametrize("columns", [0, -3, 2.5, "8"])
+def test_row_length_names_a_bad_column_count(columns):
+    with pytest.raises(ValueError, match="columns must be an integer >= 1"):
+        footprint_window.row_length(columns)
 
 
 def one_step(data: np.ndarray, poses, controls) -> np.ndarray:

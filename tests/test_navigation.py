@@ -421,10 +421,11 @@ def test_occupancy_is_the_grid_the_collision_cost_reads(unknown_is_obstacle):
     p.set_costmap(Costmap(data, np.array([2.0, -1.0]), 0.5))
     grid = p.occupancy
     assert (grid.height, grid.width, grid.origin, grid.resolution) == (3, 4, (2.0, -1.0), 0.5)
-    want = np.zeros((5, 6))
+    assert grid.row_length == 8  # the power of two at or above 4 + 2 columns
+    want = np.zeros((5, 8))
     want[1, 2] = want[3, 4] = want[2, 3] = 1.0  # map row i, column j at padded (i + 1, j + 1)
     want[2, 1] = 1.0 if unknown_is_obstacle else 0.0
-    np.testing.assert_array_equal(grid.mask.reshape(5, 6), want)
+    np.testing.assert_array_equal(grid.mask.reshape(5, 8), want)
     assert grid.mask.dtype == np.float32
     # The collision cost reads that grid: a robot whose front point is on map cell (0, 1).
     p.goal = np.array([0.0, 0.0, 0.0])
@@ -435,8 +436,9 @@ def test_occupancy_is_the_grid_the_collision_cost_reads(unknown_is_obstacle):
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_occupancy_follows_maps_of_another_size_and_the_bound_dtype(dtype):
     # The problem keeps its occupancy buffer from map to map of one size; a map of another
-    # size or a new dtype gets a buffer of its own. The same for the lane task's mask bits.
-    from logmppi_gym.envs.navigation.footprint_window import column_bits
+    # size or a new dtype gets a buffer of its own. The same for the lane task's mask bits
+    # (made where the kernels compile with the footprint windows, which read them).
+    from logmppi_gym.envs.navigation.footprint_window import column_bits, has_window_lookups
 
     p = NavigationProblem(1.0)
     seen, seen_bits = [], []
@@ -448,38 +450,43 @@ def test_occupancy_follows_maps_of_another_size_and_the_bound_dtype(dtype):
             p.bind(torch.device("cpu"), dtype)
             p.set_costmap(Costmap(data, np.array([0.0, 0.0]), 0.5))
         grid = p.occupancy
-        want = np.zeros((shape[0] + 2, shape[1] + 2))
+        length = {4: 8, 2: 4, 9: 16}[shape[1]]
+        assert grid.row_length == length
+        want = np.zeros((shape[0] + 2, length))
         want[shape[0], shape[1]] = 1.0
         np.testing.assert_array_equal(grid.mask.reshape(want.shape), want)
         assert (grid.height, grid.width) == shape
         seen.append(grid.mask)
         bits = p.lane_task(torch.zeros(3), np.dtype(np.float32)).context[5]
+        if not has_window_lookups():
+            assert bits.size == 0
+            continue
         expected = np.empty(grid.mask.size + 16, np.uint32)
-        column_bits(grid.mask, shape[1] + 2, expected)
+        column_bits(grid.mask, length, expected)
         assert bits.tolist() == expected.tolist()
         seen_bits.append(bits)
     assert seen[1] is seen[0]  # the same size: the same buffer
-    assert seen_bits[1] is seen_bits[0] and seen_bits[2] is not seen_bits[1]
+    if has_window_lookups():
+        assert seen_bits[1] is seen_bits[0] and seen_bits[2] is not seen_bits[1]
     assert seen[2].dtype == seen[3].dtype == np.dtype(str(dtype).removeprefix("torch."))
 
 
 def test_footprint_windows_are_on_by_default_and_off_leave_the_lane_task_no_bits():
-    from logmppi_gym.envs.navigation.footprint_window import MAX_CELLS
+    from logmppi_gym.envs.navigation.footprint_window import has_window_lookups
 
     p = NavigationProblem(1.0)
     assert p.window_lookups is True
-    p.set_costmap(Costmap(np.zeros((5, 7), np.uint8), np.array([0.0, 0.0]), 0.5))
+    windows = has_window_lookups()
     x0 = torch.zeros(3)
-    assert p.lane_task(x0, np.dtype(np.float32)).context[5].shape == ((5 + 2) * (7 + 2) + 16,)
+    # A small map and a large one (2^22 padded cells): the bits of rows of a power of two.
+    for shape, length in (((5, 7), 16), ((2046, 2046), 2048)):
+        p.set_costmap(Costmap(np.zeros(shape, np.uint8), np.array([0.0, 0.0]), 0.5))
+        context = p.lane_task(x0, np.dtype(np.float32)).context
+        assert context[4] == length
+        assert context[5].shape == (((shape[0] + 2) * length + 16) if windows else 0,)
     p.window_lookups = False
     bits = p.lane_task(x0, np.dtype(np.float32)).context[5]
     assert bits.shape == (0,) and bits.dtype == np.uint32
-    # Windows only on maps of fewer cells than MAX_CELLS, where float32 finds a cell's row.
-    p.window_lookups = True
-    for side, windows in ((2046, False), (2045, True)):  # padded: 2048 x 2048 = 2^22, one less
-        p.set_costmap(Costmap(np.zeros((2046, side), np.uint8), np.array([0.0, 0.0]), 0.5))
-        assert (2048 * (side + 2) < MAX_CELLS) == windows
-        assert (p.lane_task(x0, np.dtype(np.float32)).context[5].size > 0) == windows
 
 
 def test_heading_error_wraps_to_half_a_turn_and_switches_at_the_exact_distance():

@@ -14,8 +14,8 @@ It computes what :func:`~logmppi_gym.bench.peers.navigation_functions` computes 
 
 Context ``(pose (3,), params (17,), mask)``: ``params = (dt, goal_x, goal_y, heading_target,
 q_xy, q_theta, collision_cost, footprint_cells, origin_x, origin_y, 1 / resolution, 2 pi,
-1 / (2 pi), pi, W + 1, H + 1, W + 2)`` in the controls' dtype, and ``mask`` the problem's padded
-occupancy ``((H + 2) * (W + 2),)``, 1 on occupied cells.
+1 / (2 pi), pi, W + 1, H + 1, L)`` in the controls' dtype, and ``mask`` the problem's padded
+occupancy ``((H + 2) * L,)`` in rows of ``L`` cells, 1 on occupied cells.
 """
 
 from __future__ import annotations
@@ -114,7 +114,7 @@ def user_problem(problem: NavigationProblem) -> DynamicsProblem:
                   problem.q_theta, problem.cost.collision_cost,
                   problem.robot.footprint_radius / grid.resolution, *grid.origin,
                   1.0 / grid.resolution, 2.0 * math.pi, 0.5 / math.pi, math.pi, grid.width + 1.0,
-                  grid.height + 1.0, grid.width + 2.0]  # fmt: skip
+                  grid.height + 1.0, float(grid.row_length)]  # fmt: skip
         return (x0.astype(dtype), np.array(values, dtype), np.asarray(grid.mask, dtype))
 
     return generic_problem(problem, lane_kernels=__name__, lane_context=context)

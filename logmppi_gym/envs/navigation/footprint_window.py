@@ -13,6 +13,10 @@ column and row: the window's 16 columns, as 16-bit words of the mask's bits down
 register permute and its bit by a shift. A group whose points spread wider is left to the
 scalar lookups. The bits are the mask's, so the result is the same either way.
 
+The mask's rows are a power of two cells long (:func:`row_length`), so that a cell's row and
+column are the high and low bits of its flat index: two integer operations a point, where a
+division in float32 took four, and the lowest row of a group is that of its lowest index.
+
 With no AVX-512 on the target (the permute is an AVX-512 instruction), :func:`add_window_hits`
 always answers "not in one window", and the scalar lookups do all the work.
 """
@@ -25,13 +29,11 @@ from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
+from logmppi_gym.checks import is_int
 from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.numba_target import target_has
 
 WINDOW = 16  # lanes per group, and the window's side [cells]
-# Windows only on maps of fewer cells than this (2^22, 2048 x 2048): below it, float32 finds a
-# cell's row from its flat index exactly.
-MAX_CELLS = 1 << 22
 _BITS = np.uint32((1 << WINDOW) - 1)
 
 
@@ -60,6 +62,14 @@ def column_bits(mask: np.ndarray, width: int, out: np.ndarray) -> None:
             at[c] = words[c]
 
 
+def row_length(columns: int) -> int:
+    """The row length [cells] of a mask of ``columns`` columns for the windows: the power of two
+    at or above ``columns``."""
+    if not (is_int(columns) and columns >= 1):
+        raise ValueError(f"columns must be an integer >= 1, got {columns!r}")
+    return 1 << (int(columns) - 1).bit_length()
+
+
 def has_window_lookups() -> bool:
     """Whether the kernels compile for a target with AVX-512 here, so that
     :func:`add_window_hits` looks points up (else it always answers -1)."""
@@ -72,18 +82,18 @@ def add_window_hits(typingctx, bits_addr, width, cells_addr, stride, crashes, fi
 
     Args:
         bits_addr: the address (``array.ctypes.data``) of the mask's :func:`column_bits`.
-        width: the mask's row length [cells].
+        width: the mask's row length [cells], a power of two (:func:`row_length`).
         cells_addr: the address of the points' cells, int32 flat indices ``row * width +
-            column`` below ``MAX_CELLS``: point ``q`` of the 16 lanes at ``cells_addr + q *
-            stride``, ``q < 4``, 16 in a row.
+            column``: point ``q`` of the 16 lanes at ``cells_addr + q * stride``, ``q < 4``, 16
+            in a row.
         stride: bytes from one point's 16 lanes to the next point's.
         crashes: the lanes' crash counts (float32 or float64); ``crashes[first + b]`` gets 1
             more where any of lane ``b``'s points is occupied.
         first: the first lane.
 
     Returns:
-        0, or -1 when the points do not fit in one window or the target has no AVX-512
-        (``crashes`` is then unchanged: look them up one by one).
+        0, or -1 when the points do not fit in one window, ``width`` is not a power of two or
+        the target has no AVX-512 (``crashes`` is then unchanged: look them up one by one).
     """
     if not (isinstance(crashes, types.Array) and crashes.dtype in (types.float32, types.float64)):
         return None
@@ -131,21 +141,24 @@ def add_window_hits(typingctx, bits_addr, width, cells_addr, stride, crashes, fi
             return builder.shuffle_vector(one, ir.Constant(kind, ir.Undefined),
                                           ir.Constant(vec, [0] * WINDOW))  # fmt: skip
 
-        # Row and column from the flat index: row = (index + 1/2) / width in float32 is at
-        # least 1 / (2 width) from a whole number, more than float32's error below MAX_CELLS.
-        f32 = ir.FloatType()
-        floats = ir.VectorType(f32, WINDOW)
+        # Row and column: the flat index's high and low bits. The lowest row is the lowest
+        # index's.
         width_i = builder.trunc(width_, i32)
-        inverse = splat(builder.fdiv(ir.Constant(f32, 1.0), builder.sitofp(width_i, f32)), floats)
-        half = ir.Constant(floats, [0.5] * WINDOW)
+        zero = ir.Constant(i32, 0)
+        power_of_two = builder.and_(
+            builder.icmp_unsigned(
+                "==", builder.and_(width_i, builder.sub(width_i, ir.Constant(i32, 1))), zero
+            ),
+            builder.icmp_unsigned("!=", width_i, zero),
+        )
+        shift = builder.call(declare("llvm.cttz.i32", i32, i32, ir.IntType(1)),
+                             [width_i, ir.Constant(ir.IntType(1), 0)])  # fmt: skip
         index_q = points(cells)
-        row_q = [builder.fptosi(builder.fmul(builder.fadd(builder.sitofp(index, floats), half),
-                                             inverse), vec)
+        row_q = [builder.lshr(index, splat(shift)) for index in index_q]
+        col_q = [builder.and_(index, splat(builder.sub(width_i, ir.Constant(i32, 1))))
                  for index in index_q]  # fmt: skip
-        col_q = [builder.sub(index, builder.mul(row, splat(width_i)))
-                 for index, row in zip(index_q, row_q, strict=True)]  # fmt: skip
         col0 = builder.call(lowest, [fold(smin, col_q)])
-        row0 = builder.call(lowest, [fold(smin, row_q)])
+        row0 = builder.lshr(builder.call(lowest, [fold(smin, index_q)]), shift)
         # Offsets in the window; unsigned, so that one compare bounds them on both sides.
         j_q = [builder.sub(c, splat(col0)) for c in col_q]
         i_q = [builder.sub(r, splat(row0)) for r in row_q]
@@ -153,7 +166,8 @@ def add_window_hits(typingctx, bits_addr, width, cells_addr, stride, crashes, fi
         outside = builder.or_(builder.icmp_unsigned(">", fold(umax, j_q), side),
                               builder.icmp_unsigned(">", fold(umax, i_q), side))  # fmt: skip
         result = cgutils.alloca_once_value(builder, ir.Constant(i64, -1))
-        with builder.if_then(builder.not_(builder.call(any_of, [outside])), likely=True):
+        fits = builder.and_(builder.not_(builder.call(any_of, [outside])), power_of_two)
+        with builder.if_then(fits, likely=True):
             corner = builder.add(builder.mul(row0, width_i), col0)
             address = builder.add(bits, builder.mul(builder.sext(corner, i64), ir.Constant(i64, 4)))
             window = builder.load(builder.inttoptr(address, vec.as_pointer()), align=4)

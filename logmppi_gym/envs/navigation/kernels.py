@@ -10,10 +10,11 @@ in one (:mod:`~logmppi_gym.envs.navigation.footprint_window`), else one by one.
 
 The controller's fused driver (:mod:`logmppi_gym.agents.fused`) draws the samples and calls
 :func:`start`, :func:`advance`, :func:`finish` and :func:`time_step` with the context
-``(pose (3,), params (len(PARAMS),), mask, constants, padded_width, mask_bits)`` that
-:meth:`~logmppi_gym.envs.navigation.problem.NavigationProblem.lane_task` builds (``mask_bits``:
-the mask's :func:`~logmppi_gym.envs.navigation.footprint_window.column_bits`, or none, to look
-every point up alone). The torch path
+``(pose (3,), params (len(PARAMS),), mask, constants, row_length, mask_bits)`` that
+:meth:`~logmppi_gym.envs.navigation.problem.NavigationProblem.lane_task` builds (``row_length``:
+the padded mask's, a power of two; ``mask_bits``: the mask's
+:func:`~logmppi_gym.envs.navigation.footprint_window.column_bits`, or none, to look every point
+up alone). The torch path
 of that problem computes the same cost and is the reference.
 """
 
@@ -55,15 +56,15 @@ PARAMS = (
 
 
 @numba.njit(cache=True)
-def occupancy_mask(data: np.ndarray, unknown: int, out: np.ndarray) -> None:
-    """``out`` ``((H + 2) * (W + 2),)``: 1 where the costmap ``data`` ``(H, W)`` uint8 has a cost
-    > 0 other than ``unknown``, 0 elsewhere and on a one-cell border (where points off the map
-    land)."""
+def occupancy_mask(data: np.ndarray, unknown: int, row_length: int, out: np.ndarray) -> None:
+    """``out`` ``((H + 2) * row_length,)``, rows of ``row_length >= W + 2`` cells: 1 where the
+    costmap ``data`` ``(H, W)`` uint8 has a cost > 0 other than ``unknown`` (map row ``i``,
+    column ``j`` at ``(i + 1) * row_length + j + 1``), 0 elsewhere: on a one-cell border, where
+    points off the map land, and in the rows' ends."""
     height, width = data.shape
-    padded_w = width + 2
     out[:] = 0
     for row in range(height):
-        base = (row + 1) * padded_w + 1
+        base = (row + 1) * row_length + 1
         for col in range(width):
             value = data[row, col]
             out[base + col] = 1 if value > 0 and value != unknown else 0

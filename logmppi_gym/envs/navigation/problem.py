@@ -29,15 +29,18 @@ from logmppi_gym.planning import LaneTask, Rollouts, numpy_dtype
 
 class Occupancy(NamedTuple):
     """The grid that the collision cost reads, padded by a free one-cell border where footprint
-    points off the map land: the cell of map column ``j`` and row ``i`` (``i`` along +y) is
-    ``mask[(i + 1) * (width + 2) + j + 1]``, and a point ``(x, y)`` [m] lies in map column
-    ``floor((x - origin[0]) / resolution)``."""
+    points off the map land, in rows of ``row_length`` cells: the cell of map column ``j`` and
+    row ``i`` (``i`` along +y) is ``mask[(i + 1) * row_length + j + 1]``, and a point ``(x, y)``
+    [m] lies in map column ``floor((x - origin[0]) / resolution)``."""
 
-    mask: np.ndarray  # ((height + 2) * (width + 2),) in the problem's dtype: 1 occupied, 0 free
+    mask: np.ndarray  # ((height + 2) * row_length,) in the problem's dtype: 1 occupied, 0 free
     height: int  # map rows [cells]
     width: int  # map columns [cells]
     origin: tuple[float, float]  # the map's lower-left corner [m]
     resolution: float  # [m per cell]
+    # Cells from one padded row to the next: the power of two at or above width + 2 (the
+    # footprint windows find a cell's row and column from its index's bits); free past the border.
+    row_length: int
 
 
 @dataclass(frozen=True)
@@ -111,8 +114,12 @@ class NavigationProblem:
         self.goal = np.zeros(3)
         self.heading_target = 0.0
         self._mask_np: np.ndarray | None = None
-        # The mask's column bits (an array) for the lane task; None for a map too large.
+        # The mask's column bits (an array) for the lane task; None where the kernels compile
+        # without the footprint windows, which read them.
+        from logmppi_gym.envs.navigation.footprint_window import has_window_lookups
+
         self._bits_np = None
+        self._target_windows = has_window_lookups()
         self.window_lookups = True
         self._mask: torch.Tensor | None = None
 
@@ -124,7 +131,7 @@ class NavigationProblem:
 
     def set_costmap(self, costmap: Costmap) -> None:
         """Use ``costmap`` for the collision cost (an env's obs does this through ``update``)."""
-        from logmppi_gym.envs.navigation.footprint_window import MAX_CELLS, WINDOW, column_bits
+        from logmppi_gym.envs.navigation.footprint_window import WINDOW, column_bits, row_length
         from logmppi_gym.envs.navigation.kernels import occupancy_mask
 
         data = np.ascontiguousarray(costmap.data, dtype=np.uint8)
@@ -132,19 +139,19 @@ class NavigationProblem:
         # The kernel gathers from a mask in its own float type (SIMD gathers need 32 bits). The
         # buffer is kept from map to map of one size: the kernels read it only while the
         # controller iterates on this map.
-        size, dtype = (h + 2) * (w + 2), numpy_dtype(self.dtype)
+        length = row_length(w + 2)
+        size, dtype = (h + 2) * length, numpy_dtype(self.dtype)
         if self._mask_np is None or self._mask_np.shape != (size,) or self._mask_np.dtype != dtype:
             self._mask_np = np.empty(size, dtype=dtype)
         # 256 matches no uint8 value: unknown cells then count as obstacles like any cost > 0.
-        occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION,
+        occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION, length,
                        self._mask_np)  # fmt: skip
-        if size >= MAX_CELLS:  # too large for the footprint windows: no bits to make
-            self._bits_np = None
-        else:
+        if self._target_windows:
             if self._bits_np is None or self._bits_np.shape != (size + WINDOW,):
                 self._bits_np = np.empty(size + WINDOW, dtype=np.uint32)
-            column_bits(self._mask_np, w + 2, self._bits_np)
+            column_bits(self._mask_np, length, self._bits_np)
         self._mask = None
+        self._row_length = length
         self._map_shape = (h, w)
         self._origin = (float(costmap.origin[0]), float(costmap.origin[1]))
         self._resolution = float(costmap.resolution)
@@ -155,7 +162,8 @@ class NavigationProblem:
         task of one's own written against the same map (the benchmark's user task)."""
         if self._mask_np is None:
             return None
-        return Occupancy(self._mask_np, *self._map_shape, self._origin, self._resolution)
+        return Occupancy(self._mask_np, *self._map_shape, self._origin, self._resolution,
+                         self._row_length)  # fmt: skip
 
     def update(self, obs: dict[str, Any]) -> torch.Tensor:
         pose = np.asarray(obs["pose"], dtype=np.float64).reshape(3)
@@ -181,7 +189,7 @@ class NavigationProblem:
         h, w = self._map_shape
         params = self._kernel_params(dtype)
         context = (self._kernel_pose(x0, dtype), params, self._kernel_mask(dtype),
-                   lane_constants(w, h, dtype), np.int32(w + 2),
+                   lane_constants(w, h, dtype), np.int32(self._row_length),
                    self._bits_np if self.window_lookups and self._bits_np is not None
                    else _NO_BITS)  # fmt: skip
         return LaneTask("logmppi_gym.envs.navigation.kernels", context)
@@ -243,5 +251,5 @@ class NavigationProblem:
         for ox, oy, sx, sy in ((a, b, 1, 1), (a, b, -1, -1), (b, a, -1, 1), (b, a, 1, -1)):
             col = torch.add(gx, ox, alpha=sx).clamp_(0.0, w + 1.0).long()
             row = torch.add(gy, oy, alpha=sy).clamp_(0.0, h + 1.0).long()
-            crash |= self._mask[row.mul_(w + 2).add_(col)]
+            crash |= self._mask[row.mul_(self._row_length).add_(col)]
         return crash
