@@ -530,7 +530,7 @@ _EQUIVALENT_LINES = [
         '@numba.njit(fastmath=True, error_model="numpy", cache=True)', (3,),
         "column_bits without the decorator runs in Python: the same words, slowly"),
     (_NAV_KERNELS_MODULE, "if _WINDOWS and bits.shape[0] > 0:  # no bits: one by one", (2,),
-        "> 1: the mask bits are either none or (H + 2) L + 16 >= 19 words (L >= 3 + 2 > 4)"),
+        "> 1: the mask bits are either none or (H + 2) L + 16 >= 28 words"),
     (_NAV_KERNELS_MODULE, "_WINDOWS = has_window_lookups()", (0,),
         "no footprint windows: every point looked up alone, the same costs by design (tested: "
         "a seeded forest episode either way); only the speed differs, which "
