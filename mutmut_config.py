@@ -141,6 +141,8 @@ TESTS = {
     # lanes that use them and an episode either way.
     "logmppi_gym/envs/navigation/footprint_window.py": [
         "test_kernel_oracles.py::test_column_bits_are_the_mask_down_each_column",
+        "test_kernel_oracles.py::test_row_length_is_the_power_of_two_at_or_above",
+        "test_kernel_oracles.py::test_row_length_names_a_bad_column_count",
         "test_kernel_oracles.py::test_window_lookups_are_on_where_the_host_has_avx512",
         "test_kernel_oracles.py::test_window_hits_count_only_into_float_lanes",
         "test_kernel_oracles.py::test_window_hits_are_the_points_lookups_or_nothing",
@@ -363,7 +365,8 @@ _EQUIVALENT_LINES = [
     (_CARTPOLE, "@cache", (0,),
         "without the cache each call builds the same closures again: slower, the same numbers"),
     (_PROBLEM,
-     "occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION,", (0,),
+     "occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION, length,",
+     (0,),
         "257 matches no uint8 value either: unknown cells still count as obstacles"),
     (_PROBLEM, "self._mask_np: np.ndarray | None = None", (0,),
         "an annotation, not evaluated"),
@@ -510,14 +513,15 @@ _EQUIVALENT_LINES = [
     ("logmppi_gym/envs/navigation/footprint_window.py",
         '@numba.njit(fastmath=True, error_model="numpy", cache=True)', (2,), _UNCACHED),
     ("logmppi_gym/envs/navigation/footprint_window.py",
-        "for index, row in zip(index_q, row_q, strict=True)]  # fmt: skip", (0,),
-        "strict=False: the code generator zips two lists of the four points"),
-    ("logmppi_gym/envs/navigation/footprint_window.py",
         "for i, j in zip(i_q, j_q, strict=True):", (0,),
         "strict=False: the code generator zips two lists of the four points"),
     ("logmppi_gym/envs/navigation/footprint_window.py",
-        "with builder.if_then(builder.not_(builder.call(any_of, [outside])), likely=True):", (0,),
+        "with builder.if_then(fits, likely=True):", (0,),
         "likely=False: a branch weight for LLVM's code layout, the same results"),
+    ("logmppi_gym/envs/navigation/footprint_window.py",
+        "[width_i, ir.Constant(ir.IntType(1), 0)])  # fmt: skip", (1,),
+        "cttz's zero-is-poison flag set: it differs only at a row length of 0, which no mask "
+        "has (row_length gives >= 1) and which the power-of-two test turns away either way"),
     ("logmppi_gym/envs/navigation/footprint_window.py", "return ir.Constant(i64, -1)", (0, 1),
         "generated only for a target without AVX-512, where the kernels never call it "
         "(kernels._WINDOWS); this host has AVX-512 (the window test checks the -1 on one "

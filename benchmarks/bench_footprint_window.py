@@ -11,17 +11,30 @@ With AVX-512 the kernels hold the window code either way, and the one-by-one pat
 slower than kernels without it (docs/performance.md). ``--kernel`` times the fused driver alone
 instead, with every noise row given (so only the rollout and the weighing run), on the states of
 one episode, every 10th of ``--steps``, and with ``--previous MODULE`` also a lane task module of
-the same interface with the 5-field context of before the windows, e.g. the previous kernels
+the same interface: with the 5-field context of before the windows, e.g. the previous kernels
 saved as a module of their own::
 
     git show 4989383:logmppi_gym/envs/navigation/kernels.py > /tmp/navk_previous.py
     PYTHONPATH=/tmp python benchmarks/bench_footprint_window.py --kernel --previous navk_previous
+
+or, with ``--previous-windows MODULE`` (the window module that lane module imports), with the
+6-field context of the windows on rows of ``W + 2`` cells (before they were a power of two),
+its mask and bits made by those modules' ``occupancy_mask`` and ``column_bits``::
+
+    mkdir -p /tmp/prev
+    git show ddf0816:logmppi_gym/envs/navigation/footprint_window.py > /tmp/prev/fw_previous.py
+    git show ddf0816:logmppi_gym/envs/navigation/kernels.py \
+        | sed 's/logmppi_gym.envs.navigation.footprint_window/fw_previous/' \
+        > /tmp/prev/navk_previous.py
+    PYTHONPATH=/tmp/prev python benchmarks/bench_footprint_window.py --kernel \
+        --previous navk_previous --previous-windows fw_previous
 
 One JSON line per scheme: the median over the states of each one's median of 40 calls [ms], and
 whether its costs and block sums equal the windows' to the bit.
 """
 
 import argparse
+import importlib
 import json
 import statistics
 import time
@@ -55,7 +68,18 @@ def _run(scheme: str, window: bool) -> dict:
             "rows": [], "actions": actions}  # fmt: skip
 
 
-def kernel_only(scheme: str, steps: int, previous: str | None) -> None:
+def _padded_context(context: tuple, costmap: np.ndarray, lanes: str, windows: str) -> tuple:
+    """``context`` with the mask and bits on rows of ``W + 2`` cells, made by the modules
+    ``lanes`` (its ``occupancy_mask(data, unknown, out)``) and ``windows`` (``column_bits``)."""
+    height, width = costmap.shape
+    mask = np.empty((height + 2) * (width + 2), context[2].dtype)
+    importlib.import_module(lanes).occupancy_mask(costmap, 255, mask)
+    bits = np.empty(mask.size + 16, np.uint32)
+    importlib.import_module(windows).column_bits(mask, width + 2, bits)
+    return (*context[:2], mask, context[3], np.int32(width + 2), bits)
+
+
+def kernel_only(scheme: str, steps: int, previous: str | None, windows: str | None) -> None:
     """The driver alone on the episode's states: windows, one by one, and ``previous``."""
     env = gym.make("logmppi_gym/ForestNav-v0")
     obs, _ = env.reset(seed=1)
@@ -81,6 +105,9 @@ def kernel_only(scheme: str, steps: int, previous: str | None) -> None:
         before = task.context[:5]  # the context without the mask bits
         contexts = {"window": task.context, "one_by_one": (*before, np.zeros(0, np.uint32)),
                     "previous": before}  # fmt: skip
+        if previous and windows:
+            contexts["previous"] = _padded_context(task.context, obs["costmap"][0], previous,
+                                                   windows)  # fmt: skip
         results = {}
         for name, driver in drivers.items():
             calls = []
@@ -112,10 +139,11 @@ def main() -> None:
     parser.add_argument("--kernel", action="store_true")
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--previous", default=None)
+    parser.add_argument("--previous-windows", default=None)
     args = parser.parse_args()
     if args.kernel:
         for scheme in args.schemes.split(","):
-            kernel_only(scheme, args.steps, args.previous)
+            kernel_only(scheme, args.steps, args.previous, args.previous_windows)
         return
     for scheme in args.schemes.split(","):
         runs = {window: _run(scheme, window) for window in (True, False)}
