@@ -7,6 +7,9 @@ JSON line per case: ``python benchmarks/bench_noise.py [--repeats 100]``.
   in cache-sized scratch, blocks in parallel (Gaussian: 0.625 M Box-Muller pairs; NLN: 1.25 M
   pairs and as many exps), nothing written out.
 - ``noise-pair``: one thread, one block of 625 pairs drawn over and over, ns per pair.
+- ``noise-mixing``: the generator's SplitMix64 part alone, one thread, both ways of computing
+  it in turns: on whole 64-bit words (what targets with AVX-512DQ's vector 64-bit multiply run)
+  and on 32-bit halves (the others), ns per pair, and whether their bits agree.
 
 To compare with another version of the package, run the same command with ``PYTHONPATH`` set
 to a checkout of it (``git worktree add``), alternating with this one.
@@ -45,6 +48,18 @@ def _draw_blocks(key, rows, samples, block, nln, mu_ln, std_ln, sink):
                                          scratch)  # fmt: skip
             acc += scratch[0][0] + scratch[1][count - 1]
         sink[t] = acc
+
+
+@numba.njit
+def _mix_blocks(whole_words, calls, count, u1_bits, low_bits, high, low):
+    """``calls`` blocks of ``count`` pairs' SplitMix64 words, by one of the two mixings."""
+    for c in range(calls):
+        first = np.uint64(c * count)
+        if whole_words:
+            sample_kernels._mixed_words(np.uint64(7), first, count, u1_bits, low_bits)
+        else:
+            sample_kernels._mixed_counters(np.uint64(7), first, count, high, low, u1_bits,
+                                           low_bits)  # fmt: skip
 
 
 @numba.njit
@@ -103,6 +118,23 @@ def main() -> None:
         per_pair.append((time.perf_counter() - start) / (calls * count) * 1e9)
     print(json.dumps({"case": "noise-pair", "block": count, "threads": 1,
                       "ns_per_pair_median": round(float(np.median(per_pair)), 3)}))  # fmt: skip
+
+    words = {True: [np.empty(count, np.uint32) for _ in range(2)],
+             False: [np.empty(count, np.uint32) for _ in range(2)]}  # fmt: skip
+    halves = np.empty(count, np.uint32), np.empty(count, np.uint32)
+    per_pair = {True: [], False: []}
+    for turn in range(18):
+        whole = turn % 2 == 0
+        _mix_blocks(whole, 10, count, *words[whole], *halves)
+        start = time.perf_counter()
+        _mix_blocks(whole, calls, count, *words[whole], *halves)
+        per_pair[whole].append((time.perf_counter() - start) / (calls * count) * 1e9)
+    same = all(np.array_equal(a, b) for a, b in zip(words[True], words[False], strict=True))
+    print(json.dumps({"case": "noise-mixing", "block": count, "threads": 1,
+                      "whole_words_here": bool(sample_kernels._WHOLE_WORDS),
+                      "whole_words_ns_per_pair": round(float(np.median(per_pair[True])), 3),
+                      "halves_ns_per_pair": round(float(np.median(per_pair[False])), 3),
+                      "same_bits": bool(same)}))  # fmt: skip
 
 
 if __name__ == "__main__":
