@@ -145,18 +145,16 @@ def add_window_hits(typingctx, bits_addr, width, cells_addr, stride, crashes, fi
         # index's.
         width_i = builder.trunc(width_, i32)
         zero = ir.Constant(i32, 0)
+        low_bits = builder.sub(width_i, ir.Constant(i32, 1))  # the column's bits
         power_of_two = builder.and_(
-            builder.icmp_unsigned(
-                "==", builder.and_(width_i, builder.sub(width_i, ir.Constant(i32, 1))), zero
-            ),
+            builder.icmp_unsigned("==", builder.and_(width_i, low_bits), zero),
             builder.icmp_unsigned("!=", width_i, zero),
         )
         shift = builder.call(declare("llvm.cttz.i32", i32, i32, ir.IntType(1)),
                              [width_i, ir.Constant(ir.IntType(1), 0)])  # fmt: skip
         index_q = points(cells)
         row_q = [builder.lshr(index, splat(shift)) for index in index_q]
-        col_q = [builder.and_(index, splat(builder.sub(width_i, ir.Constant(i32, 1))))
-                 for index in index_q]  # fmt: skip
+        col_q = [builder.and_(index, splat(low_bits)) for index in index_q]
         col0 = builder.call(lowest, [fold(smin, col_q)])
         row0 = builder.lshr(builder.call(lowest, [fold(smin, index_q)]), shift)
         # Offsets in the window; unsigned, so that one compare bounds them on both sides.
