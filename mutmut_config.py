@@ -273,6 +273,10 @@ _CARTPOLE_LANES = "logmppi_gym/envs/cartpole/kernels.py"
 _LANE_MATH = "logmppi_gym/lane_math.py"
 _UNCACHED = "cache=False: compiled in every process instead of loaded from disk, the same code"
 _SIGN_DIVIDED = "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"
+_OTHER_MIXING = (
+    "the other mixing: the same bits by design (tested: both mixings against "
+    "SplitMix64 in Python integers); only the speed differs"
+)
 # Mutants that change no behaviour: (module, source line stripped, mutmut's indices of the
 # mutations within the line, why). The line's text is the key, so an edit of the line drops its
 # entries (and mutmut tests the new line's mutants).
@@ -425,12 +429,8 @@ _EQUIVALENT_LINES = [
     (_COSTMAP, "for k in range(4):", (0,),
         "range(5): the fifth turn takes the last branch and queues the cell above again, which "
         "is skipped as seen when read (a fuller queue only reruns with more room)"),
-    (_SAMPLE_KERNELS, '_WHOLE_WORDS = target_has("avx512dq")', (0,),
-        "the other mixing: the same bits by design (tested: both mixings against SplitMix64 in "
-        "Python integers); only the speed differs"),
-    (_SAMPLE_KERNELS, "if _WHOLE_WORDS:", (0,),
-        "the other mixing: the same bits by design (tested: both mixings against SplitMix64 in "
-        "Python integers); only the speed differs"),
+    (_SAMPLE_KERNELS, '_WHOLE_WORDS = target_has("avx512dq")', (0,), _OTHER_MIXING),
+    (_SAMPLE_KERNELS, "if _WHOLE_WORDS:", (0,), _OTHER_MIXING),
     (_SAMPLE_KERNELS, "WEIGHT_FLOOR = -600.0", (1,),
         "-601: weights between exp(-601) and exp(-600) are 1e-261 of the best sample's 1, "
         "nothing in a float64 sum; the floor only has to keep the products above -708"),
