@@ -46,6 +46,7 @@ from bench_kernel_team import median_ms, take_turns
 import logmppi_gym  # noqa: F401
 from logmppi_gym.agents import fused, make_agent
 from logmppi_gym.agents.kernels import standard_noise
+from logmppi_gym.envs.navigation.costmap import NO_INFORMATION
 from logmppi_gym.envs.navigation.footprint_window import has_window_lookups
 from logmppi_gym.planning import BlockUpdates
 
@@ -72,10 +73,11 @@ def _padded_context(context: tuple, costmap: np.ndarray, lanes: str, windows: st
     """``context`` with the mask and bits on rows of ``W + 2`` cells, made by the modules
     ``lanes`` (its ``occupancy_mask(data, unknown, out)``) and ``windows`` (``column_bits``)."""
     height, width = costmap.shape
+    window_module = importlib.import_module(windows)
     mask = np.empty((height + 2) * (width + 2), context[2].dtype)
-    importlib.import_module(lanes).occupancy_mask(costmap, 255, mask)
-    bits = np.empty(mask.size + 16, np.uint32)
-    importlib.import_module(windows).column_bits(mask, width + 2, bits)
+    importlib.import_module(lanes).occupancy_mask(costmap, NO_INFORMATION, mask)
+    bits = np.empty(mask.size + window_module.WINDOW, np.uint32)
+    window_module.column_bits(mask, width + 2, bits)
     return (*context[:2], mask, context[3], np.int32(width + 2), bits)
 
 

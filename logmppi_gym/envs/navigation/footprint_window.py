@@ -135,10 +135,10 @@ def add_window_hits(typingctx, bits_addr, width, cells_addr, stride, crashes, fi
                 acc = builder.call(fn, [acc, value])
             return acc
 
-        def splat(value, kind=vec):
-            one = builder.insert_element(ir.Constant(kind, ir.Undefined), value,
+        def splat(value):
+            one = builder.insert_element(ir.Constant(vec, ir.Undefined), value,
                                          ir.Constant(i32, 0))  # fmt: skip
-            return builder.shuffle_vector(one, ir.Constant(kind, ir.Undefined),
+            return builder.shuffle_vector(one, ir.Constant(vec, ir.Undefined),
                                           ir.Constant(vec, [0] * WINDOW))  # fmt: skip
 
         # Row and column: the flat index's high and low bits. The lowest row is the lowest

@@ -113,11 +113,11 @@ class NavigationProblem:
         self.device, self.dtype = torch.device("cpu"), torch.float32
         self.goal = np.zeros(3)
         self.heading_target = 0.0
+        from logmppi_gym.envs.navigation.footprint_window import has_window_lookups
+
         self._mask_np: np.ndarray | None = None
         # The mask's column bits (an array) for the lane task; None where the kernels compile
         # without the footprint windows, which read them.
-        from logmppi_gym.envs.navigation.footprint_window import has_window_lookups
-
         self._bits_np = None
         self._target_windows = has_window_lookups()
         self.window_lookups = True
