@@ -329,7 +329,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_executor_options(rep, "episodes at a time")
     rep.add_argument("--trials", type=int, default=10, help="table2/3: trials per scheme")
-    rep.add_argument("--forests", type=int, default=1, help="table2: forests 0..K-1 per route")
+    rep.add_argument(
+        "--forests",
+        type=int,
+        default=None,
+        help="table2: generated forests 0..K-1 per route (default: the authors')",
+    )
     rep.add_argument("--rooms", type=int, default=1, help="table3: rooms 0..K-1")
     rep.add_argument("--seeds-corridor", type=int, default=50,
                      help="corridor: seeds of the paper's crowd")  # fmt: skip

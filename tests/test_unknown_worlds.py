@@ -33,9 +33,14 @@ from logmppi_gym.envs.navigation.costmap import (
     rasterize_boxes,
     rasterize_circles,
 )
+from logmppi_gym.envs.navigation.gazebo_forest import (
+    authors_forest,
+    forest_world,
+    read_gazebo_forest,
+)
 from logmppi_gym.envs.navigation.indoor import INDOOR_HORIZON_S
 from logmppi_gym.envs.navigation.rolling import _clear_and_mark
-from logmppi_gym.envs.navigation.worlds import footprint_hits_boxes
+from logmppi_gym.envs.navigation.worlds import TREE_TRUNK_RADII, footprint_hits_boxes
 
 FOREST, INDOOR = "logmppi_gym/ForestNav-v0", "logmppi_gym/IndoorNav-v0"
 AUTHORS = Inflation(0.05, 0.22, 0.23, 10.0)  # the authors' costmap: 0.05 m cells, 0.23 m
@@ -437,6 +442,104 @@ def test_a_wider_clear_radius_leaves_out_only_the_trees_near_the_start_and_goals
     np.testing.assert_array_equal(wide.radii, narrow.radii[kept])
 
 
+def _gazebo_world(links: str) -> str:
+    return (
+        f'<?xml version="1.0"?><sdf version="1.4"><world name="default"><model name="forest">'
+        f"<static>true</static>{links}</model></world></sdf>"
+    )
+
+
+def _tree_link(name: str, pose: str, mesh: str, scale: str) -> str:
+    geometry = (
+        f"<geometry><mesh><uri>file://models_low_res/{mesh}</uri><scale>{scale}</scale>"
+        "</mesh></geometry>"
+    )
+    return (
+        f'<link name="{name}"><pose>{pose}</pose><visual name="visual">{geometry}</visual>'
+        f'<collision name="collision">{geometry}</collision></link>'
+    )
+
+
+def test_a_gazebo_forest_reads_each_links_position_mesh_and_scale(tmp_path):
+    path = tmp_path / "forest.world"
+    path.write_text(_gazebo_world(
+        _tree_link("tree0", "1.5 -2.25 0 0 0 1.8", "Tree2.dae", "0.5 0.5 0.5")
+        + _tree_link("tree1", "-3 4 0 0 0 0.1", "Tree6.dae", "0.75 0.75 0.75")
+    ))  # fmt: skip
+    trees = read_gazebo_forest(path)
+    np.testing.assert_array_equal(trees, [[1.5, -2.25, 2, 0.5], [-3, 4, 6, 0.75]])
+    world = forest_world(trees)
+    np.testing.assert_allclose(world.radii, [TREE_TRUNK_RADII[1] * 0.5, TREE_TRUNK_RADII[5] * 0.75])
+    assert world.bounds == (-25.0, -25.0, 25.0, 25.0)
+
+
+@pytest.mark.parametrize(
+    ("link", "message"),
+    [(_tree_link("rock", "0 0 0 0 0 0", "Rock1.dae", "1 1 1"), "not one of Tree1-6.dae"),
+     (_tree_link("tree9", "0 0 0 0 0 0", "Tree7.dae", "1 1 1"), "not one of Tree1-6.dae"),
+     (_tree_link("tree0", "0 0 0 0 0 0", "Tree1.dae", "1 1 2"), "only uniform scales"),
+     ('<link name="bare"><pose>0 0 0 0 0 0</pose></link>', "has no pose or no mesh")],
+)  # fmt: skip
+def test_a_gazebo_forest_refuses_links_it_cannot_take_as_trees(tmp_path, link, message):
+    path = tmp_path / "forest.world"
+    path.write_text(_gazebo_world(link))
+    with pytest.raises(ValueError, match=message):
+        read_gazebo_forest(path)
+
+
+def test_forest_world_refuses_mesh_numbers_it_has_no_trunk_for():
+    with pytest.raises(ValueError, match="tree mesh numbers must be integers in 1-6"):
+        forest_world(np.array([[0.0, 0.0, 7.0, 1.0]]))
+    with pytest.raises(ValueError, match="tree mesh numbers must be integers in 1-6"):
+        forest_world(np.array([[0.0, 0.0, 1.5, 1.0]]))
+
+
+@pytest.mark.parametrize(("route", "trees"), [("forest1", 250), ("forest2", 500)])
+def test_the_authors_forests_are_their_world_files_trees(route, trees):
+    world = authors_forest(route)
+    assert world.num_obstacles == trees  # 0.1 and 0.2 trees/m^2 on 50 m x 50 m
+    assert world.meta["density"] == pytest.approx(trees / 2500)
+    assert np.all(np.abs(world.centers) <= 25.0)
+    assert 0.3 * 0.20 <= world.radii.min() and world.radii.max() <= 0.36
+    env = gym.make(FOREST, route=route, forest="authors")
+    env.reset(seed=0)
+    np.testing.assert_array_equal(env.unwrapped.world.centers, world.centers)  # as they stand
+
+
+def test_the_authors_forest_one_starts_with_their_first_tree():
+    # forest0.world's first link: Tree2.dae scaled by 0.834058720344 at (13.49, -22.09).
+    world = authors_forest("forest1")
+    np.testing.assert_allclose(world.centers[0], [13.491167, -22.085684])
+    assert world.radii[0] == pytest.approx(TREE_TRUNK_RADII[1] * 0.834059)
+
+
+def test_a_clear_radius_on_the_authors_forest_cuts_the_trees_near_the_goals():
+    env = gym.make(FOREST, route="forest2", forest="authors", clear_radius=1.0)
+    env.reset(seed=0)
+    world, full = env.unwrapped.world, authors_forest("forest2")
+    points = np.array([(0.0, 0.0)] + [g[:2] for g in ROUTES["forest2"].goals])
+    reach = np.hypot(*(full.centers[:, None] - points[None]).transpose(2, 0, 1)).min(axis=1)
+    kept = reach - full.radii > 1.0
+    assert np.count_nonzero(~kept) == 2  # the trunks 0.61 m and 0.83 m from G2
+    np.testing.assert_array_equal(world.centers, full.centers[kept])
+
+
+def test_table2_runs_in_the_authors_forests_unless_asked_for_generated_ones():
+    from logmppi_gym.evaluation.experiments.unknown_worlds import table2_specs
+
+    paper = table2_specs(trials=2)
+    assert {(s.group, s.env_kwargs["forest"]) for s in paper} == {
+        ("forest1", "authors"), ("forest2", "authors")}  # fmt: skip
+    assert len(paper) == 2 * 2 * 2 and all("forest_seed" not in s.env_kwargs for s in paper)
+    generated = table2_specs(trials=1, forests=2)
+    assert sorted({(s.group, s.env_kwargs["forest_seed"]) for s in generated}) == [
+        ("forest1 forest 0", 0), ("forest1 forest 1", 1), ("forest2 forest 0", 0),
+        ("forest2 forest 1", 1)]  # fmt: skip
+    assert all("forest" not in s.env_kwargs for s in generated)
+    with pytest.raises(ValueError, match="forests must be >= 1"):
+        table2_specs(forests=0)
+
+
 def test_the_indoor_room_keeps_boxes_apart_and_walls_around():
     gen = IndoorRoomGenerator(keep_clear=(((0.0, 0.0), 0.6),))
     world = gen(np.random.default_rng(3))
@@ -537,6 +640,10 @@ def test_same_seed_same_episode():
         (lambda: gym.make(FOREST, lidar=LidarConfig(beams=0)), "beams must be an integer >= 1"),
         (lambda: gym.make(FOREST, forest_seed=-1), "forest_seed must be an integer >= 0"),
         (lambda: gym.make(FOREST, clear_radius=-1.0), "clear_radius must be a finite number >= 0"),
+        (lambda: gym.make(FOREST, forest="gazebo"), "forest must be one of"),
+        (lambda: gym.make(FOREST, forest="authors", forest_seed=3), "takes no forest_seed"),
+        (lambda: gym.make(FOREST, forest="authors", forest_seed=None), "takes no forest_seed"),
+        (lambda: gym.make(FOREST, forest="authors", density=0.1), "and no density"),
         (lambda: gym.make(INDOOR, room_seed=1.5), "room_seed must be an integer >= 0"),
         (lambda: gym.make(FOREST, costmap="sonar"), "costmap must be one of"),
         (lambda: gym.make(FOREST, costmap="known", lidar=LidarConfig()), "costmap='known' has no"),

@@ -9,6 +9,7 @@ import numpy as np
 
 from logmppi_gym.checks import check_non_negative, check_positive, is_int
 from logmppi_gym.envs.navigation.env import CostmapConfig, Mission, NavigationEnv, RewardConfig
+from logmppi_gym.envs.navigation.gazebo_forest import authors_forest
 from logmppi_gym.envs.navigation.lidar import VLP16_RANGE_NOISE, LidarConfig
 from logmppi_gym.envs.navigation.problem import NavigationCost
 from logmppi_gym.envs.navigation.worlds import ForestGenerator, World
@@ -58,8 +59,11 @@ class ForestNavEnv(NavigationEnv):
     50 m x 50 m forest centred on the origin that it does not know: it sees the trees only
     through a 2D lidar, which builds a robot-centred rolling costmap as ROS costmap_2d does
     (Mohamed, Yin, Liu, RA-L 2022, Sec. IV-C, Table II). The paper ran 10 trials in one forest of
-    each kind: ``forest_seed`` fixes the forest, ``reset(seed=s)`` seeds the sensor noise (and,
-    through the evaluation harness, the controller).
+    each kind: ``forest="authors"`` drives in that very forest (the authors' Gazebo world of the
+    route, shipped with the package: :mod:`~logmppi_gym.envs.navigation.gazebo_forest`); the
+    default, ``forest="generated"``, draws a forest the same way, fixed by ``forest_seed``.
+    ``reset(seed=s)`` seeds the sensor noise (and, through the evaluation harness, the
+    controller).
 
     Routes (``route=``): ``"forest1"``: G1 (0, 0, 0) -> G2 (20, 20, 45 deg) -> G3 (-18, 2, 0)
     -> G4 (20, -21, 90 deg) -> G5 (20, 20, 0) at 0.1 trees/m^2 (250 trees) and v_des = 2 m/s;
@@ -105,10 +109,12 @@ class ForestNavEnv(NavigationEnv):
     distance to the current goal [m]; the terms are in ``info["reward_terms"]``.
 
     ## Starting State
-    Pose (0, 0, 0), at rest, the costmap unknown but for the first scan. Trees uniform at
-    random (no minimum spacing), each one of the authors' six tree models (trunks of 0.20-0.36 m)
-    scaled by U(0.3, 1) as in their world files, none within ``clear_radius`` (1 m) of a goal
-    pose or the start.
+    Pose (0, 0, 0), at rest, the costmap unknown but for the first scan. Generated forests:
+    trees uniform at random (no minimum spacing), each one of the authors' six tree models
+    (trunks of 0.20-0.36 m) scaled by U(0.3, 1) as in their world files, none within
+    ``clear_radius`` (1 m) of a goal pose or the start. The authors' forests: their trees as
+    they stand (the nearest trunk's edge is 0.99 m from a goal in Forest #1 and 0.61 m in
+    Forest #2), each trunk its mesh's radius times its scale.
 
     ## Episode End
     Terminated on a collision (the robot's 0.22 m disc overlaps a trunk) or when the last goal
@@ -118,23 +124,27 @@ class ForestNavEnv(NavigationEnv):
     ``time_limit`` (180 s for forest1, 115 s for forest2).
 
     ## Arguments
-    ``gym.make("logmppi_gym/ForestNav-v0", route="forest1", forest_seed=0, density=None,
-    v_des=None, clear_radius=1.0, costmap="lidar", lidar=None, time_limit=None, render_mode=None,
-    cost=None, ...)``; ``None`` takes the route's value; ``forest_seed=None`` draws a new forest at
-    every reset; ``clear_radius`` [m] leaves out the trees that reach within it of the start or a
-    goal (the same forest otherwise).
+    ``gym.make("logmppi_gym/ForestNav-v0", route="forest1", forest="generated", forest_seed=0,
+    density=None, v_des=None, clear_radius=None, costmap="lidar", lidar=None, time_limit=None,
+    render_mode=None, cost=None, ...)``; ``None`` takes the route's value; ``forest`` is
+    ``"generated"`` or ``"authors"`` (which takes neither ``forest_seed`` nor ``density``);
+    ``forest_seed=None`` draws a new forest at every reset; ``clear_radius`` [m] leaves out the
+    trees that reach within it of the start or a goal (the same forest otherwise; ``None``: 1 m
+    for a generated forest, none for the authors').
     """
 
     # The authors' simulated scanner noise; reset(seed=s) seeds it.
     default_lidar = LidarConfig(range_noise_std=VLP16_RANGE_NOISE)
+    forests = ("generated", "authors")
 
     def __init__(
         self,
         route: str = "forest1",
+        forest: str = "generated",
         forest_seed: int | None = 0,
         density: float | None = None,
         v_des: float | None = None,
-        clear_radius: float = 1.0,
+        clear_radius: float | None = None,
         costmap: str = "lidar",
         costmap_config: CostmapConfig | None = None,
         lidar: LidarConfig | None = None,
@@ -146,16 +156,25 @@ class ForestNavEnv(NavigationEnv):
     ) -> None:
         if route not in ROUTES:
             raise ValueError(f"route must be one of {sorted(ROUTES)}, got {route!r}")
+        if forest not in self.forests:
+            raise ValueError(f"forest must be one of {list(self.forests)}, got {forest!r}")
         if forest_seed is not None and not (is_int(forest_seed) and forest_seed >= 0):
             raise ValueError(f"forest_seed must be an integer >= 0 or None, got {forest_seed!r}")
+        if forest == "authors" and (forest_seed != 0 or density is not None):
+            # Their forest is one fixed world of the route's density: neither applies.
+            raise ValueError("forest='authors' is the authors' own forest of the route: it takes "
+                             f"no forest_seed (got {forest_seed!r}) and no density (got "
+                             f"{density!r})")  # fmt: skip
         spec = ROUTES[route]
         density = spec.density if density is None else density
         check_positive("density", density, "trees/m^2")
+        if clear_radius is None:
+            clear_radius = 1.0 if forest == "generated" else 0.0
         check_non_negative("clear_radius", clear_radius, "m")
-        self.route, self.forest_seed = route, forest_seed
+        self.route, self.forest, self.forest_seed = route, forest, forest_seed
         start = (0.0, 0.0, 0.0)
-        clear = tuple((p[:2], float(clear_radius)) for p in (start, *spec.goals))
-        self.generator = ForestGenerator(density=density, keep_clear=clear)
+        self.keep_clear = tuple((p[:2], float(clear_radius)) for p in (start, *spec.goals))
+        self.generator = ForestGenerator(density=density, keep_clear=self.keep_clear)
         super().__init__(
             v_des=spec.v_des if v_des is None else v_des,
             mission=Mission(goals=spec.goals, start=start, use_heading=True), robot=robot,
@@ -166,6 +185,10 @@ class ForestNavEnv(NavigationEnv):
         self._forest: World | None = None
 
     def _make_world(self) -> World:
+        if self.forest == "authors":
+            if self._forest is None:
+                self._forest = authors_forest(self.route).without(self.keep_clear)
+            return self._forest
         if self.forest_seed is None:
             return self.generator(self.np_random)
         if self._forest is None:  # one fixed forest: drawn once, from its own seed
@@ -173,7 +196,10 @@ class ForestNavEnv(NavigationEnv):
         return self._forest
 
     def __repr__(self) -> str:
-        return (f"ForestNavEnv(route={self.route!r}, forest_seed={self.forest_seed}, "
+        forest = (
+            "forest='authors'" if self.forest == "authors" else f"forest_seed={self.forest_seed}"
+        )
+        return (f"ForestNavEnv(route={self.route!r}, {forest}, "
                 f"density={self.generator.density}, costmap={self.sensor.name!r})")  # fmt: skip
 
 

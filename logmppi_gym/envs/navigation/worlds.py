@@ -49,6 +49,15 @@ class World:
             footprint_hits_boxes(position, radius, self.boxes)
         )
 
+    def without(self, keep_clear: tuple[tuple[tuple[float, float], float], ...]) -> World:
+        """This world less the discs whose edge reaches within ``r`` [m] of each ``((x, y), r)``
+        (boxes are kept); the same world when none does."""
+        keep = _clear_of(self.centers, self.radii, keep_clear)
+        if keep.all():
+            return self
+        return World(self.centers[keep], self.radii[keep], self.bounds, dict(self.meta),
+                     self.boxes)  # fmt: skip
+
 
 def footprint_hits_circles(
     position: tuple[float, float], radius: float, centers: np.ndarray, radii: np.ndarray

@@ -2,9 +2,10 @@
 the lidar-built costmap.
 
 The paper ran 10 trials per scheme in one fixed forest of each kind (and its one real room).
-Trial ``i`` uses seed ``i`` for the env (sensor noise) and the controller; the forest (room) is
-fixed by ``forest_seed`` (``room_seed``). ``forests=K`` repeats the trials over forests 0..K-1,
-which the paper did not do: 10 trials in one world say little about a scheme.
+Trial ``i`` uses seed ``i`` for the env (sensor noise) and the controller. Table II runs in the
+authors' own two forests (``forest="authors"``); ``forests=K`` runs the trials in generated
+forests 0..K-1 instead (``forest_seed``), which the paper did not do: 10 trials in one world say
+little about a scheme. Table III's room is fixed by ``room_seed``.
 """
 
 from __future__ import annotations
@@ -22,19 +23,25 @@ FOREST_ID = "logmppi_gym/ForestNav-v0"
 INDOOR_ID = "logmppi_gym/IndoorNav-v0"
 
 
-def table2_specs(trials: int = 10, forests: int = 1, routes: Sequence[str] = tuple(ROUTES)
-                 ) -> list[EpisodeSpec]:  # fmt: skip
-    """Trials of each route in forests ``0..forests-1``, trial by trial across the routes."""
-    _check_counts(trials=trials, forests=forests)
+def table2_specs(trials: int = 10, forests: int | None = None,
+                 routes: Sequence[str] = tuple(ROUTES)) -> list[EpisodeSpec]:  # fmt: skip
+    """Trials of each route in the authors' forest (``forests=None``) or in generated forests
+    ``0..forests-1``, trial by trial across the routes."""
+    _check_counts(trials=trials)
+    if forests is not None:
+        _check_counts(forests=forests)
     for route in routes:
         if route not in ROUTES:
             raise ValueError(f"route must be one of {sorted(ROUTES)}, got {route!r}")
     out = []
+    worlds = (
+        [{"forest": "authors"}] if forests is None else [{"forest_seed": k} for k in range(forests)]
+    )
     for i in range(trials):
-        for k in range(forests):
+        for k, world in enumerate(worlds):
             for route in routes:
-                label = route if forests == 1 else f"{route} forest {k}"
-                kwargs = {"route": route, "forest_seed": k}
+                label = route if forests in (None, 1) else f"{route} forest {k}"
+                kwargs = {"route": route, **world}
                 out += [EpisodeSpec(FOREST_ID, i, a, dict(kwargs), {}, label) for a in AGENTS]
     return out
 
@@ -61,16 +68,17 @@ def reproduce(
     table: str,
     out_dir: str | Path,
     trials: int = 10,
-    worlds: int = 1,
+    worlds: int | None = None,
     env_kwargs: dict[str, Any] | None = None,
     agent_kwargs: dict[str, Any] | None = None,
     command: str = "",
     progress: bool = True,
     **executor: Any,
 ) -> Report:
-    """Table II (``table="table2"``: both routes in forests ``0..worlds-1``) or III
-    (``"table3"``: rooms ``0..worlds-1``), ``trials`` per scheme, with overrides of every
-    episode's settings; writes ``table.md`` beside the paper's and ``paths.png``."""
+    """Table II (``table="table2"``: both routes in the authors' forests, or in generated
+    forests ``0..worlds-1``) or III (``"table3"``: rooms ``0..worlds-1``, room 0 for ``None``),
+    ``trials`` per scheme, with overrides of every episode's settings; writes ``table.md``
+    beside the paper's and ``paths.png``."""
     from logmppi_gym.evaluation.experiments.paper import TABLE2_PAPER, TABLE3_PAPER
     from logmppi_gym.evaluation.report import route_paths_figure, route_table
 
@@ -78,7 +86,7 @@ def reproduce(
         specs = table2_specs(trials, worlds)
         title, paper = "Table II: unknown forests, lidar costmap", TABLE2_PAPER
     elif table == "table3":
-        specs = table3_specs(trials, worlds)
+        specs = table3_specs(trials, 1 if worlds is None else worlds)
         title, paper = "Table III: indoor cluttered room (simulated), lidar costmap", TABLE3_PAPER
     else:
         raise ValueError(f"table must be 'table2' or 'table3', got {table!r}")
