@@ -123,6 +123,21 @@ def test_run_episode_records_a_short_navigation_episode():
     json.dumps(record)  # a JSON line as it is
 
 
+def test_the_recorded_speed_is_the_magnitude_of_a_robot_driving_backwards(monkeypatch):
+    import logmppi_gym.agents
+
+    class Backwards:
+        def act(self, obs):
+            return np.array([-1.0, 0.0], np.float32)
+
+    monkeypatch.setattr(logmppi_gym.agents, "make_agent", lambda *args, **kwargs: Backwards())
+    spec = runner.EpisodeSpec(NAV, 0, "backwards", {"time_limit": 0.2})
+    record = runner.run_episode(spec)
+    assert record["steps"] == 10
+    assert record["mean_speed_mps"] == pytest.approx(1.0) and record["speed_std_mps"] == 0.0
+    assert record["path_length_m"] == pytest.approx(0.2)
+
+
 def test_run_episode_records_an_env_without_navigation_info():
     spec = runner.EpisodeSpec(CARTPOLE, 0, "mppi", {"max_episode_steps": 15}, FAST)
     record = runner.run_episode(spec)

@@ -174,8 +174,8 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     for step in play(env, agent, obs):
         iter_ms.append(step.controller_ms)
         episode_return += step.reward
-        if "speed" in step.info:
-            speeds.append(float(step.info["speed"]))
+        if "speed" in step.info:  # the signed linear velocity: a robot may drive backwards
+            speeds.append(abs(float(step.info["speed"])))
         if "nearest_pedestrian_m" in step.info:
             gaps.append(float(step.info["nearest_pedestrian_m"]))
         if isinstance(step.obs, dict) and "pose" in step.obs:
