@@ -291,8 +291,8 @@ def route_table(records: Sequence[dict[str, Any]]) -> str:
     paper's sense ("getting stuck in a local minimum" counts, Sec. IV-C), split into collisions
     and stops (time limits); the goals of the route reached (mean); l_av the path length over
     the completed trials and the distance driven over all (mean +- std); v_av the speed |v|
-    (the robots drive backwards too) over every step of every trial and t_mppi the controller's iteration time over every step (mean
-    +- std)."""
+    (the robots drive backwards too) over every step of every trial and t_mppi the
+    controller's iteration time over every step (mean +- std)."""
     lines = [
         "| route | agent | trials | completed | N_crash (collided / stopped) | goals reached | "
         "l_av [m] | driven [m] | v_av [m/s] | t_mppi [ms] |",
