@@ -544,10 +544,12 @@ def test_the_indoor_room_keeps_boxes_apart_and_walls_around():
     gen = IndoorRoomGenerator(keep_clear=(((0.0, 0.0), 0.6),))
     world = gen(np.random.default_rng(3))
     walls, boxes = world.boxes[:4], world.boxes[4:]
-    assert len(boxes) > 10
+    assert len(boxes) >= 6
+    reach = boxes[:, 2] * math.sqrt(2.0)  # the circle around each box
     d = np.hypot(*(boxes[:, None, :2] - boxes[None, :, :2]).transpose(2, 0, 1))
-    np.fill_diagonal(d, np.inf)
-    assert d.min() >= 1.3
+    gap = d - reach[:, None] - reach[None, :]
+    np.fill_diagonal(gap, np.inf)
+    assert gen.box_gap == 0.9 and gap.min() >= gen.box_gap - 1e-12
     assert np.all(np.hypot(*boxes[:, :2].T) - boxes[:, 2] * math.sqrt(2) > 0.6)
     # Every goal of the route is inside the walls, with room for the robot.
     for x, y in [(0, 0), (7, 5.1), (5.5, 1.5), (0, 3)]:
@@ -663,7 +665,8 @@ def test_same_seed_same_episode():
             "costmap='known' shows the map as it is",
         ),
         (lambda: ForestGenerator(scale=(1.0, 0.5)), "scale must be"),
-        (lambda: IndoorRoomGenerator(box_side=(0.3, 2.0)), "box_side must be"),
+        (lambda: IndoorRoomGenerator(box_side=(0.5, 0.3)), "box_side must be"),
+        (lambda: IndoorRoomGenerator(box_gap=0.0), "box_gap must be a finite number > 0"),
     ],
 )
 def test_bad_settings_name_themselves(make, message):

@@ -30,10 +30,10 @@ class IndoorNavEnv(NavigationEnv):
     ## Description
     The paper's indoor experiment (Mohamed, Yin, Liu, RA-L 2022, Sec. V, Table III) as a
     simulated room: a differential-drive robot drives G1 (0, 0, 0) -> G2 (7, 5.1, 45 deg) ->
-    G3 (5.5, 1.5, 0) -> G4 (0, 3, 45 deg) -> G2 -> G1 among boxes about 1.3 m apart in a
-    7 m x 5.5 m room, seeing them only through a 2D lidar and a 6 m x 6 m rolling costmap.
-    The paper's room was real and fixed: ``room_seed`` fixes the boxes, ``reset(seed=s)`` the
-    sensor noise.
+    G3 (5.5, 1.5, 0) -> G4 (0, 3, 45 deg) -> G2 -> G1 among boxes with about 1.3 m of floor
+    between neighbours in a 7 m x 5.5 m room, seeing them only through a 2D lidar and a
+    6 m x 6 m rolling costmap. The paper's room was real and fixed: ``room_seed`` fixes the
+    boxes, ``reset(seed=s)`` the sensor noise.
 
     ## Action Space
     ``Box([-0.75, -1.5], [0.75, 1.5], (2,), float32)``: v [m/s], w [rad/s], saturated at the box
@@ -63,11 +63,12 @@ class IndoorNavEnv(NavigationEnv):
     ``progress (d_prev - d) + 10 [goal reached] - 50 [collision] - 0.01`` per step.
 
     ## Starting State
-    Pose (0, 0, 0), at rest. Boxes: centres by Poisson-disk sampling at least 1.3 m apart in
-    [0, 7] x [0, 5.5] (the paper's were on average 1.3 m apart; room 0 has 18 boxes whose
-    nearest neighbours are 1.36 m away on average), square, sides uniform in [0.3, 0.5] m (our
-    choice), yaw uniform, none within 0.6 m (to a corner) of a goal. Walls 0.8 m outside that
-    area, so that G2 on its edge is reachable.
+    Pose (0, 0, 0), at rest. Boxes: square, sides uniform in [0.3, 0.5] m (our choice), yaw
+    uniform, centres by Poisson-disk sampling in [0, 7] x [0, 5.5] with at least 0.9 m between
+    the circles around any two (the paper's were "on average 1.3 m apart", read as the floor
+    between them: the nearest neighbour's gap is 1.30 m on average over rooms 0-19, with 10
+    boxes a room), none within 0.6 m (to a corner) of a goal. Walls 0.8 m outside that area, so
+    that G2 on its edge is reachable.
 
     ## Episode End
     Terminated on a collision (the robot's 0.22 m disc overlaps a box or a wall) or when the

@@ -292,14 +292,18 @@ class ForestGenerator:
 
 @dataclass(frozen=True)
 class IndoorRoomGenerator:
-    """Table III's room: boxes placed by Poisson-disk sampling about ``box_spacing`` apart in
-    ``area``, inside four walls ``wall_margin`` outside it.
+    """Table III's room: boxes placed by Poisson-disk sampling in ``area``, at least ``box_gap``
+    of free floor between any two, inside four walls ``wall_margin`` outside it.
 
     Attributes:
         area: where the boxes stand [m]: the paper's 7 m x 5.5 m room.
-        box_spacing: minimum distance between box centres [m]. The paper's boxes were "on
-            average 1.3 m apart"; packing at a minimum of 1.3 m gives nearest neighbours 1.47 m
-            apart on average over rooms 0-19 (1.36 m in room 0, 18 boxes).
+        box_gap: the least free distance between two boxes [m], between the circles around
+            them: their centres are at least ``box_gap + sqrt(2) * box_side[1]`` apart. The
+            paper's obstacles "were, on average, 1.3 m apart" (Sec. V), read as the floor
+            between neighbours (its robot passed between them; the authors' crash rule, no
+            footprint point at 0.22 m on an inflated cell, which reaches 0.23 m from a box,
+            needs 0.94 m). At 0.9 m the nearest neighbour's gap between the circles is 1.30 m
+            on average over rooms 0-19, with 10.2 boxes a room (room 0: 10).
         box_side: ``(min, max)`` side of the square boxes [m], uniform (our choice; the paper
             gives none); yaw uniform.
         wall_margin: the walls stand this far outside ``area`` [m], so that goals on its edge
@@ -309,20 +313,26 @@ class IndoorRoomGenerator:
     """
 
     area: tuple[float, float, float, float] = (0.0, 0.0, 7.0, 5.5)
-    box_spacing: float = 1.3
+    box_gap: float = 0.9  # a mean gap of 1.3 m, Sec. V
     box_side: tuple[float, float] = (0.3, 0.5)
     wall_margin: float = 0.8
     wall_thickness: float = 0.1
     keep_clear: tuple[tuple[tuple[float, float], float], ...] = ()
 
     def __post_init__(self) -> None:
-        check_positive("box_spacing", self.box_spacing, "m")
+        check_positive("box_gap", self.box_gap, "m")
         lo, hi = self.box_side
-        if not 0 < lo <= hi < self.box_spacing:
-            raise ValueError(f"box_side must be (min, max) with 0 < min <= max < box_spacing "
-                             f"= {self.box_spacing} m, got {self.box_side}")  # fmt: skip
+        if not 0 < lo <= hi:
+            raise ValueError(f"box_side must be (min, max) with 0 < min <= max, got "
+                             f"{self.box_side}")  # fmt: skip
         check_positive("wall_margin", self.wall_margin, "m")
         check_positive("wall_thickness", self.wall_thickness, "m")
+
+    @property
+    def center_spacing(self) -> float:
+        """The least distance between box centres [m] that leaves ``box_gap`` between the
+        circles around the largest boxes."""
+        return self.box_gap + math.sqrt(2.0) * self.box_side[1]
 
     def walls(self) -> np.ndarray:
         """The four walls as boxes ``(4, 5)``, their inner faces ``wall_margin`` outside
@@ -336,7 +346,7 @@ class IndoorRoomGenerator:
                          [x1 + m + t, cy, hy, t, math.pi / 2]])  # fmt: skip
 
     def __call__(self, rng: np.random.Generator) -> World:
-        centers = poisson_disk(rng, self.area, self.box_spacing)
+        centers = poisson_disk(rng, self.area, self.center_spacing)
         n = len(centers)
         half = rng.uniform(*self.box_side, n) / 2
         yaw = rng.uniform(0.0, math.pi / 2, n)
@@ -345,7 +355,7 @@ class IndoorRoomGenerator:
         x0, y0, x1, y1 = self.area
         m = self.wall_margin + self.wall_thickness
         bounds = (x0 - m, y0 - m, x1 + m, y1 + m)
-        return World(np.zeros((0, 2)), np.zeros(0), bounds, {"box_spacing": self.box_spacing},
+        return World(np.zeros((0, 2)), np.zeros(0), bounds, {"box_gap": self.box_gap},
                      boxes=np.vstack([self.walls(), boxes]))  # fmt: skip
 
 
