@@ -536,6 +536,8 @@ def test_table2_runs_in_the_authors_forests_unless_asked_for_generated_ones():
         ("forest1 forest 0", 0), ("forest1 forest 1", 1), ("forest2 forest 0", 0),
         ("forest2 forest 1", 1)]  # fmt: skip
     assert all("forest" not in s.env_kwargs for s in generated)
+    assert {s.group for s in table2_specs(trials=1, forests=1)} == {
+        "forest1 forest 0", "forest2 forest 0"}  # fmt: skip
     with pytest.raises(ValueError, match="forests must be >= 1"):
         table2_specs(forests=0)
 

@@ -318,7 +318,7 @@ def route_table(records: Sequence[dict[str, Any]]) -> str:
 def route_paths_figure(records: Sequence[dict[str, Any]], path: str | Path) -> None:
     """Every trial's path per group (one panel each, by name, five to a row), both agents over
     the world's obstacles and the route's goals. Worlds are rebuilt from the records' env id
-    and kwargs (their forest or room seed fixes the world)."""
+    and kwargs (the authors' forest, or the forest or room seed, fixes the world)."""
     import gymnasium as gym
     from matplotlib.collections import EllipseCollection, PolyCollection
 

@@ -40,7 +40,8 @@ def table2_specs(trials: int = 10, forests: int | None = None,
     for i in range(trials):
         for k, world in enumerate(worlds):
             for route in routes:
-                label = route if forests in (None, 1) else f"{route} forest {k}"
+                # A generated forest is named, so that its trials never join the authors'.
+                label = route if forests is None else f"{route} forest {k}"
                 kwargs = {"route": route, **world}
                 out += [EpisodeSpec(FOREST_ID, i, a, dict(kwargs), {}, label) for a in AGENTS]
     return out
