@@ -5,6 +5,7 @@ from logmppi_gym.envs.navigation.cluttered import ClutteredNavEnv
 from logmppi_gym.envs.navigation.costmap import Costmap, Inflation, inflate, inflate_layer
 from logmppi_gym.envs.navigation.env import Mission, NavigationEnv, RewardConfig
 from logmppi_gym.envs.navigation.forest import ROUTES, ForestNavEnv
+from logmppi_gym.envs.navigation.gazebo_forest import authors_forest, read_gazebo_forest
 from logmppi_gym.envs.navigation.indoor import IndoorNavEnv
 from logmppi_gym.envs.navigation.lidar import Lidar, LidarConfig, SpatialIndex
 from logmppi_gym.envs.navigation.problem import NavigationCost, NavigationProblem, Occupancy
@@ -42,7 +43,9 @@ __all__ = [
     "RollingCostmap",
     "SpatialIndex",
     "World",
+    "authors_forest",
     "inflate",
     "inflate_layer",
     "poisson_disk",
+    "read_gazebo_forest",
 ]
