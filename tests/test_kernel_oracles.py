@@ -511,9 +511,9 @@ DT, GOAL, TARGET, Q_XY, Q_THETA, COLLISION = 0.05, (1.5, -0.4), -2.9, 2.0, 0.7, 
 ORIGIN, RES, FOOTPRINT = (-1.0, -1.5), 0.1, 0.22
 
 
-def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
+def nav_context(data: np.ndarray, pose, unknown: int, turn: float = 1.0) -> tuple:
     """The lane context ``(pose, params, mask, constants, row length, mask bits)`` of a
-    costmap, float64."""
+    costmap, float64; ``turn = -1`` turns the footprint by minus the heading (the authors')."""
     h, w = data.shape
     length = footprint_window.row_length(w + 2)
     mask = np.empty((h + 2) * length)
@@ -522,7 +522,8 @@ def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
     footprint_window.column_bits(mask, length, bits)
     values = dict(dt=DT, goal_x=GOAL[0], goal_y=GOAL[1], heading_target=TARGET, q_xy=Q_XY,
                   q_theta=Q_THETA, origin_x=ORIGIN[0], origin_y=ORIGIN[1], inv_resolution=1 / RES,
-                  footprint_cells=FOOTPRINT / RES, collision_cost=COLLISION)  # fmt: skip
+                  footprint_cells=FOOTPRINT / RES, collision_cost=COLLISION,
+                  footprint_sin_cells=turn * FOOTPRINT / RES)  # fmt: skip
     params = np.array([values[name] for name in nav.PARAMS])
     return (
         np.array(pose),
@@ -534,10 +535,11 @@ def nav_context(data: np.ndarray, pose, unknown: int) -> tuple:
     )
 
 
-def footprint_cells(x: float, y: float, th: float, shape) -> list:
+def footprint_cells(x: float, y: float, th: float, shape, turn: float = 1.0) -> list:
     """The ``(row, col)`` cells of a map of ``shape`` under the footprint points ahead, behind,
-    left and right at the footprint radius of pose ``(x, y, th)``; ``None`` for a point off it."""
-    c, s = FOOTPRINT * math.cos(th), FOOTPRINT * math.sin(th)
+    left and right at the footprint radius of pose ``(x, y, th)``, the points turned by
+    ``turn * th``; ``None`` for a point off it."""
+    c, s = FOOTPRINT * math.cos(th), FOOTPRINT * math.sin(turn * th)
     cells = []
     for px, py in ((x + c, y + s), (x - c, y - s), (x - s, y + c), (x + s, y - c)):
         col, row = math.floor((px - ORIGIN[0]) / RES), math.floor((py - ORIGIN[1]) / RES)
@@ -545,7 +547,7 @@ def footprint_cells(x: float, y: float, th: float, shape) -> list:
     return cells
 
 
-def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
+def oracle_nav_cost(data, pose, controls, unknown_is_obstacle, turn=1.0):
     """``sum_k q(x_k)`` and the crash count of each sample by Eq. 11 (Euler) and Eq. 12: the
     goal cost with the heading error wrapped to [-pi, pi), a crash where a footprint point
     (ahead, behind, left, right at the footprint radius) lies on a cell of cost > 0 (unknown
@@ -559,7 +561,7 @@ def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
             d = (th - TARGET + math.pi) % (2 * math.pi) - math.pi
             total += Q_XY * ((x - GOAL[0]) ** 2 + (y - GOAL[1]) ** 2) + Q_THETA * d * d
             hit = False
-            for cell in footprint_cells(x, y, th, data.shape):
+            for cell in footprint_cells(x, y, th, data.shape, turn):
                 if cell is not None:
                     value = data[cell]
                     hit |= bool(value > 0 and (value != 255 or unknown_is_obstacle))
@@ -572,9 +574,12 @@ def oracle_nav_cost(data, pose, controls, unknown_is_obstacle):
 @pytest.mark.parametrize("max_turn", [1.5, 4.0])  # below and above TAYLOR_LIMIT / dt = 2 rad/s
 @pytest.mark.parametrize("unknown_is_obstacle", [False, True])
 @pytest.mark.parametrize("spread", [4.0, 0.05])  # most groups of 16 lanes wider than a window; none
-def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle, spread):
+@pytest.mark.parametrize("turn", [1.0, -1.0])  # the footprint turned by the heading, or minus it
+def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle, spread, turn):
     rng = np.random.default_rng(11)
-    data = rng.choice(np.array([0, 0, 0, 0, 0, 0, 1, 50, 253, 254, 255], np.uint8), size=(30, 40))
+    # 70 % free cells: a step, four points, is free about a quarter of the time.
+    values = np.array([0] * 12 + [1, 50, 253, 254, 255], np.uint8)
+    data = rng.choice(values, size=(30, 40))
     pose, count, steps = (0.2, 0.1, 0.3), 37, 25
     base = np.stack([rng.uniform(0.0, 2.0, steps), rng.uniform(-max_turn, max_turn, steps)], -1)
     noise = np.stack(
@@ -582,14 +587,14 @@ def test_navigation_lanes_by_eq11_and_eq12(max_turn, unknown_is_obstacle, spread
         axis=-1,
     )
     controls = base + spread * noise
-    context = nav_context(data, pose, 256 if unknown_is_obstacle else 255)
+    context = nav_context(data, pose, 256 if unknown_is_obstacle else 255, turn)
     lanes = nav.start(context, count)
     # The documented state: x, y, theta, cos, sin, summed cost, crashes; four footprint cells.
     assert lanes[0].shape == (7, count) and lanes[1].shape == (4, count)
     for k in range(steps):
         nav.advance(context, lanes, np.ascontiguousarray(controls[:, k].T), count)
     costs = nav.finish(context, lanes, count)
-    totals, crashes = oracle_nav_cost(data, pose, controls, unknown_is_obstacle)
+    totals, crashes = oracle_nav_cost(data, pose, controls, unknown_is_obstacle, turn)
     assert 0 < crashes.sum() < count * steps  # the premise: some steps crash, not all
     np.testing.assert_array_equal(lanes[0][6], crashes)
     np.testing.assert_allclose(costs, totals + COLLISION * crashes, rtol=1e-9)

@@ -412,6 +412,39 @@ def test_footprint_lookup_on_a_map_whose_origin_is_not_the_world_origin(use_kern
     assert costs[0] > 0.02 * 1e7 > costs[1]
 
 
+@pytest.mark.parametrize("use_kernel", [False, True])
+@pytest.mark.parametrize("rotation", ["heading", "authors"])
+def test_the_footprint_turns_with_the_heading_or_as_the_authors_get_crash(use_kernel, rotation):
+    # One occupied cell; the robot heads 30 deg. The authors' get_crash puts the point "ahead"
+    # at R(theta)^T (0.22, 0) = 0.22 (cos 30, -sin 30) from the centre, ours at 0.22 (cos 30,
+    # sin 30); the two crosses share no point at this heading.
+    data = np.zeros((40, 40), np.uint8)
+    data[20, 20] = 254  # centre (1.025, 1.025) with origin (0, 0) and 0.05 m cells
+    p = NavigationProblem(1.5, use_kernel=use_kernel,
+                          cost=NavigationCost(footprint_rotation=rotation))  # fmt: skip
+    p.set_costmap(Costmap(data, np.zeros(2), 0.05))
+    p.goal = np.array([3.0, 0.0, 0.0])
+    th = math.radians(30.0)
+    ahead = {"heading": (math.cos(th), math.sin(th)), "authors": (math.cos(th), -math.sin(th))}
+    costs = {}
+    for name, (dx, dy) in ahead.items():
+        pose = torch.tensor([1.025 - 0.22 * dx, 1.025 - 0.22 * dy, th], dtype=torch.float64)
+        # One step at rest: the pose is checked where it stands.
+        costs[name] = float(fused.evaluate(p, pose, torch.zeros(1, 1, 2)).cost[0])
+    other = "authors" if rotation == "heading" else "heading"
+    assert costs[rotation] > 0.02 * 1e7 > costs[other]
+
+
+def test_the_footprint_rotation_is_one_of_two():
+    assert NavigationCost().footprint_sin_sign == 1.0
+    assert NavigationCost(footprint_rotation="authors").footprint_sin_sign == -1.0
+    with pytest.raises(
+        ValueError,
+        match=r"footprint_rotation must be one of \['heading', 'authors'\], got 'mirror'",
+    ):
+        NavigationCost(footprint_rotation="mirror")
+
+
 @pytest.mark.parametrize("unknown_is_obstacle", [False, True])
 def test_occupancy_is_the_grid_the_collision_cost_reads(unknown_is_obstacle):
     p = NavigationProblem(1.0, cost=NavigationCost(unknown_is_obstacle=unknown_is_obstacle))

@@ -747,8 +747,12 @@ def test_unknown_cells_as_obstacles_is_a_setting_of_the_cost():
 
     cautious = NavigationCost(unknown_is_obstacle=True)
     assert gym.make(FOREST, cost=cautious).unwrapped.planning_problem().cost is cautious
-    with pytest.raises(ValueError, match="cost must be a NavigationCost"):
-        gym.make(FOREST, cost={"unknown_is_obstacle": True})
+    from_json = gym.make(FOREST, cost={"unknown_is_obstacle": True}).unwrapped
+    assert from_json.planning_problem().cost == cautious  # a mapping, as JSON kwargs give
+    with pytest.raises(ValueError, match=r"cost has unknown field\(s\) \['nope'\]"):
+        gym.make(FOREST, cost={"nope": 1})
+    with pytest.raises(ValueError, match="cost must be a NavigationCost or a mapping"):
+        gym.make(FOREST, cost=3)
     data = np.full((20, 20), NO_INFORMATION, np.uint8)
     for unknown_is_obstacle, expected in ((False, 0.0), (True, 1.0)):
         p = NavigationProblem(1.0, cost=NavigationCost(unknown_is_obstacle=unknown_is_obstacle))

@@ -73,19 +73,25 @@ class Mission:
         check_positive("heading_tolerance", self.heading_tolerance, "rad")
 
 
-def _costmap_config(config: CostmapConfig | Mapping[str, Any] | None) -> CostmapConfig:
-    if config is None:
-        return CostmapConfig()
-    if isinstance(config, CostmapConfig):
-        return config
-    if isinstance(config, Mapping):
-        known = {f.name for f in dataclasses.fields(CostmapConfig)}
-        unknown = sorted(set(config) - known)
+def _settings(name: str, kind: type, value: Any) -> Any:
+    """``value`` as a ``kind`` dataclass: ``None`` its defaults, an instance as it is, or a
+    mapping of its fields (as JSON kwargs give); ``name`` is the argument's, for errors."""
+    if value is None:
+        return kind()
+    if isinstance(value, kind):
+        return value
+    if isinstance(value, Mapping):
+        known = {f.name for f in dataclasses.fields(kind)}
+        unknown = sorted(set(value) - known)
         if unknown:
-            raise ValueError(f"costmap_config has unknown field(s) {unknown}; allowed: "
+            raise ValueError(f"{name} has unknown field(s) {unknown}; allowed: "
                              f"{sorted(known)}")  # fmt: skip
-        return CostmapConfig(**config)
-    raise ValueError(f"costmap_config must be a CostmapConfig or a mapping, got {config!r}")
+        return kind(**value)
+    raise ValueError(f"{name} must be a {kind.__name__} or a mapping, got {value!r}")
+
+
+def _costmap_config(config: CostmapConfig | Mapping[str, Any] | None) -> CostmapConfig:
+    return _settings("costmap_config", CostmapConfig, config)
 
 
 def wrap_angle(a: float) -> float:
@@ -107,7 +113,8 @@ class NavigationEnv(gym.Env):
         lidar: the scanner, with ``costmap="lidar"`` (default: the class's ``default_lidar``).
         reward: reward weights.
         cost: the controller's cost for this task (:meth:`planning_problem`), e.g.
-            ``NavigationCost(unknown_is_obstacle=True)``; default the paper's.
+            ``NavigationCost(unknown_is_obstacle=True)``, or a mapping of its fields; default
+            the paper's.
         time_limit: episode length [s] before truncation.
         stall_timeout: truncate the episode, with ``info["stalled"] = True``, once the robot
             has moved less than ``stall_distance`` [m] in the last ``stall_timeout`` [s]
@@ -134,14 +141,12 @@ class NavigationEnv(gym.Env):
         reward: RewardConfig | None = None,
         time_limit: float = 150.0,
         render_mode: str | None = None,
-        cost: NavigationCost | None = None,
+        cost: NavigationCost | Mapping[str, Any] | None = None,
         stall_timeout: float | None = None,
         stall_distance: float = 0.25,
     ) -> None:
         check_render_mode(render_mode)
-        if cost is not None and not isinstance(cost, NavigationCost):
-            raise ValueError(f"cost must be a NavigationCost, got {cost!r}")
-        self.cost = cost or NavigationCost()
+        self.cost = _settings("cost", NavigationCost, cost)
         if not 0 < v_des <= robot.v_max:
             raise ValueError(f"v_des must be in (0, {robot.v_max}] m/s, got {v_des}")
         check_positive("time_limit", time_limit, "s")

@@ -52,6 +52,9 @@ PARAMS = (
     "inv_resolution",
     "footprint_cells",
     "collision_cost",
+    # The footprint radius [cells] that sin(theta) scales: footprint_cells, or its negative for
+    # the authors' get_crash, which turns the points by -theta (NavigationCost.footprint_rotation).
+    "footprint_sin_cells",
 )
 
 
@@ -89,11 +92,12 @@ def _goal_cost(x, y, th, goal_x, goal_y, target, q_xy, q_theta, two_pi, inv_two_
 
 
 @numba.njit(fastmath=True, error_model="numpy", cache=True)
-def _footprint_cells(b, x, y, c, s, origin_x, origin_y, inv_res, r_cells, one, zero, max_col,
-                     max_row, padded_w, cells):  # fmt: skip
-    """Cells of the footprint points ahead, behind, left and right at the footprint radius."""
+def _footprint_cells(b, x, y, c, s, origin_x, origin_y, inv_res, r_cells, r_sin, one, zero,
+                     max_col, max_row, padded_w, cells):  # fmt: skip
+    """Cells of the footprint points ahead, behind, left and right at the footprint radius
+    (``r_sin = -r_cells``: those points turned by minus the heading)."""
     a = c * r_cells
-    e = s * r_cells
+    e = s * r_sin
     gx = (x - origin_x) * inv_res + one
     gy = (y - origin_y) * inv_res + one
     cells[0, b] = _cell(gx + a, gy + e, zero, max_col, max_row, padded_w)
@@ -149,7 +153,7 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
     cost and the footprint hits of the new pose into ``lanes``."""
     dt, goal_x, goal_y, target = params[0], params[1], params[2], params[3]
     q_xy, q_theta, origin_x, origin_y = params[4], params[5], params[6], params[7]
-    inv_res, r_cells = params[8], params[9]
+    inv_res, r_cells, r_sin = params[8], params[9], params[11]
     one, half, c24, c720, c6, c120, c5040, two_pi, inv_two_pi, pi, max_col, max_row = (
         consts[0], consts[1], consts[2], consts[3], consts[4], consts[5], consts[6], consts[7],
         consts[8], consts[9], consts[10], consts[11],
@@ -179,8 +183,8 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
             x[b], y[b], th[b], c[b], s[b] = xb, yb, thb, cb, sb
             total[b] += _goal_cost(xb, yb, thb, goal_x, goal_y, target, q_xy, q_theta, two_pi,
                                    inv_two_pi, pi)  # fmt: skip
-            _footprint_cells(b, xb, yb, cb, sb, origin_x, origin_y, inv_res, r_cells, one, zero,
-                             max_col, max_row, padded_w, cells)  # fmt: skip
+            _footprint_cells(b, xb, yb, cb, sb, origin_x, origin_y, inv_res, r_cells, r_sin, one,
+                             zero, max_col, max_row, padded_w, cells)  # fmt: skip
     else:
         for b in range(count):
             step = dt * v_row[b]
@@ -193,7 +197,7 @@ def _step_lanes(v_row, w_row, count, lanes, cells, params, consts, mask, padded_
             total[b] += _goal_cost(x[b], y[b], th[b], goal_x, goal_y, target, q_xy, q_theta,
                                    two_pi, inv_two_pi, pi)  # fmt: skip
             _footprint_cells(b, x[b], y[b], c[b], s[b], origin_x, origin_y, inv_res, r_cells,
-                             one, zero, max_col, max_row, padded_w, cells)  # fmt: skip
+                             r_sin, one, zero, max_col, max_row, padded_w, cells)  # fmt: skip
     # The lookups are indirect loads, which would keep LLVM from vectorising the arithmetic
     # with them: loops of their own.
     groups = 0

@@ -7,9 +7,10 @@ wrapped to ``[-pi, pi)``. Heading target (authors' rule): the robot's current he
 farther than ``heading_switch_distance`` (0.4 m) from the goal, then the goal's yaw.
 ``C_crash`` is 1 when any of the 4 footprint points (ahead, behind, left and right of the centre
 at the footprint radius, 0.22 m) lies on a cell with cost > 0 other than 255 (unknown, unless
-``NavigationCost.unknown_is_obstacle``); points off the map count as free. (The authors' code
-rotates these points by ``-theta``; we rotate by ``theta``.) Rollouts are not cut short at a
-collision.
+``NavigationCost.unknown_is_obstacle``); points off the map count as free. The points turn
+with the heading ``theta``; the authors' code turns them by ``-theta``, which
+``NavigationCost(footprint_rotation="authors")`` reproduces (the cross of points is the same
+where ``theta`` is a multiple of 45 deg). Rollouts are not cut short at a collision.
 """
 
 from __future__ import annotations
@@ -52,6 +53,21 @@ class NavigationCost:
     # Unknown (255) cells are free for the collision cost, as in the authors' code; True makes
     # them obstacles (a cautious robot in an unexplored map).
     unknown_is_obstacle: bool = False
+    # The 4 footprint points turn with the heading ("heading"), or by minus it ("authors"), as
+    # the authors' get_crash does (its rotation matrix is the transpose of the body-to-world one).
+    footprint_rotation: str = "heading"
+
+    rotations = ("heading", "authors")
+
+    def __post_init__(self) -> None:
+        if self.footprint_rotation not in self.rotations:
+            raise ValueError(f"footprint_rotation must be one of {list(self.rotations)}, got "
+                             f"{self.footprint_rotation!r}")  # fmt: skip
+
+    @property
+    def footprint_sin_sign(self) -> float:
+        """The sign of ``sin(theta)`` in the footprint points' offsets: -1 for the authors'."""
+        return -1.0 if self.footprint_rotation == "authors" else 1.0
 
     @staticmethod
     def state_weights(v_des: float) -> tuple[float, float, float]:
@@ -209,6 +225,8 @@ class NavigationProblem:
             inv_resolution=1.0 / self._resolution,
             footprint_cells=self.robot.footprint_radius / self._resolution,
             collision_cost=self.cost.collision_cost,
+            footprint_sin_cells=self.cost.footprint_sin_sign * self.robot.footprint_radius
+            / self._resolution,
         )  # fmt: skip
         return np.array([values[name] for name in PARAMS], dtype=dtype)
 
@@ -242,7 +260,7 @@ class NavigationProblem:
         r_cells = self.robot.footprint_radius / res
         # Points ahead, behind, left and right, in cells: (+-a, +-b) combinations below.
         a = torch.cos(th).mul_(r_cells)
-        b = torch.sin(th).mul_(r_cells)
+        b = torch.sin(th).mul_(r_cells * self.cost.footprint_sin_sign)
         gx = (x - self._origin[0]).div_(res).add_(1.0)  # +1: the padded border
         gy = (y - self._origin[1]).div_(res).add_(1.0)
         if self._mask is None:
