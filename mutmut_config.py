@@ -372,6 +372,8 @@ _EQUIVALENT_LINES = [
      "occupancy_mask(data, 256 if self.cost.unknown_is_obstacle else NO_INFORMATION, length,",
      (0,),
         "257 matches no uint8 value either: unknown cells still count as obstacles"),
+    (_PROBLEM, "b = torch.sin(th).mul_(r_cells * self.cost.footprint_sin_sign)", (0,),
+        _SIGN_DIVIDED),
     (_PROBLEM, "self._mask_np: np.ndarray | None = None", (0,),
         "an annotation, not evaluated"),
     (_PROBLEM, "self._mask: torch.Tensor | None = None", (0,),
