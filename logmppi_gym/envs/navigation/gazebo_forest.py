@@ -19,10 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from logmppi_gym.envs.navigation.worlds import TREE_TRUNK_RADII, World
+from logmppi_gym.envs.navigation.worlds import FOREST_BOUNDS, TREE_TRUNK_RADII, World
 
-# The Table II forests span 50 m x 50 m centred on the origin (the authors' README).
-FOREST_BOUNDS = (-25.0, -25.0, 25.0, 25.0)
 # route -> the table of the authors' forest it ran in (Sec. IV-C, Table II).
 AUTHORS_FORESTS = {"forest1": "table2_forest1.csv", "forest2": "table2_forest2.csv"}
 _MESH = re.compile(r"Tree(\d+)\.dae$")
@@ -32,8 +30,9 @@ def read_gazebo_forest(path: str | Path) -> np.ndarray:
     """The trees of a forest_gen Gazebo world file: ``(K, 4)`` float64 rows of x, y [m], the
     tree mesh's number (1-6, ``Tree<n>.dae``) and its scale, in the file's order.
 
-    Raises ``ValueError`` for a link whose collision is not one of the six tree meshes, or
-    whose scale is not uniform (the trunk radii are known for uniform scales only).
+    Raises ``ValueError`` for a link without a pose or a collision mesh, whose mesh is not one
+    of the six trees, or whose scale is not uniform (the trunk radii are known for uniform
+    scales only).
     """
     root = ET.parse(path).getroot()
     rows = []

@@ -236,6 +236,8 @@ def _clear_of(
 # above the ground, unscaled, measured from the meshes; the costmap sees trunks between 0.3 and
 # 0.7 m (min/max_obstacle_height of their obstacle layer).
 TREE_TRUNK_RADII = (0.32, 0.32, 0.27, 0.36, 0.20, 0.36)
+# The Table II forests: 50 m x 50 m centred on the origin (Sec. IV-C; the authors' README).
+FOREST_BOUNDS = (-25.0, -25.0, 25.0, 25.0)
 
 
 @dataclass(frozen=True)
@@ -255,7 +257,7 @@ class ForestGenerator:
             goal poses, 1 m).
     """
 
-    bounds: tuple[float, float, float, float] = (-25.0, -25.0, 25.0, 25.0)
+    bounds: tuple[float, float, float, float] = FOREST_BOUNDS
     density: float = 0.1
     trunk_radii: tuple[float, ...] = TREE_TRUNK_RADII
     scale: tuple[float, float] = (0.3, 1.0)
