@@ -12,7 +12,6 @@ the kernels compile afresh on their next call.
 from __future__ import annotations
 
 import hashlib
-import os
 import sys
 import types
 from pathlib import Path
@@ -88,23 +87,42 @@ def sources_digest(files: list[Path]) -> str:
 
 def follow_sources(module_name: str) -> bool:
     """Drop the cache files of ``module_name``'s kernels when a source they reach changed since
-    the cache was written; True when it dropped them. Only numba's in-tree cache
-    (``__pycache__`` beside the module) is looked after; with ``NUMBA_CACHE_DIR`` set, that
-    folder is the user's to manage."""
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return False
+    the cache was written; True when it dropped them. The cache is wherever numba keeps the
+    module's kernels: ``__pycache__`` beside the module, or under ``NUMBA_CACHE_DIR`` when that
+    is set (numba's own locator says which)."""
     module = sys.modules[module_name]
     own = Path(module.__file__)
-    cache = own.parent / "__pycache__"
     digest = sources_digest(kernel_sources(module))
-    stamp = cache / f"{own.stem}{_STAMP}{digest}"
+    dropped = False
+    for cache in _cache_folders(module):
+        dropped |= _drop_stale(cache, own.stem, digest)
+    return dropped
+
+
+def _cache_folders(module: types.ModuleType) -> list[Path]:
+    """The folders numba caches ``module``'s own ``cache=True`` kernels in (one, in practice);
+    ``__pycache__`` beside the module where none has a cache yet."""
+    folders = {
+        Path(obj._cache._cache_path)
+        for obj in vars(module).values()
+        if isinstance(obj, Dispatcher)
+        and obj.py_func.__module__ == module.__name__
+        and hasattr(obj._cache, "_cache_path")
+    }
+    return sorted(folders) or [Path(module.__file__).parent / "__pycache__"]
+
+
+def _drop_stale(cache: Path, stem: str, digest: str) -> bool:
+    """Drop ``stem``'s cache files in ``cache`` unless they were written from the sources of
+    ``digest``; record the digest. True when files were dropped."""
+    stamp = cache / f"{stem}{_STAMP}{digest}"
     if stamp.exists():
         return False
     dropped = False
     try:
-        cache.mkdir(exist_ok=True)
-        for old in cache.glob(f"{own.stem}.*"):
-            if old.suffix in (".nbi", ".nbc") or old.name.startswith(f"{own.stem}{_STAMP}"):
+        cache.mkdir(parents=True, exist_ok=True)
+        for old in cache.glob(f"{stem}.*"):
+            if old.suffix in (".nbi", ".nbc") or old.name.startswith(f"{stem}{_STAMP}"):
                 dropped |= old.suffix in (".nbi", ".nbc")
                 old.unlink(missing_ok=True)
         stamp.touch()

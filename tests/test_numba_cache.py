@@ -36,25 +36,35 @@ follow_sources(__name__)
 """
 
 
-def _run(root):
-    code = "from pkg.caller import doubled; print(doubled())"
+def _run(root, env):
+    """``doubled()`` in a fresh interpreter, and the folder numba cached it in."""
+    code = "from pkg.caller import doubled; print(doubled(), doubled._cache._cache_path)"
     out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True,
-                         check=True, timeout=120)  # fmt: skip
-    return int(out.stdout)
+                         check=True, timeout=120, env=env)  # fmt: skip
+    value, cache = out.stdout.split()
+    return int(value), Path(cache)
 
 
 @pytest.mark.slow
-def test_an_edit_in_another_file_reaches_the_cached_caller(tmp_path):
+@pytest.mark.parametrize("cache_dir", [None, "user"], ids=["beside-the-source", "NUMBA_CACHE_DIR"])
+def test_an_edit_in_another_file_reaches_the_cached_caller(tmp_path, cache_dir):
+    """Whether numba caches beside the sources or under a user's ``NUMBA_CACHE_DIR``."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = str(tmp_path / cache_dir)
     pkg = tmp_path / "pkg"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
     (pkg / "callee.py").write_text(textwrap.dedent(CALLEE.format(value=1)))
     (pkg / "caller.py").write_text(textwrap.dedent(CALLER))
-    assert _run(tmp_path) == 2
-    assert list((pkg / "__pycache__").glob("caller.doubled-*.nbi"))  # it did cache
-    assert _run(tmp_path) == 2
+    value, cache = _run(tmp_path, env)
+    assert value == 2
+    expected = pkg / "__pycache__" if cache_dir is None else tmp_path / cache_dir
+    assert cache.is_relative_to(expected)
+    assert list(cache.glob("caller.doubled-*.nbi"))  # it did cache
+    assert _run(tmp_path, env)[0] == 2
     (pkg / "callee.py").write_text(textwrap.dedent(CALLEE.format(value=5)))
-    assert _run(tmp_path) == 10  # numba alone gives 2 here: it keys on caller.py only
+    assert _run(tmp_path, env)[0] == 10  # numba alone gives 2 here: it keys on caller.py only
 
 
 def test_the_cartpole_kernels_reach_the_model_the_cost_and_the_lane_math():
