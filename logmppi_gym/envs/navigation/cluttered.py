@@ -73,7 +73,7 @@ class ClutteredNavEnv(NavigationEnv):
 
     ## Episode End
     Terminated on a collision (the robot's disc of radius 0.22 m, the authors' footprint,
-    overlaps an obstacle, checked exactly every step; ``info["collision"] = True``) or when the
+    touches an obstacle, checked exactly every step; ``info["collision"] = True``) or when the
     goal is reached within 0.3 m (``info["is_success"] = True``; heading is not required).
     Truncated after ``time_limit`` seconds (default 100 s, twice the straight route at
     1.5 m/s), or, with ``stall_timeout``, once the robot has moved less than ``stall_distance``

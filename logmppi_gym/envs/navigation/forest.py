@@ -117,7 +117,7 @@ class ForestNavEnv(NavigationEnv):
     Forest #2), each trunk its mesh's radius times its scale.
 
     ## Episode End
-    Terminated on a collision (the robot's 0.22 m disc overlaps a trunk) or when the last goal
+    Terminated on a collision (the robot's 0.22 m disc touches a trunk) or when the last goal
     is reached (``info["is_success"]``); a goal counts within 0.3 m and 0.15 rad of its heading
     (the authors' check), and ``info["goal_index"]`` / ``info["goals_reached"]`` follow the
     route. Truncated after

@@ -71,7 +71,7 @@ class IndoorNavEnv(NavigationEnv):
     that G2 on its edge is reachable.
 
     ## Episode End
-    Terminated on a collision (the robot's 0.22 m disc overlaps a box or a wall) or when the
+    Terminated on a collision (the robot's 0.22 m disc touches a box or a wall) or when the
     last goal is reached (``info["is_success"]``); each goal counts within 0.3 m and 0.15 rad of
     its heading (the authors' check). Truncated after
     ``time_limit`` (150 s: the 39 m route at 0.55 m/s, the paper's mean speed, takes 71 s).

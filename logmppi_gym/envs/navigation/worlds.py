@@ -44,7 +44,8 @@ class World:
         return int(self.radii.shape[0] + self.boxes.shape[0])
 
     def collides(self, position: tuple[float, float], radius: float) -> bool:
-        """Exact test: does a disc of ``radius`` [m] at ``position`` overlap any obstacle?"""
+        """Exact test: does a disc of ``radius`` [m] at ``position`` touch or overlap any
+        obstacle? (Contact counts: a footprint at exactly its radius from an edge collides.)"""
         return footprint_hits_circles(position, radius, self.centers, self.radii) or (
             footprint_hits_boxes(position, radius, self.boxes)
         )
@@ -62,16 +63,17 @@ class World:
 def footprint_hits_circles(
     position: tuple[float, float], radius: float, centers: np.ndarray, radii: np.ndarray
 ) -> bool:
-    """Exact test: does a disc of ``radius`` at ``position`` overlap any disc ``(K, 2)``,
-    ``(K,)``?"""
+    """Exact test: does a disc of ``radius`` at ``position`` touch or overlap any disc
+    ``(K, 2)``, ``(K,)``?"""
     if len(radii) == 0:
         return False
     d2 = (centers[:, 0] - position[0]) ** 2 + (centers[:, 1] - position[1]) ** 2
-    return bool(np.any(d2 < (radii + radius) ** 2))
+    return bool(np.any(d2 <= (radii + radius) ** 2))
 
 
 def footprint_hits_boxes(position: tuple[float, float], radius: float, boxes: np.ndarray) -> bool:
-    """Exact test: does a disc of ``radius`` at ``position`` overlap any box ``(B, 5)``?"""
+    """Exact test: does a disc of ``radius`` at ``position`` touch or overlap any box
+    ``(B, 5)``?"""
     if len(boxes) == 0:
         return False
     dx, dy = position[0] - boxes[:, 0], position[1] - boxes[:, 1]
@@ -79,7 +81,7 @@ def footprint_hits_boxes(position: tuple[float, float], radius: float, boxes: np
     # The point's distance to each box, in the box's frame.
     along = np.maximum(np.abs(dx * c + dy * s) - boxes[:, 2], 0.0)
     across = np.maximum(np.abs(-dx * s + dy * c) - boxes[:, 3], 0.0)
-    return bool(np.any(along**2 + across**2 < radius * radius))
+    return bool(np.any(along**2 + across**2 <= radius * radius))
 
 
 def poisson_disk(
