@@ -95,9 +95,10 @@ class BatchedAgent:
 
     Subclasses implement ``act`` for one env and ``_get_memory`` / ``_set_memory`` /
     ``_reset_memory``; this class maps SB3's batched ``predict`` onto them, keeping one memory
-    per env index (all equal at the first batch) and resetting it where ``episode_start`` is
-    true (``_reset_memory`` forgets the episode, e.g. the warm start, after the env's memory
-    was set).
+    per env index and resetting it where ``episode_start`` is true (``_reset_memory`` forgets
+    the episode, e.g. the warm start, after the env's memory was set). A batch of a size other
+    than the last call's starts new episodes in every lane, all from the same memory (the
+    first batch too).
     """
 
     observation_space: spaces.Space
@@ -140,7 +141,8 @@ class BatchedAgent:
             else np.asarray(episode_start, dtype=bool).reshape(n)
         )
         if len(self._memories) != n:
-            self._reset_memory()
+            # A batch of another size is a new set of episodes: every lane starts one, drawing
+            # on from where the noise source stands.
             self._memories = [self._get_memory() for _ in range(n)]
             starts = np.ones(n, dtype=bool)
         actions = []
