@@ -1,4 +1,4 @@
-"""mutmut's hooks and the mutation score of the formula modules (docs/testing.md).
+"""mutmut's hooks and the mutation score of the formula and outcome modules (docs/testing.md).
 
 mutmut (2.x, which edits the source in place and so works with numba's kernels) imports this
 file from the working directory. For each mutant it runs only the tests of the mutated module,
@@ -162,6 +162,33 @@ TESTS = {
         "test_navigation.py",
     ],
 }
+# The modules that decide a run's outcome (collisions, goals, info, the adapters, the records
+# and tables): each one's own tests, the edge and table tests first.
+_EDGES = "test_outcome_edges.py"
+_TABLES = "test_outcome_tables.py"
+_ADAPTER = "test_sb3_adapter.py"
+_STOPS_CLI = "test_cli.py::test_stops_replays_stopped_runs_and_writes_a_table_and_pictures"
+OUTCOME_TESTS = {
+    "logmppi_gym/envs/navigation/env.py": [_EDGES, "test_navigation.py"],
+    "logmppi_gym/envs/navigation/worlds.py": [_EDGES, "test_navigation.py"],
+    "logmppi_gym/envs/navigation/lidar.py": [_EDGES, "test_unknown_worlds.py"],
+    "logmppi_gym/envs/navigation/rolling.py": ["test_unknown_worlds.py", _EDGES],
+    "logmppi_gym/envs/navigation/pedestrians.py": ["test_pedestrians.py", _EDGES],
+    "logmppi_gym/envs/navigation/corridor.py": [_EDGES, "test_pedestrians.py"],
+    "logmppi_gym/envs/navigation/gazebo_forest.py": ["test_unknown_worlds.py"],
+    "logmppi_gym/envs/rl.py": [_ADAPTER, "test_rl.py"],
+    "logmppi_gym/agents/base.py": [_ADAPTER, "test_agents.py"],
+    "logmppi_gym/agents/sb3.py": [_ADAPTER, "test_rl.py"],
+    "logmppi_gym/evaluation/episode.py": ["test_agents.py", "test_evaluation.py"],
+    "logmppi_gym/evaluation/records.py": [_TABLES, "test_evaluation.py"],
+    "logmppi_gym/evaluation/metrics.py": ["test_evaluation.py", "test_cartpole.py"],
+    "logmppi_gym/evaluation/tasks.py": ["test_evaluation.py", "test_sweep.py"],
+    "logmppi_gym/evaluation/runner.py": ["test_evaluation.py", "test_executors.py"],
+    "logmppi_gym/evaluation/sweep.py": ["test_sweep.py"],
+    "logmppi_gym/evaluation/report.py": [_TABLES, "test_report.py"],
+    "logmppi_gym/evaluation/stops.py": [_TABLES, _STOPS_CLI],
+}
+TESTS.update(OUTCOME_TESTS)
 
 # Within those modules, the tests of the function a mutant is in (or of the whole module, where
 # one list serves every line), run first by themselves: a kernel's oracle then compiles that
