@@ -8,7 +8,7 @@ take the same actions to the bit (checked at every step). One JSON line per sche
 [--rounds 16] [--schemes log-mppi,mppi]``.
 
 With AVX-512 the kernels hold the window code either way, and the one-by-one path runs 5-7 %
-slower than kernels without it (docs/performance.md). ``--kernel`` times the fused driver alone
+slower than kernels without it (docs/lab-notes.md). ``--kernel`` times the fused driver alone
 instead, with every noise row given (so only the rollout and the weighing run), on the states of
 one episode, every 10th of ``--steps``, and with ``--previous MODULE`` also a lane task module of
 the same interface: with the 5-field context of before the windows, e.g. the previous kernels

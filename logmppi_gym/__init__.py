@@ -23,6 +23,7 @@ if TYPE_CHECKING:
         make_agent,
         nln_parameters,
     )
+    from logmppi_gym.envs.rl import make_rl_env
     from logmppi_gym.planning import DynamicsProblem, PlanningProblem, Rollouts
 
 __version__ = "0.1.0"
@@ -36,6 +37,7 @@ _LAZY = {
     "MPPIController": "logmppi_gym.agents",
     "make_agent": "logmppi_gym.agents",
     "nln_parameters": "logmppi_gym.agents",
+    "make_rl_env": "logmppi_gym.envs.rl",
     "DynamicsProblem": "logmppi_gym.planning",
     "PlanningProblem": "logmppi_gym.planning",
     "Rollouts": "logmppi_gym.planning",
@@ -64,5 +66,6 @@ __all__ = [
     "Rollouts",
     "__version__",
     "make_agent",
+    "make_rl_env",
     "nln_parameters",
 ]

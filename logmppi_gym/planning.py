@@ -5,7 +5,8 @@ An environment describes its own control problem with an object that follows
 only ever talks to that object, so it never knows whether it steers a cartpole or a robot, and a
 user's own task plugs in by writing one (often by filling in :class:`DynamicsProblem`).
 
-Cost convention (the authors' code, see PAPER.md "MPPI"): the state part of a rollout's cost is
+Cost convention (the authors' code, ``mppi_control/scripts/mppi_control/mppi.py`` of
+IhabMohamed/log-MPPI_ros): the state part of a rollout's cost is
 ``phi(x_N) + dt * sum_{k=1..N} q(x_k)``, i.e. the running cost is read on the state *after* each
 control is applied and integrated with ``dt``. The controller adds ``dt * sum_k`` of the quadratic
 control cost itself.
@@ -164,7 +165,7 @@ class PlanningProblem(Protocol):
 
 # Rows per call of a user's running cost when it is batched over the horizon: big enough that
 # torch's per-call overhead vanishes, small enough that a call's temporaries stay in cache
-# (measured against other sizes in docs/performance.md).
+# (measured against other sizes in docs/lab-notes.md).
 COST_CHUNK_ROWS = 65536
 
 
@@ -362,7 +363,7 @@ def sample_block_size(num_samples: int, max_block: int = 1024, tasks: int = 4) -
     samples (4096 by default) keep at most ``tasks`` threads busy, whatever the machine has.
 
     Few, large blocks pay the fixed cost per block and step less often (the sizes against
-    which the default was measured are in docs/performance.md).
+    which the default was measured are in docs/lab-notes.md).
     """
     for name, value, minimum in (("num_samples", num_samples, 1), ("tasks", tasks, 1),
                                  ("max_block", max_block, 16)):  # fmt: skip

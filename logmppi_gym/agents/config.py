@@ -27,7 +27,8 @@ class MPPIConfig:
     Attributes:
         num_samples: ``M`` rollouts per iteration.
         horizon: ``N`` steps (``t_p = N * dt``).
-        lambda_: inverse temperature ``lambda`` > 0.
+        lambda_: temperature ``lambda`` > 0 of the weights ``exp(-(S - min S) / lambda)``
+            (Eq. 4): a larger ``lambda`` spreads the weight over more samples.
         sampler: ``"gaussian"`` (MPPI) or ``"nln"`` (log-MPPI).
         noise_sigma: Gaussian: ``Sigma_u`` as a scalar, ``(m,)`` variances or ``(m, m)``;
             NLN: ``Sigma_n``, the variances of the normal factor, scalar or ``(m,)``.

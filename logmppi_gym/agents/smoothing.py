@@ -91,7 +91,7 @@ class SavitzkyGolay:
         self.window = int(window)
         self.order = int(order)
         # The filter is linear: one (N, N) matrix does it as a single small matmul, much faster
-        # than a padded conv1d (docs/performance.md).
+        # than a padded conv1d (docs/lab-notes.md).
         self._matrix_np = savgol_matrix(self.window, self.order, int(horizon))
         # The same filter as a band of `window` columns per row, for the CPU kernel that
         # updates the nominal sequence (agents.kernels.update_nominal).

@@ -18,7 +18,7 @@ off at 5.89 standard deviations (probability 4e-9).
 
 Why numba: its default error model checks every division for zero, which keeps LLVM from
 vectorising the loops; ``error_model="numpy"`` lifts that, and then this generator draws normals
-several times faster than ``torch.randn`` (docs/performance.md).
+several times faster than ``torch.randn`` (docs/lab-notes.md).
 
 The kernels that use these building blocks recompile after an edit here by themselves
 (:mod:`logmppi_gym.numba_cache`).
@@ -97,7 +97,7 @@ def _mixed_counters(key, first, count, high, low, u1_bits, low_bits):
 
     :func:`mix64` with each word as two uint32 halves, the same bits: x86 has no vector 64 x
     64-bit multiply below AVX-512, and LLVM's emulation of it took a third longer than these
-    halves (docs/performance.md). A function of its own: written inside
+    halves (docs/lab-notes.md). A function of its own: written inside
     :func:`_gaussian_pairs`, on views of its scratch, or with the xor-shift as a helper taking
     the shift as an argument, the loop ran slower than the 64-bit one."""
     as_float = u1_bits.view(np.float32)

@@ -4,7 +4,7 @@ iteration's noise while the caller is between iterations.
 With two threads, OpenMP's way of running the driver's blocks wastes the second core between
 iterations: GNU OpenMP keeps its worker spinning for several milliseconds after each parallel
 loop, longer than the env step and the controller's other work, and nothing else can use that
-core meanwhile (docs/performance.md, 2026-12-20). A :class:`KernelTeam` runs the blocks on the
+core meanwhile (docs/lab-notes.md, 2026-12-20). A :class:`KernelTeam` runs the blocks on the
 caller and a helper thread instead, and lets the helper use the time between
 iterations: an iteration's unscaled noise (:func:`~logmppi_gym.agents.fused.sample_kernels.
 standard_rows`) depends on the iteration's key alone, so the helper draws the next iteration's

@@ -57,7 +57,7 @@ def _run_block(index, context, p, out, ahead, ahead_rows):
     """Block ``index`` of :func:`sampled_cost`: draw, perturb, roll out and weigh its
     samples."""
     # The recipe's fields into names first: reading a tuple's arrays at every step takes a
-    # reference each time (docs/performance.md).
+    # reference each time (docs/lab-notes.md).
     key, nominal, nln, std = p.key, p.nominal, p.nln, p.std
     mu_ln, std_ln, low, high = p.mu_ln, p.std_ln, p.low, p.high
     fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad

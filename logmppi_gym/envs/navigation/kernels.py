@@ -120,7 +120,7 @@ def _footprint_hits(cells, first, last, mask, crashes):
 
 
 # The lane task's functions are inlined into the driver by numba itself: the arrays they read
-# from the context tuple then take no reference at every step (docs/performance.md).
+# from the context tuple then take no reference at every step (docs/lab-notes.md).
 _lane = numba.njit(fastmath=True, error_model="numpy", cache=True, inline="always")
 
 # Rows of the per-block lane state.
