@@ -7,9 +7,11 @@ std 1.63), never computed with the report's own helpers.
 
 from __future__ import annotations
 
+import warnings
+
 import pytest
 
-from logmppi_gym.evaluation.records import canonical_json, pending
+from logmppi_gym.evaluation.records import RecordWriter, canonical_json, pending, read_records
 from logmppi_gym.evaluation.report import (
     cartpole_table,
     compare_table,
@@ -333,3 +335,44 @@ def test_pending_keeps_the_order_of_the_keys_and_skips_the_done():
 def test_canonical_json_is_the_same_for_equal_settings_in_any_order():
     assert canonical_json({"b": (1, 2), "a": 1}) == canonical_json({"a": 1, "b": [1, 2]})
     assert canonical_json({"a": 1}) != canonical_json({"a": 2})
+
+
+def test_records_after_a_blank_line_are_read(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    path.write_text('{"seed": 0}\n\n{"seed": 1}\n')
+    assert [r["seed"] for r in read_records(path)] == [0, 1]
+
+
+def test_a_writer_that_resumes_a_complete_file_adds_no_blank_line(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    for seed in (0, 1):
+        with RecordWriter(path) as writer:
+            writer.write({"seed": seed})
+    assert path.read_text() == '{"seed": 0}\n{"seed": 1}\n'
+
+
+def test_a_torn_one_byte_line_is_ended_before_the_next_record(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    path.write_text("{")
+    with RecordWriter(path) as writer:
+        writer.write({"seed": 4})
+    assert path.read_text() == '{\n{"seed": 4}\n'
+    with pytest.warns(UserWarning, match="not a JSON record"):
+        assert read_records(path) == [{"seed": 4}]
+
+
+def test_a_writer_makes_the_folders_of_its_path(tmp_path):
+    path = tmp_path / "a" / "b" / "episodes.jsonl"
+    with RecordWriter(path) as writer:
+        writer.write({"seed": 0})
+    assert read_records(path) == [{"seed": 0}]
+
+
+def test_a_torn_line_is_reported_where_read_records_was_called(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    path.write_text('{"seed": 0}\n{"se')
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        read_records(path)
+    assert [w.filename for w in caught] == [__file__]
+    assert f"{path}:2" in str(caught[0].message)
