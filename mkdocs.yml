@@ -5,6 +5,7 @@ docs_dir: docs
 strict: true
 exclude_docs: |
   _scripts/
+  notebooks/_build.py
 theme:
   name: material
   features:
@@ -25,6 +26,10 @@ markdown_extensions:
       generic: true
 plugins:
   - search
+  # The notebooks with their committed outputs (the test suite runs them).
+  - mkdocs-jupyter:
+      execute: false
+      include: ["*.ipynb"]
   - mkdocstrings:
       handlers:
         python:
@@ -64,6 +69,12 @@ nav:
       - Table I ablation: reproducing/ablation.md
       - Tables II and III: reproducing/tables2-3.md
       - Pedestrian corridor: reproducing/corridor.md
+  - Notebooks:
+      - Quick start: notebooks/quickstart.ipynb
+      - Navigation in an unknown world: notebooks/navigation_unknown_world.ipynb
+      - Your own task: notebooks/your_own_task.ipynb
+      - RL against MPPI: notebooks/rl_against_mppi.ipynb
+      - A sweep: notebooks/sweep.ipynb
   - RL baselines: rl.md
   - Runs at scale: scale.md
   - Speed: speed.md

@@ -169,7 +169,7 @@ _TABLES = "test_outcome_tables.py"
 _ADAPTER = "test_sb3_adapter.py"
 _STOPS_CLI = "test_cli.py::test_stops_replays_stopped_runs_and_writes_a_table_and_pictures"
 OUTCOME_TESTS = {
-    "logmppi_gym/envs/navigation/env.py": [_EDGES, "test_navigation.py"],
+    "logmppi_gym/envs/navigation/env.py": [_EDGES, "test_navigation.py", "test_validation.py"],
     "logmppi_gym/envs/navigation/worlds.py": [_EDGES, "test_navigation.py"],
     "logmppi_gym/envs/navigation/lidar.py": [_EDGES, "test_unknown_worlds.py"],
     "logmppi_gym/envs/navigation/rolling.py": ["test_unknown_worlds.py", _EDGES],
@@ -298,6 +298,7 @@ _KERNELS = "logmppi_gym/agents/kernels.py"
 _NAV_KERNELS_MODULE = "logmppi_gym/envs/navigation/kernels.py"
 _CARTPOLE_LANES = "logmppi_gym/envs/cartpole/kernels.py"
 _LANE_MATH = "logmppi_gym/lane_math.py"
+_NAV_ENV = "logmppi_gym/envs/navigation/env.py"
 _UNCACHED = "cache=False: compiled in every process instead of loaded from disk, the same code"
 _SIGN_DIVIDED = "/: the sign factor is +1 or -1, and dividing by it is multiplying by it"
 _OTHER_MIXING = (
@@ -657,6 +658,12 @@ _EQUIVALENT_LINES = [
      "clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),",
      (2, 3),
         "standard_noise's control_constant or lambda_: sample_perturbations reads neither"),
+    (_NAV_ENV, "return (a + math.pi) % (2.0 * math.pi) - math.pi", (0,),
+        "a - pi: a full turn from a + pi, the same wrapped angle (to an ulp of the sum)"),
+    (_NAV_ENV,
+     "metadata: ClassVar[dict[str, Any]] = "
+     '{"render_modes": ["human", "rgb_array"], "render_fps": 50}',
+     (3,), "render_fps 51: __init__ sets it from the step, round(1 / dt)"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

@@ -624,3 +624,23 @@ def test_a_documented_default(env_id, what, read, value):
     env = gym.make(env_id)
     assert read(env.unwrapped) == value, f"{env_id} default {what}"
     env.close()
+
+
+def test_the_missions_and_rewards_defaults():
+    from logmppi_gym.envs.navigation.env import Mission, RewardConfig
+
+    m = Mission()
+    assert (m.goals, m.start) == (((50.0, 50.0, 0.0),), (0.0, 0.0, 0.0))
+    assert (m.position_tolerance, m.heading_tolerance, m.use_heading) == (0.3, 0.15, False)
+    assert dataclasses.astuple(RewardConfig()) == (1.0, 10.0, 50.0, 0.01)
+    for frozen in (m, RewardConfig()):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            frozen.__setattr__(dataclasses.fields(frozen)[0].name, None)
+
+
+@pytest.mark.parametrize("env_id", [*NAV_IDS, CARTPOLE], ids=short_name)
+def test_every_env_renders_to_an_array_or_a_window(env_id):
+    assert gym.spec(env_id).entry_point  # registered
+    env = gym.make(env_id)
+    assert env.unwrapped.metadata["render_modes"] == ["human", "rgb_array"]
+    assert env.unwrapped.metadata["render_fps"] == 50  # one frame per 0.02 s step
