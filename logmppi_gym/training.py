@@ -161,7 +161,7 @@ def train(
     model.save(out / "model.zip")
     if normalize:
         venv.save(str(out / "vecnormalize.pkl"))
-    from logmppi_gym.evaluation.runner import code_version
+    from logmppi_gym.evaluation.provenance import code_version
 
     (out / METADATA).write_text(json.dumps({
         "env_id": env_id, "env_kwargs": kwargs, "algo": algo, "rl": rl.to_dict(),

@@ -16,6 +16,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from logmppi_gym.evaluation.provenance import code_version
+
 BACKENDS = ("serial", "process", "ray")
 
 Outcome = tuple[Any, Any]  # (spec, record dict or the exception the episode raised)
@@ -42,8 +44,6 @@ def init_worker(threads: int) -> None:
     runs). Neither is imported here, so that a worker whose episodes need neither starts
     quickly: the environment variables give a library its count when it loads, and one loaded
     already is set directly."""
-    from logmppi_gym.evaluation.runner import code_version
-
     code_version()  # as the code is when the worker starts, which is the code it runs
     for var in _THREAD_VARS:
         os.environ[var] = str(threads)

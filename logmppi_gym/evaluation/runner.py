@@ -9,7 +9,6 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
-import subprocess
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -20,7 +19,8 @@ import numpy as np
 from tqdm import tqdm
 
 from logmppi_gym.evaluation.episode import play
-from logmppi_gym.evaluation.executors import set_thread_counts
+from logmppi_gym.evaluation.executors import BACKENDS, EXECUTORS, set_thread_counts
+from logmppi_gym.evaluation.provenance import code_version
 from logmppi_gym.evaluation.records import RecordWriter, canonical_json, pending, read_records
 
 # A pedestrian closer than this to the robot's disc counts as close [m].
@@ -141,23 +141,6 @@ def episode_outcome(info: dict[str, Any], terminated: bool = False) -> str:
     return "terminated" if terminated else "timeout"
 
 
-@functools.cache
-def code_version() -> str:
-    """The package version and, in a git checkout, the commit (``+dirty`` with local changes),
-    so that every record says which code made it."""
-    from logmppi_gym import __version__
-
-    root = Path(__file__).resolve().parents[2]
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(root), "describe", "--always", "--dirty"],
-            capture_output=True, text=True, timeout=10, check=True,
-        ).stdout.strip()  # fmt: skip
-    except (OSError, subprocess.SubprocessError):
-        return __version__
-    return f"{__version__}+{commit}"
-
-
 def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
     """Run one episode with a ``make_agent`` agent and return its record."""
     import gymnasium as gym
@@ -276,8 +259,6 @@ def run_specs(
     An episode that raises is tried once more (a crashed worker's episodes too) while the
     others go on; one that fails twice is reported by :class:`EpisodesFailed` at the end.
     """
-    from logmppi_gym.evaluation.executors import BACKENDS, EXECUTORS
-
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     backend = backend or ("serial" if workers == 1 else "process")

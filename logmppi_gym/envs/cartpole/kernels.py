@@ -14,7 +14,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from logmppi_gym import lane_math
+import logmppi_gym.lane_math as lane_math
 from logmppi_gym.envs.cartpole.cost import build_swing_up_cost
 from logmppi_gym.models.cartpole import build
 from logmppi_gym.numba_cache import follow_sources

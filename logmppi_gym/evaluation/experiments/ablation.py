@@ -24,7 +24,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from logmppi_gym.envs.navigation.scenarios import TABLE1
-from logmppi_gym.evaluation.experiments.table1 import AGENTS, ENV_ID
+from logmppi_gym.envs.navigation.scenarios import TABLE1_AGENTS as AGENTS
+from logmppi_gym.envs.navigation.scenarios import TABLE1_ENV_ID as ENV_ID
 from logmppi_gym.evaluation.report import AGENT_COLORS, Report, group, pooled_speed, wilson_interval
 from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs
 

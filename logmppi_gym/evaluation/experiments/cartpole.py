@@ -16,10 +16,10 @@ from logmppi_gym.agents import make_agent
 from logmppi_gym.agents.presets import CARTPOLE_SIGMA_U
 from logmppi_gym.evaluation.episode import play
 from logmppi_gym.evaluation.metrics import SwingUpTolerance, swing_up_metrics
+from logmppi_gym.evaluation.provenance import code_version
 from logmppi_gym.evaluation.records import canonical_json
 from logmppi_gym.evaluation.report import Report
 from logmppi_gym.evaluation.runner import (
-    code_version,
     config_settings,
     controller_settings,
     run_specs,

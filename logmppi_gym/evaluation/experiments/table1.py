@@ -8,13 +8,15 @@ from typing import Any
 
 import numpy as np
 
-from logmppi_gym.envs.navigation.scenarios import TABLE1
+from logmppi_gym.envs.navigation.scenarios import TABLE1, TABLE1_AGENTS, TABLE1_ENV_ID
+from logmppi_gym.evaluation.experiments.ablation import STALL
+from logmppi_gym.evaluation.experiments.ablation import variant as named_variant
 from logmppi_gym.evaluation.report import Report
 from logmppi_gym.evaluation.runner import EpisodeSpec, run_specs, with_overrides
 from logmppi_gym.evaluation.sweep import Axis
 
-ENV_ID = "logmppi_gym/ClutteredNav-v0"
-AGENTS = ("mppi", "log-mppi")
+ENV_ID = TABLE1_ENV_ID
+AGENTS = TABLE1_AGENTS
 # Scenario 1 ranges (Sec. IV-B2): lambda in [0.01, 10], Sigma_u in [0.0004, 0.16].
 SWEEP_LAMBDA = (0.01, 10.0)
 SWEEP_SIGMA = (0.0004, 0.16)
@@ -77,10 +79,7 @@ def run(
     env_kwargs = dict(env_kwargs or {})
     agent_kwargs = dict(agent_kwargs or {})
     if variant is not None:
-        from logmppi_gym.evaluation.experiments.ablation import STALL
-        from logmppi_gym.evaluation.experiments.ablation import variant as named
-
-        v = named(variant)
+        v = named_variant(variant)
         env_kwargs = {**v.env_kwargs, **STALL, **env_kwargs}
         agent_kwargs = {**v.agent_kwargs, **agent_kwargs}
     todo = with_overrides(todo, env_kwargs, agent_kwargs)
