@@ -18,3 +18,7 @@ def test_demo_writes_table_figure_and_gifs(tmp_path):
     for name in ("table.md", "fig6.png", "mppi.gif", "log-mppi.gif"):
         assert (tmp_path / name).stat().st_size > 0
     assert "log-mppi" in (tmp_path / "table.md").read_text()
+    from PIL import Image
+
+    with Image.open(tmp_path / "mppi.gif") as gif:
+        assert gif.size[0] >= 480 and gif.n_frames >= 2

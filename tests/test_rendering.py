@@ -39,6 +39,26 @@ def test_rgb_array_frames_are_uint8_images_that_follow_the_state(env_id):
 
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
+def test_every_label_lies_inside_the_frame(env_id):
+    import matplotlib.text
+
+    env = gym.make(env_id, render_mode="rgb_array", **SMALL[env_id])
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(env.action_space.low)  # the longest numbers: negative speeds
+    frame = env.render()
+    figure = env.unwrapped._viewer.canvas.figure
+    renderer = figure.canvas.get_renderer()
+    texts = [t for t in figure.findobj(matplotlib.text.Text) if t.get_visible() and t.get_text()]
+    assert texts
+    for text in texts:
+        box = text.get_window_extent(renderer)
+        assert box.x0 >= 2 and box.y0 >= 2, text.get_text()
+        assert box.x1 <= frame.shape[1] - 2 and box.y1 <= frame.shape[0] - 2, text.get_text()
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_record_video_writes_a_video(env_id, tmp_path):
     pytest.importorskip("moviepy")
     env = gym.make(env_id, render_mode="rgb_array", **SMALL[env_id])

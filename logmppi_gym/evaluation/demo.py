@@ -107,8 +107,9 @@ def trajectories_figure(runs: list[dict[str, Any]], path: str | Path) -> None:
 
 
 def save_gif(frames: list[np.ndarray], path: str | Path, fps: int) -> None:
-    """An animated GIF at half the frames' size (a 50 m run stays a few MB)."""
-    images = [Image.fromarray(f[::2, ::2]) for f in frames]
+    """An animated GIF of the frames at their own size (600 px for the navigation viewer: its
+    labels stay legible, which a half-size copy's are not)."""
+    images = [Image.fromarray(f) for f in frames]
     images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 

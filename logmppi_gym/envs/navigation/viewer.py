@@ -47,8 +47,9 @@ class NavigationViewer:
         self._robot = self.ax.add_patch(Circle((0, 0), 0.22, color="tab:orange", zorder=5))
         (self._heading,) = self.ax.plot([], [], color="k", lw=1.5, zorder=6)
         (self._goals,) = self.ax.plot([], [], "*", color="tab:green", ms=14, zorder=4)
-        self._label = self.ax.text(0.01, 0.99, "", transform=self.ax.transAxes, va="top",
-                                   family="monospace", fontsize=8)  # fmt: skip
+        # A margin of a few pixels on every side: the text is never cut at the frame's edge.
+        self._label = self.ax.text(0.015, 0.985, "", transform=self.ax.transAxes, va="top",
+                                   family="monospace", fontsize=9)  # fmt: skip
         self._obstacles: EllipseCollection | None = None
         self._boxes: PolyCollection | None = None
         # Moving discs (pedestrians): drawn every frame, with their heading and recent track.
