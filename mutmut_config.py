@@ -663,7 +663,12 @@ _EQUIVALENT_LINES = [
     (_NAV_ENV,
      "metadata: ClassVar[dict[str, Any]] = "
      '{"render_modes": ["human", "rgb_array"], "render_fps": 50}',
-     (3,), "render_fps 51: __init__ sets it from the step, round(1 / dt)"),
+     (4,), "render_fps 51: __init__ sets it from the step, round(1 / dt)"),
+    (_NAV_ENV, "self.world: World | None = None", (0, 1),
+        "the annotation is never evaluated (postponed annotations), and reset makes the world "
+        "before anything reads it"),
+    (_NAV_ENV, "self.plan: Any = None", (0,),
+        "reset sets the plan to None before any frame is drawn"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),

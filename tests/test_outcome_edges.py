@@ -644,3 +644,50 @@ def test_every_env_renders_to_an_array_or_a_window(env_id):
     env = gym.make(env_id)
     assert env.unwrapped.metadata["render_modes"] == ["human", "rgb_array"]
     assert env.unwrapped.metadata["render_fps"] == 50  # one frame per 0.02 s step
+
+
+def test_the_navigation_base_envs_documented_defaults():
+    from logmppi_gym.envs.navigation.env import NavigationEnv
+    from logmppi_gym.envs.navigation.problem import NavigationCost
+
+    base = NavigationEnv()
+    assert (base.v_des, base.max_steps, base.stall_steps, base.stall_distance) == (
+        1.5, 7500, None, 0.25
+    )  # fmt: skip
+    assert base.sensor.name == "known"
+    assert base.cost == NavigationCost()
+    assert base.planning_problem().cost == NavigationCost()
+    assert NavigationEnv.default_lidar == LidarConfig()
+    assert base.world is None and base.plan is None
+
+
+def test_cluttered_navs_lidar_is_the_default_scanner_without_noise():
+    env = gym.make(CLUTTERED, costmap="lidar", **NAV[CLUTTERED])
+    assert env.unwrapped.sensor.lidar.config == LidarConfig()
+    assert env.unwrapped.sensor.lidar.config.range_noise_std == 0.0
+
+
+@pytest.mark.parametrize("env_id", NAV_IDS, ids=short_name)
+def test_an_action_below_the_box_is_saturated_at_its_low_corner(env_id):
+    env, base = make(env_id)
+    obs, info = env.reset(seed=0)
+    np.testing.assert_array_equal(obs["velocity"], (0.0, 0.0))  # at rest
+    assert info["speed"] == 0.0
+    _, _, _, _, info = env.step(np.array([-9.0, -9.0], np.float32))
+    assert base.velocity == (-base.v_des, -1.5)
+    assert info["action_saturated"] is True and info["speed"] == -base.v_des
+
+
+def test_a_robot_that_cannot_reverse_has_zero_as_its_lowest_speed_in_the_env():
+    from logmppi_gym.models.unicycle import JACKAL
+
+    robot = dataclasses.replace(JACKAL, allow_reverse=False)
+    env = gym.make(CLUTTERED, robot=robot, **NAV[CLUTTERED])
+    np.testing.assert_array_equal(env.action_space.low, [0.0, -1.5])
+
+
+def test_the_frame_rate_is_the_control_rate_of_the_robot():
+    from logmppi_gym.models.unicycle import JACKAL
+
+    env = gym.make(CLUTTERED, robot=dataclasses.replace(JACKAL, dt=0.05), **NAV[CLUTTERED])
+    assert env.unwrapped.metadata["render_fps"] == 20
