@@ -43,6 +43,17 @@ def test_grid_and_random_points_and_their_tasks():
         sweep.points([axes[0], axes[0]])
 
 
+def test_an_integer_setting_is_swept_in_whole_numbers_or_refused():
+    axes = [sweep.Axis.parse(a) for a in ("num_samples=250:1000:lin:4", "horizon=50:100:lin:2")]
+    pts = sweep.points(axes)
+    assert pts[0] == (250, 50) and all(isinstance(v, int) for p in pts for v in p)
+    spec = sweep.specs("e", ["mppi"], axes, tasks=1)[0]
+    assert spec.agent_kwargs == {"num_samples": 250, "horizon": 50}
+    fractional = [sweep.Axis.parse("num_samples=100:1000:log:3"), axes[1]]  # 316.228 between
+    with pytest.raises(ValueError, match=r"num_samples is an integer setting.*316\.228"):
+        sweep.points(fractional)
+
+
 def _rec(agent, lam, sig, ok, length=70.0):
     return {"agent": agent, "agent_kwargs": {"lambda_": lam, "noise_sigma": sig},
             "is_success": ok, "path_length_m": length}  # fmt: skip

@@ -12,6 +12,7 @@ maps show each bin's rate over the points that fell in it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from collections.abc import Sequence
@@ -99,17 +100,36 @@ class Axis:
 
 
 def points(axes: Sequence[Axis], random: int | None = None, seed: int = 0) -> list[tuple]:
-    """The swept points: every grid combination, or ``random`` seeded random points."""
+    """The swept points: every grid combination, or ``random`` seeded random points; an
+    integer setting's values as ``int``."""
     if len(axes) != 2:
         raise ValueError(f"a sweep has two axes, got {len(axes)}")
     if axes[0].name == axes[1].name:
         raise ValueError(f"the two axes must differ, both are {axes[0].name!r}")
     if random is None:
-        return [(a, b) for a in axes[0].values() for b in axes[1].values()]
-    if random < 1:
-        raise ValueError(f"random must be >= 1, got {random}")
-    rng = np.random.default_rng(seed)
-    return [(axes[0].draw(rng), axes[1].draw(rng)) for _ in range(random)]
+        pts = [(a, b) for a in axes[0].values() for b in axes[1].values()]
+    else:
+        if random < 1:
+            raise ValueError(f"random must be >= 1, got {random}")
+        rng = np.random.default_rng(seed)
+        pts = [(axes[0].draw(rng), axes[1].draw(rng)) for _ in range(random)]
+    return [(_setting(axes[0].name, a), _setting(axes[1].name, b)) for a, b in pts]
+
+
+def _setting(name: str, value: float) -> float | int:
+    """``value`` as the controller setting ``name`` takes it: an integer field (``num_samples``,
+    ``horizon``, ...) gets an ``int``, and ``ValueError`` when the axis gives a fraction."""
+    from logmppi_gym.agents.config import MPPIConfig
+
+    kinds = {f.name: str(f.type) for f in dataclasses.fields(MPPIConfig)}
+    if kinds.get(name, "").split(" |")[0] != "int":
+        return value
+    if not float(value).is_integer():
+        raise ValueError(
+            f"{name} is an integer setting, but its axis gives {value!r}: choose LOW, HIGH and "
+            "COUNT whose points are whole numbers (e.g. num_samples=250:1000:lin:4)"
+        )
+    return int(value)
 
 
 def specs(env_id: str, agents: Sequence[str], axes: Sequence[Axis], tasks: int,
