@@ -101,3 +101,9 @@ def test_make_rl_env_is_at_the_top_level_beside_make_agent():
 
     assert logmppi_gym.make_rl_env is make_rl_env
     assert "make_rl_env" in logmppi_gym.__all__
+
+
+def test_nothing_cites_a_file_that_is_not_in_the_repository():
+    # The paper is cited by section, equation or table, the authors' code by its repository.
+    files = [*DOCS.rglob("*.md"), *(ROOT / "logmppi_gym").rglob("*.py"), ROOT / "README.md"]
+    assert [str(f) for f in files if "PAPER.md" in f.read_text()] == []
