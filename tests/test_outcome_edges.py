@@ -691,3 +691,44 @@ def test_the_frame_rate_is_the_control_rate_of_the_robot():
 
     env = gym.make(CLUTTERED, robot=dataclasses.replace(JACKAL, dt=0.05), **NAV[CLUTTERED])
     assert env.unwrapped.metadata["render_fps"] == 20
+
+
+def test_the_stall_window_is_exactly_stall_timeout_long():
+    env, base = make(CLUTTERED, stall_timeout=0.1)  # 5 steps
+    env.reset(seed=0)
+    stand(env, base, (1.0, 0.0, 0.0))  # step 1: 1 m from the start
+    flags = [stand(env, base, (1.0, 0.0, 0.0))[3] for _ in range(5)]  # steps 2-6, at rest
+    # Step 5's window reaches back to the start, 1 m away; step 6's holds only the rest.
+    assert flags == [False, False, False, False, True]
+
+
+@pytest.mark.parametrize("env_id", NAV_IDS, ids=short_name)
+def test_the_path_length_adds_up_every_step(env_id):
+    env, _ = make(env_id)
+    env.reset(seed=0)
+    for _ in range(3):
+        info = env.step(np.array([0.5, 0.0], np.float32))[-1]
+    assert info["path_length"] == pytest.approx(3 * 0.5 * 0.02)
+
+
+def test_an_env_without_a_render_mode_draws_nothing_and_warns_nothing():
+    import warnings
+
+    env, base = make(CLUTTERED)
+    env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env.step(STOP)
+    assert base._viewer is None
+
+
+def test_human_mode_draws_every_step():
+    import warnings
+
+    env, base = make(CLUTTERED, render_mode="human")
+    env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # no display: drawn off screen, with a warning
+        env.step(STOP)
+    assert base._viewer is not None
+    env.close()
