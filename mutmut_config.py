@@ -675,6 +675,8 @@ _EQUIVALENT_LINES = [
         "pose[:3]: the footprint tests read the position's first two numbers only"),
     (_NAV_ENV, "a = np.asarray(action, dtype=np.float64).reshape(-1)", (1,),
         "reshape(-2): numpy takes any negative size as the one to infer"),
+    ("logmppi_gym/evaluation/records.py", 'return f.read(1) == b"\\n"', (0,),
+        "read(2) one byte before the end: there is one byte left to read"),
     (_NAV_ENV, "self.plan: Any = None", (0,),
         "reset sets the plan to None before any frame is drawn"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),
