@@ -677,6 +677,11 @@ _EQUIVALENT_LINES = [
         "reshape(-2): numpy takes any negative size as the one to infer"),
     ("logmppi_gym/evaluation/records.py", 'return f.read(1) == b"\\n"', (0,),
         "read(2) one byte before the end: there is one byte left to read"),
+    (_NAV_ENV,
+     "or abs(wrap_angle(self.pose[2] - self._goal()[2])) <= m.heading_tolerance", (3,),
+        "< tolerance: wrap_angle's result is -pi plus a multiple of pi's ulp (4.4e-16), which "
+        "0.15 is not, so no heading error equals the tolerance (searched: 400 headings around "
+        "it); the tests take it 1e-9 either side"),
     (_NAV_ENV, "self.plan: Any = None", (0,),
         "reset sets the plan to None before any frame is drawn"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),

@@ -696,9 +696,9 @@ def test_the_frame_rate_is_the_control_rate_of_the_robot():
 def test_the_stall_window_is_exactly_stall_timeout_long():
     env, base = make(CLUTTERED, stall_timeout=0.1)  # 5 steps
     env.reset(seed=0)
-    stand(env, base, (1.0, 0.0, 0.0))  # step 1: 1 m from the start
-    flags = [stand(env, base, (1.0, 0.0, 0.0))[3] for _ in range(5)]  # steps 2-6, at rest
-    # Step 5's window reaches back to the start, 1 m away; step 6's holds only the rest.
+    stand(env, base, (1.0, 5.0, 0.0))  # step 1: 5.1 m from the start
+    flags = [stand(env, base, (1.0, 5.0, 0.0))[3] for _ in range(5)]  # steps 2-6, at rest
+    # Step 5's window reaches back to the start; step 6's holds only the rest.
     assert flags == [False, False, False, False, True]
 
 
@@ -732,3 +732,82 @@ def test_human_mode_draws_every_step():
         env.step(STOP)
     assert base._viewer is not None
     env.close()
+
+
+@pytest.mark.parametrize("env_id", NAV_IDS, ids=short_name)
+def test_info_at_the_reset(env_id):
+    env, _ = make(env_id)
+    _, info = env.reset(seed=0)
+    assert set(info) == keys_of(env_id)
+    assert (info["is_success"], info["collision"], info["stalled"]) == (False, False, False)
+    assert info["action_saturated"] is False and info["speed"] == 0.0
+    assert (info["goal_index"], info["goals_reached"], info["path_length"]) == (0, 0, 0.0)
+    assert info["reward_terms"] == {}
+
+
+def test_a_frame_after_close_is_drawn_again():
+    env, base = make(CLUTTERED, render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    env.close()
+    assert base._viewer is None
+    np.testing.assert_array_equal(env.render(), first)
+
+
+def test_the_first_scan_is_taken_at_the_reset_whatever_the_scan_rate():
+    env, _ = make(FOREST, lidar=LidarConfig(beams=360, scan_every=5))
+    obs, _ = env.reset(seed=0)
+    assert obs["scan"].min() < 8.0  # trees within the 8 m range are seen at once
+
+
+def test_the_class_metadata_holds_the_render_modes_and_rate_only():
+    from logmppi_gym.envs.navigation.env import NavigationEnv
+
+    assert NavigationEnv.metadata == {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+
+def test_a_frame_asked_of_an_env_without_a_render_mode_says_how_to_get_one():
+    env, _ = make(CLUTTERED)
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match=r"render_mode='rgb_array'"):
+        assert env.unwrapped.render() is None
+
+
+@pytest.mark.parametrize(
+    ("make_it", "match"),
+    [
+        (lambda: gym.make(CLUTTERED, time_limit=0.0), r"time_limit must be a finite number > 0 s,"),
+        (lambda: gym.make(CLUTTERED, stall_timeout=0.0),
+         r"stall_timeout must be a finite number > 0 s,"),
+        (lambda: gym.make(CLUTTERED, stall_distance=0.0),
+         r"stall_distance must be a finite number > 0 m,"),
+        (lambda: gym.make(CLUTTERED, v_des=0.0), r"v_des must be in \(0, 2.0\] m/s, got 0.0"),
+        (lambda: gym.make(CLUTTERED, render_mode="bogus"), "render_mode"),
+        (lambda: gym.make(CLUTTERED, costmap_config={"bogus": 1}),
+         r"costmap_config has unknown field\(s\) \['bogus'\]"),
+        (lambda: gym.make(CLUTTERED, cost={"bogus": 1}), r"^cost has unknown field\(s\)"),
+    ],
+    ids=["time_limit", "stall_timeout", "stall_distance", "v_des", "render_mode",
+         "costmap_config", "cost"],
+)  # fmt: skip
+def test_a_bad_setting_is_refused_by_name_and_unit(make_it, match):
+    with pytest.raises(ValueError, match=match):
+        make_it()
+
+
+@pytest.mark.parametrize(
+    ("field", "unit"), [("position_tolerance", "m"), ("heading_tolerance", "rad")]
+)
+def test_a_bad_tolerance_is_refused_by_name_and_unit(field, unit):
+    from logmppi_gym.envs.navigation.env import Mission
+
+    with pytest.raises(ValueError, match=f"{field} must be a finite number > 0 {unit},"):
+        Mission(**{field: 0.0})
+
+
+@pytest.mark.parametrize("action", [np.zeros(3), np.zeros(1), np.array([0.0, np.nan])])
+def test_an_action_that_is_not_two_finite_numbers_is_refused(action):
+    env, _ = make(CLUTTERED)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be two finite numbers"):
+        env.unwrapped.step(action)
