@@ -206,3 +206,40 @@ def test_the_rl_wrapper_passes_terminated_through_at_a_collision():
 def test_the_rl_wrapper_maps_the_unit_box_onto_the_env_box(action, physical):
     env = RLWrapper(gym.make(NAV, **NAV_SMALL))  # v in [-1.5, 1.5] m/s, w in [-1.5, 1.5] rad/s
     np.testing.assert_allclose(env.to_env_action(np.array(action)), physical)
+
+
+# -- what an agent accepts --------------------------------------------------------------------
+
+
+def test_the_agent_protocols_predict_defaults_to_sb3s_deterministic_false():
+    import inspect
+
+    from logmppi_gym.agents.base import Agent
+
+    assert inspect.signature(Agent.predict).parameters["deterministic"].default is False
+
+
+def test_an_observation_is_described_by_its_keys_and_shapes():
+    from logmppi_gym.agents.base import describe
+
+    assert describe({"a": np.zeros(3), "b": np.zeros((2, 2))}) == "a dict {a: (3,), b: (2, 2)}"
+    assert describe(np.zeros(4)) == "an array of shape (4,)"
+
+
+def test_a_navigation_agent_refuses_an_observation_with_a_wrong_shape_or_not_a_dict():
+    import types
+
+    env = gym.make(NAV, **NAV_SMALL)
+    obs, _ = env.reset(seed=0)
+    agent = make_agent("mppi", env, seed=0, **FAST)
+    wrong = {**obs, "costmap": obs["costmap"][:, :10]}
+    with pytest.raises(ValueError, match=r"costmap: \(1, 10,"):
+        agent.act(wrong)
+    with pytest.raises(ValueError, match="expects observations of"):
+        agent.act(types.MappingProxyType(obs))  # the keys, but not a dict
+
+
+def test_a_cartpole_agent_refuses_an_array_of_another_shape():
+    agent = make_agent("mppi", gym.make(CARTPOLE), seed=0, **FAST)
+    with pytest.raises(ValueError, match=r"an array of shape \(5,\)"):
+        agent.act(np.zeros(5, np.float32))
