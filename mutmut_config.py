@@ -682,6 +682,11 @@ _EQUIVALENT_LINES = [
         "< tolerance: wrap_angle's result is -pi plus a multiple of pi's ulp (4.4e-16), which "
         "0.15 is not, so no heading error equals the tolerance (searched: 400 headings around "
         "it); the tests take it 1e-9 either side"),
+    ("logmppi_gym/agents/base.py",
+     "if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):",
+     (1, 2),
+        "reshape(1) or reshape(-2) of a single observation's one flag: the same array (numpy "
+        "takes any negative size as the one to infer)"),
     (_NAV_ENV, "self.plan: Any = None", (0,),
         "reset sets the plan to None before any frame is drawn"),
     (_SAMPLE_KERNELS, "big = _f32(mant > _f32(1.4142135))", (0,),

@@ -769,7 +769,8 @@ def test_the_class_metadata_holds_the_render_modes_and_rate_only():
 def test_a_frame_asked_of_an_env_without_a_render_mode_says_how_to_get_one():
     env, _ = make(CLUTTERED)
     env.reset(seed=0)
-    with pytest.warns(UserWarning, match=r"render_mode='rgb_array'"):
+    message = r"WARN: render\(\) called without a render_mode; pass render_mode='rgb_array'"
+    with pytest.warns(UserWarning, match=message):
         assert env.unwrapped.render() is None
 
 

@@ -243,3 +243,10 @@ def test_a_cartpole_agent_refuses_an_array_of_another_shape():
     agent = make_agent("mppi", gym.make(CARTPOLE), seed=0, **FAST)
     with pytest.raises(ValueError, match=r"an array of shape \(5,\)"):
         agent.act(np.zeros(5, np.float32))
+
+
+@pytest.mark.parametrize("shape", [(7,), (3, 5), (2, 3, 4)])
+def test_predict_refuses_what_is_neither_an_observation_nor_a_batch_of_them(shape):
+    agent = make_agent("mppi", gym.make(CARTPOLE), seed=0, **FAST)
+    with pytest.raises(ValueError, match=r"matches neither the space's \(4,\) nor a batch"):
+        agent.predict(np.zeros(shape, np.float32))
