@@ -250,3 +250,28 @@ def test_predict_refuses_what_is_neither_an_observation_nor_a_batch_of_them(shap
     agent = make_agent("mppi", gym.make(CARTPOLE), seed=0, **FAST)
     with pytest.raises(ValueError, match=r"matches neither the space's \(4,\) nor a batch"):
         agent.predict(np.zeros(shape, np.float32))
+
+
+@pytest.mark.parametrize(
+    ("algo", "name"), [("sac", "SAC"), ("ppo", "PPO"), ("td3", "TD3"), ("tqc", "TQC")]
+)
+def test_each_algorithm_name_is_its_class(algo, name):
+    from logmppi_gym.agents.sb3 import algorithm_class
+
+    assert algorithm_class(algo).__name__ == name
+
+
+def test_our_layout_is_found_with_its_normalisation_and_settings(tmp_path):
+    import dataclasses
+    import json
+
+    from logmppi_gym.agents.sb3 import METADATA, find_policy
+
+    (tmp_path / METADATA).write_text(json.dumps({"rl": {"beams": 32}}))
+    (tmp_path / "model.zip").write_bytes(b"")
+    saved = find_policy(tmp_path)
+    assert (saved.model, saved.vecnormalize, saved.rl.beams) == (tmp_path / "model.zip", None, 32)
+    (tmp_path / "vecnormalize.pkl").write_bytes(b"")
+    assert find_policy(tmp_path).vecnormalize == tmp_path / "vecnormalize.pkl"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        saved.model = tmp_path

@@ -243,8 +243,8 @@ training budget behind it.
 `logmppi_gym.evaluation.sweep.run` (the `logmppi-gym sweep` command) runs every scheme at every
 point of a grid of two settings on the same seeded tasks, resumably, and draws the success rate
 as heat maps. A small one: the temperature `lambda_` and the noise variance `noise_sigma`
-(`Sigma_u` for MPPI, `Sigma_n` for log-MPPI), two values each, on two 6 m x 6 m cluttered
-worlds, each episode cut at 10 s or after 3 s without moving.
+(`Sigma_u` for MPPI, `Sigma_n` for log-MPPI), two values each, on one 6 m x 6 m cluttered
+world, each episode cut at 10 s or after 3 s without moving.
 """),
         code(
             INLINE
@@ -258,7 +258,7 @@ from logmppi_gym.evaluation import sweep
 
 axes = [sweep.Axis.parse("lambda_=0.1:1:log:2"), sweep.Axis.parse("noise_sigma=0.002:0.02:log:2")]
 out = Path(tempfile.mkdtemp())
-report = sweep.run("logmppi_gym/ClutteredNav-v0", ["mppi", "log-mppi"], axes, tasks=2,
+report = sweep.run("logmppi_gym/ClutteredNav-v0", ["mppi", "log-mppi"], axes, tasks=1,
                    out_dir=out, env_kwargs={"world_size": 6.0, "obstacle_spacing": 2.0,
                                                "time_limit": 10.0, "stall_timeout": 3.0},
                    progress=False)
