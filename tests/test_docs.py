@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import gymnasium as gym
+import pytest
 import yaml
 
 import logmppi_gym
@@ -63,6 +64,7 @@ def test_the_pages_written_from_the_code_match_it():
     assert reference_pages().main(["--check"]) == 0
 
 
+@pytest.mark.slow
 def test_the_site_builds_strict(tmp_path):
     """No broken link, no missing page, the API reference found (mkdocs.yml sets strict)."""
     result = subprocess.run(
