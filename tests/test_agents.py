@@ -175,3 +175,19 @@ def test_a_plan_keeps_its_own_iterations_numbers(fused):
     np.testing.assert_array_equal(plan.sample_weights, first[1])
     assert plan.min_cost == first[2] == plan.costs_t.min().item()
     assert plan.sample_costs[0] == first[2]  # the best sample first
+
+
+def test_play_times_a_policy_without_a_plan_by_its_act_in_milliseconds(monkeypatch):
+    import dataclasses
+    import types
+
+    from logmppi_gym.evaluation import episode
+
+    clock = iter([10.0, 10.25])  # act starts at 10 s and returns 0.25 s later
+    monkeypatch.setattr(episode, "time", types.SimpleNamespace(perf_counter=lambda: next(clock)))
+    env = gym.make(CARTPOLE, max_episode_steps=1)
+    obs, _ = env.reset(seed=0)
+    (step,) = list(episode.play(env, _ConstantPolicy([0.0]), obs))
+    assert step.controller_ms == 250.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        step.reward = 0.0
