@@ -13,6 +13,7 @@ maps show each bin's rate over the points that fell in it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 from collections.abc import Sequence
@@ -116,13 +117,20 @@ def points(axes: Sequence[Axis], random: int | None = None, seed: int = 0) -> li
     return [(_setting(axes[0].name, a), _setting(axes[1].name, b)) for a, b in pts]
 
 
-def _setting(name: str, value: float) -> float | int:
-    """``value`` as the controller setting ``name`` takes it: an integer field (``num_samples``,
-    ``horizon``, ...) gets an ``int``, and ``ValueError`` when the axis gives a fraction."""
+@functools.cache
+def _integer_settings() -> frozenset[str]:
+    """The ``MPPIConfig`` fields that take an ``int`` (``num_samples``, ``horizon``, ...)."""
     from logmppi_gym.agents.config import MPPIConfig
 
-    kinds = {f.name: str(f.type) for f in dataclasses.fields(MPPIConfig)}
-    if kinds.get(name, "").split(" |")[0] != "int":
+    return frozenset(
+        f.name for f in dataclasses.fields(MPPIConfig) if str(f.type).split(" |")[0] == "int"
+    )
+
+
+def _setting(name: str, value: float) -> float | int:
+    """``value`` as the controller setting ``name`` takes it: an integer field gets an ``int``,
+    and ``ValueError`` when the axis gives a fraction."""
+    if name not in _integer_settings():
         return value
     if not float(value).is_integer():
         raise ValueError(
