@@ -102,8 +102,19 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         from logmppi_gym.evaluation.experiments import unknown_worlds
 
         worlds = args.forests if name == "table2" else args.rooms
-        done = unknown_worlds.reproduce(name, args.out or f"docs/results/{name}", args.trials,
-                                        worlds, **overrides, **common)  # fmt: skip
+        done = unknown_worlds.reproduce(name, args.out or f"docs/results/{name}",
+                                        args.trials or 10, worlds, **overrides,
+                                        **common)  # fmt: skip
+    elif name == "barn":
+        from logmppi_gym.evaluation.experiments import barn
+
+        try:
+            worlds = barn.world_ids(args.worlds)
+        except ValueError as exc:
+            raise SystemExit(f"--worlds: {exc}") from None
+        agents = args.agents.split(",") if args.agents else list(barn.AGENTS)
+        done = barn.reproduce(args.out or "docs/results/barn", worlds, args.trials or barn.TRIALS,
+                              agents, **overrides, **common)  # fmt: skip
     elif name == "corridor":
         from logmppi_gym.evaluation.experiments import corridor
 
@@ -301,7 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("reproduce", help="run one of the paper's experiments (resumable)")
     rep.add_argument("experiment", choices=["cartpole", "table1", "table1-ablation", "table2",
-                                            "table3", "corridor"])  # fmt: skip
+                                            "table3", "corridor", "barn"])  # fmt: skip
     rep.add_argument(
         "--seeds",
         type=int,
@@ -328,7 +339,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--variants", default="", help="table1-ablation: e.g. ours,cell (default: all)"
     )
     _add_executor_options(rep, "episodes at a time")
-    rep.add_argument("--trials", type=int, default=10, help="table2/3: trials per scheme")
+    rep.add_argument(
+        "--trials",
+        type=int,
+        default=None,
+        help="table2/3: trials per scheme (10); barn: per world and agent (3)",
+    )
+    rep.add_argument(
+        "--worlds",
+        default="test",
+        help="barn: test (0, 6, ..., 294), train, all, or indices like 0,6,12",
+    )
+    rep.add_argument(
+        "--agents", default="", help="barn: agents, e.g. mppi,log-mppi (default: those two)"
+    )
     rep.add_argument(
         "--forests",
         type=int,
@@ -343,9 +367,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--gif-every", type=_non_negative_int, default=10,
                      help="corridor: a GIF of seed 0 per scheme, a frame every this many steps; "
                      "0: none")  # fmt: skip
-    rep.add_argument("--env-kwargs", default="", help="table1/2/3, corridor: JSON env overrides")
+    rep.add_argument("--env-kwargs", default="",
+                     help="table1/2/3, corridor, barn: JSON env overrides")  # fmt: skip
     rep.add_argument("--agent-kwargs", default="",
-                     help="table1/2/3, corridor: JSON controller overrides")  # fmt: skip
+                     help="table1/2/3, corridor, barn: JSON controller overrides")  # fmt: skip
     rep.add_argument("--scenario1", action="store_true", help="table1: the lambda/Sigma sweep")
     rep.add_argument("--scenarios", default="", help="table1: e.g. scenario2,scenario3")
     rep.add_argument("--out", default=None, help="output folder (default docs/results/NAME)")

@@ -6,4 +6,5 @@ SMALL = {
     "logmppi_gym/ForestNav-v0": {"route": "forest2"},
     "logmppi_gym/IndoorNav-v0": {},
     "logmppi_gym/PedestrianCorridor-v0": {},
+    "logmppi_gym/BARN-v0": {"world": 0},
 }

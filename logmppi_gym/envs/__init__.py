@@ -21,6 +21,10 @@ ENV_IDS: dict[str, dict] = {
     "logmppi_gym/IndoorNav-v0": {
         "entry_point": "logmppi_gym.envs.navigation.indoor:IndoorNavEnv",
     },
+    # The BARN challenge's 300 static Jackal worlds, its task and its score (beyond the paper).
+    "logmppi_gym/BARN-v0": {
+        "entry_point": "logmppi_gym.envs.navigation.barn:BarnEnv",
+    },
     # The paper's Corridor #1 (Sec. IV-C): walking people, seen through the lidar.
     "logmppi_gym/PedestrianCorridor-v0": {
         "entry_point": "logmppi_gym.envs.navigation.corridor:PedestrianCorridorEnv",

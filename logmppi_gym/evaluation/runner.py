@@ -190,6 +190,8 @@ def run_episode(spec: EpisodeSpec) -> dict[str, Any]:
         # [s] it spent within 0.5 m of one (gaps between discs).
         "pedestrian_min_gap_m": float(np.min(gaps)) if gaps else None,
         "pedestrian_close_s": float(np.sum(np.array(gaps) < CLOSE_GAP) * dt) if gaps else None,
+        # A task's own figures of the episode, from its last info (BARN-v0: the score).
+        "task_metrics": info.get("task_metrics"),
         "controller_ms_median": float(np.median(iter_ms)),
         "controller_ms_mean": float(np.mean(iter_ms)),
         "controller_ms_std": float(np.std(iter_ms)),

@@ -1,6 +1,8 @@
 """Differential-drive navigation among obstacles: env core, worlds, sensors (known map, lidar),
 costmaps, the planning task."""
 
+from logmppi_gym.envs.navigation.barn import BarnEnv, barn_score, barn_world
+from logmppi_gym.envs.navigation.barn_worlds import barn_record, read_barn_world
 from logmppi_gym.envs.navigation.cluttered import ClutteredNavEnv
 from logmppi_gym.envs.navigation.costmap import Costmap, Inflation, inflate, inflate_layer
 from logmppi_gym.envs.navigation.env import Mission, NavigationEnv, RewardConfig
@@ -21,6 +23,7 @@ from logmppi_gym.envs.navigation.worlds import (
 
 __all__ = [
     "ROUTES",
+    "BarnEnv",
     "ClutteredNavEnv",
     "Costmap",
     "CostmapConfig",
@@ -44,8 +47,12 @@ __all__ = [
     "SpatialIndex",
     "World",
     "authors_forest",
+    "barn_record",
+    "barn_score",
+    "barn_world",
     "inflate",
     "inflate_layer",
     "poisson_disk",
+    "read_barn_world",
     "read_gazebo_forest",
 ]

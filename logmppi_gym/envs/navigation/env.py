@@ -267,7 +267,7 @@ class NavigationEnv(gym.Env):
         self._distance = distance
         terminated = bool(collision or success)
         stalled = not terminated and self._stalled()
-        truncated = bool(not terminated and (stalled or self.steps >= self.max_steps))
+        truncated = bool(not terminated and (stalled or self._time_is_up()))
         info = self._info(success, parts, collision=collision, stalled=stalled)
         if self.render_mode == "human":
             self.render()
@@ -289,6 +289,11 @@ class NavigationEnv(gym.Env):
     def _goal_distance(self) -> float:
         g = self._goal()
         return math.hypot(g[0] - self.pose[0], g[1] - self.pose[1])
+
+    def _time_is_up(self) -> bool:
+        """Whether the episode's clock has run out (``time_limit``), asked once a step that
+        did not terminate; the clock starts at reset."""
+        return self.steps >= self.max_steps
 
     def _stalled(self) -> bool:
         k = self.stall_steps
