@@ -56,6 +56,7 @@ nav:
       - ForestNav-v0: environments/ForestNav-v0.md
       - IndoorNav-v0: environments/IndoorNav-v0.md
       - PedestrianCorridor-v0: environments/PedestrianCorridor-v0.md
+      - BARN-v0: environments/BARN-v0.md
   - Agents:
       - agents.md
       - Presets: presets.md

@@ -380,3 +380,18 @@ def test_the_experiment_runs_trials_across_the_worlds_with_the_stall_rule():
         (1, 0, "mppi"), (1, 0, "log-mppi"), (1, 6, "mppi"), (1, 6, "log-mppi"),
     ]  # fmt: skip
     assert all(s.env_kwargs["stall_timeout"] == 10.0 for s in specs)
+
+
+@pytest.mark.parametrize(("gap_cells", "expected"), [(5, 0.375), (6, 0.45)])
+def test_the_narrowest_passage_is_a_gap_of_free_cells(monkeypatch, gap_cells, expected):
+    # Walls on three sides and a row of cylinders across, but for `gap_cells` free cells: the
+    # neighbours of the gap stand (gap_cells + 1) 0.15 m apart, their edges 0.15 gap_cells;
+    # the widest way through keeps half that from each.
+    grid = np.zeros(GRID_SHAPE, dtype=bool)
+    grid[0, :] = grid[:, 0] = grid[:, -1] = True
+    grid[40, :] = True
+    grid[40, 12 : 12 + gap_cells] = False
+    record = barn_record(0).__class__(999, grid, np.zeros((0, 2), dtype=np.int64))
+    monkeypatch.setattr(barn_results, "barn_record", lambda world: record)
+    clearance = barn_results.passage_clearance.__wrapped__(999)
+    assert expected - 0.02 < clearance <= expected + 1e-9  # the 0.02 m grid samples it

@@ -227,6 +227,11 @@ ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
     "corridor-step": lambda: _lidar_step_case(
         "logmppi_gym/PedestrianCorridor-v0", np.array([0.0, 0.0], np.float32)
     ),
+    # BARN-v0's world 0 (UST-10 scan, costmap, collision), creeping from the start to the
+    # cylinders (a reset when it reaches them).
+    "barn-step": lambda: _lidar_step_case(
+        "logmppi_gym/BARN-v0", np.array([0.2, 0.0], np.float32), world=0
+    ),
     "render-nav": lambda: _render_case(
         "logmppi_gym/ClutteredNav-v0", np.array([0.2, 0.5], np.float32)
     ),
@@ -246,6 +251,8 @@ EPISODE_CASES: dict[str, tuple[str, int, dict[str, Any]]] = {
     "nav-episode": ("logmppi_gym/ClutteredNav-v0", 300, {}),
     # Table II's Forest #1 at the paper's size: sensing, costmap and controller, per step.
     "forest-episode": ("logmppi_gym/ForestNav-v0", 500, {}),
+    # BARN-v0's world 0 with the lidar: the episode's real-time factor with a controller.
+    "barn-episode": ("logmppi_gym/BARN-v0", 500, {"world": 0}),
     # The same with the authors' costmap update rate (local_costmap_params.yaml: 20 Hz).
     "forest-episode-20hz": (
         "logmppi_gym/ForestNav-v0",

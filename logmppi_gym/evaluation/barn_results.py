@@ -8,6 +8,8 @@ the score is recomputed from the time with both clips
 
 from __future__ import annotations
 
+import functools
+import itertools
 import warnings
 from collections import defaultdict
 from collections.abc import Sequence
@@ -39,6 +41,42 @@ BOOTSTRAP_SEED = 0
 def optimal_time(world: int) -> float:
     """The world's optimal time [s]: its reference path (start and goal added) at 2 m/s."""
     return barn_record(world).reference_length() / OPTIMAL_SPEED
+
+
+@functools.lru_cache(maxsize=512)
+def passage_clearance(world: int, resolution: float = 0.02) -> float:
+    """The world's narrowest passage, as the widest way through it allows: the largest
+    clearance ``c`` [m] (a centre's distance to the nearest cylinder's edge) such that the
+    centres with at least ``c`` connect the start to the goal (4-connected on a grid of
+    ``resolution`` [m]). A disc of radius ``r`` fits through where ``c > r``; the paper's
+    crash rule (no footprint point on an inflated cell) asks for about ``c >= 0.22 + 0.25``."""
+    from scipy import ndimage
+    from scipy.spatial import cKDTree
+
+    from logmppi_gym.envs.navigation.barn import GRID_BOUNDS
+    from logmppi_gym.envs.navigation.barn_worlds import CYLINDER_RADIUS, GOAL, START
+
+    record = barn_record(world)
+    x0, y0, x1, _ = GRID_BOUNDS
+    xs = np.arange(x0 - 1.0, x1 + 1.0, resolution)
+    ys = np.arange(y0 - 0.5, GOAL[1] + 0.5, resolution)
+    gx, gy = np.meshgrid(xs, ys)
+    distance, _ = cKDTree(record.cylinders()).query(np.column_stack([gx.ravel(), gy.ravel()]))
+    clearance = (distance - CYLINDER_RADIUS).reshape(gx.shape)
+
+    def cell(point: tuple[float, ...]) -> tuple[int, int]:
+        return round((point[1] - ys[0]) / resolution), round((point[0] - xs[0]) / resolution)
+
+    start, goal = cell(START), cell(GOAL)
+    lo, hi = 0.0, float(min(clearance[start], clearance[goal]))
+    for _ in range(16):  # bisection to well under the grid's resolution
+        mid = (lo + hi) / 2
+        labels, _ = ndimage.label(clearance >= mid)
+        if labels[start] and labels[start] == labels[goal]:
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def published_dwa() -> list[dict[str, Any]]:
@@ -159,36 +197,62 @@ def readme_row() -> str:
             f"{r['score_2022']:.3f} |\n")  # fmt: skip
 
 
+# Edges [m] of the passage-clearance bins of the difficulty figure: the narrowest passages of
+# the protocol worlds are 5 free cells (0.375 m), 6 (0.45 m), 7 (0.525 m) and wider.
+CLEARANCE_BINS = (0.3, 0.4, 0.47, 0.55, 1.6)
+# The clearance the paper's crash rule needs: its footprint points at 0.22 m, off the inflated
+# cells, which reach 5 cells (0.25 m) past a cylinder's lethal cells.
+CRASH_RULE_CLEARANCE = 0.22 + 0.25
+
+
+def clearance_table(stacks: Sequence[tuple[str, Sequence[dict[str, Any]]]]) -> str:
+    """Success per stack in the worlds whose narrowest passage is below and at or above the
+    paper's crash rule's clearance (:data:`CRASH_RULE_CLEARANCE`)."""
+    cut = CRASH_RULE_CLEARANCE
+    lines = [f"| stack | success, passage < {cut:.2f} m | success, passage >= {cut:.2f} m |",
+             "|---|---|---|"]  # fmt: skip
+    for name, runs in stacks:
+        rates = per_world(runs)
+        cells = []
+        for narrow in (True, False):
+            ws = [w for w in rates if (passage_clearance(w) < cut) == narrow]
+            mean = np.mean([rates[w]["success"] for w in ws]) if ws else float("nan")
+            cells.append(f"{mean:.3f} ({len(ws)} worlds)")
+        lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
+    return "\n".join(lines) + "\n"
+
+
 def success_by_difficulty_figure(
-    stacks: Sequence[tuple[str, Sequence[dict[str, Any]]]], path: str | Path, bins: int = 4
+    stacks: Sequence[tuple[str, Sequence[dict[str, Any]]]], path: str | Path
 ) -> None:
-    """Success rate against the reference path's length (the world's difficulty as the
-    challenge measures it), in ``bins`` bins of equal count over the worlds run."""
+    """Success rate against the worlds' narrowest passage (:func:`passage_clearance`, in
+    :data:`CLEARANCE_BINS`), with the robot's disc and the paper's crash rule marked."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    worlds = sorted({run["world"] for _, runs in stacks for run in runs})
-    lengths = np.array([barn_record(w).reference_length() for w in worlds])
-    edges = np.quantile(lengths, np.linspace(0, 1, bins + 1))
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    from logmppi_gym.models.unicycle import JACKAL
+
+    edges = np.asarray(CLEARANCE_BINS)
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
     for name, runs in stacks:
         rates = per_world(runs)
+        clearance = {w: passage_clearance(w) for w in rates}
         xs, ys = [], []
-        for b in range(bins):
-            lo, hi = edges[b], edges[b + 1]
-            members = [
-                w
-                for w, ln in zip(worlds, lengths, strict=True)
-                if (lo <= ln <= hi if b == bins - 1 else lo <= ln < hi) and w in rates
-            ]
+        for lo, hi in itertools.pairwise(edges):
+            members = [w for w, c in clearance.items() if lo <= c < hi]
             if members:
-                xs.append((lo + hi) / 2)
+                xs.append((lo + hi) / 2 if hi < 1.0 else lo + 0.1)
                 ys.append(np.mean([rates[w]["success"] for w in members]))
         ax.plot(xs, ys, marker="o", label=name)
-    ax.set_xlabel("reference path length [m] (bins of equal count)")
+    for x, text in ((JACKAL.footprint_radius, "the 0.22 m disc"),
+                    (CRASH_RULE_CLEARANCE, "the crash rule")):  # fmt: skip
+        ax.axvline(x, color="grey", ls=":", lw=1)
+        ax.text(x + 0.005, 0.02, text, fontsize=7, color="grey", rotation=90, va="bottom")
+    ax.set_xlabel("narrowest passage: clearance of the widest way through [m] (binned)")
     ax.set_ylabel("success rate")
+    ax.set_xlim(0.2, 0.8)
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -238,10 +302,14 @@ def failures_figure(records: Sequence[dict[str, Any]], path: str | Path, count: 
 
 
 __all__ = [
+    "CLEARANCE_BINS",
+    "CRASH_RULE_CLEARANCE",
     "DWA_README",
     "barn_table",
+    "clearance_table",
     "failures_figure",
     "optimal_time",
+    "passage_clearance",
     "per_world",
     "published_dwa",
     "runs_of",

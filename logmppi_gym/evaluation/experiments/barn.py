@@ -82,6 +82,7 @@ def reproduce(
     from logmppi_gym.evaluation.barn_results import (
         DWA_SOURCE,
         barn_table,
+        clearance_table,
         failures_figure,
         published_dwa,
         readme_row,
@@ -111,6 +112,10 @@ def reproduce(
     text = barn_table(rows)
     if set(ran) == set(TEST_WORLDS):
         text += readme_row()
+    text += (
+        "\nSuccess by the world's narrowest passage (the clearance of the widest way through):\n\n"
+    )
+    text += clearance_table(stacks)
     overrides = f" Env overrides: `{env_kwargs}`." if env_kwargs else ""
     (out / "table.md").write_text(
         "# BARN (the challenge's static worlds)\n\n"
