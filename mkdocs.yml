@@ -70,6 +70,8 @@ nav:
       - Table I ablation: reproducing/ablation.md
       - Tables II and III: reproducing/tables2-3.md
       - Pedestrian corridor: reproducing/corridor.md
+  - Outside benchmarks:
+      - BARN challenge: benchmarks/barn.md
   - Notebooks:
       - Quick start: notebooks/quickstart.ipynb
       - Navigation in an unknown world: notebooks/navigation_unknown_world.ipynb
