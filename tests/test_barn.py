@@ -367,7 +367,7 @@ def test_the_experiments_worlds(worlds, expected):
     assert barn_experiment.world_ids(worlds) == expected
 
 
-@pytest.mark.parametrize("worlds", ["0,300", "0,0", "x", [], [-1]])
+@pytest.mark.parametrize("worlds", ["0,300", "0,0", "x", [], [-1], [1.5], [True]])
 def test_the_experiment_refuses_bad_worlds(worlds):
     with pytest.raises(ValueError, match="worlds must be"):
         barn_experiment.world_ids(worlds)
@@ -395,3 +395,25 @@ def test_the_narrowest_passage_is_a_gap_of_free_cells(monkeypatch, gap_cells, ex
     monkeypatch.setattr(barn_results, "barn_record", lambda world: record)
     clearance = barn_results.passage_clearance.__wrapped__(999)
     assert expected - 0.02 < clearance <= expected + 1e-9  # the 0.02 m grid samples it
+
+
+def test_the_defaults_are_the_challenges():
+    env = gym.make(ENV_ID).unwrapped
+    # run.py: 100 s, 1 m, the goal 10 m ahead of (-2.25, 3, 1.57); the 50 Hz control step.
+    assert env.max_steps == 5000 and env.robot.dt == 0.02
+    assert env.mission.position_tolerance == 1.0 and not env.mission.use_heading
+    assert env.mission.start == (-2.25, 3.0, 1.57)
+    assert env.mission.goals[0][:2] == (-2.25, 13.0)
+    assert env.world_ids == (0,) and env.v_des == 1.0 and env.sensor.name == "lidar"
+    lidar = env.sensor.lidar.config
+    assert (lidar.beams, lidar.fov, lidar.min_range, lidar.range_noise_std) == (
+        720, 4.71238, 0.1, 0.001)  # fmt: skip
+
+
+def test_the_recomputed_scores_use_both_clips(monkeypatch):
+    monkeypatch.setattr(barn_results, "optimal_time", lambda world: 10.0)
+    run = {"world": 0, "success": True, "collision": False, "timeout": False}
+    slow, mid = barn_results.with_scores([{**run, "time_s": 99.0}, {**run, "time_s": 30.0}])
+    # Past 8 OT both clip at 80 s; at 3 OT run.py's clip keeps 30 s, the 2022 one 40 s.
+    assert (slow["score"], slow["score_2022"]) == (0.125, 0.125)
+    assert mid["score"] == pytest.approx(1 / 3) and mid["score_2022"] == 0.25

@@ -81,6 +81,9 @@ def test_figures_writes_the_papers_figures(tmp_path, capsys):
         (["reproduce", "table1", "--variant", "author"], "--variant must be one of"),
         (["reproduce", "table1-ablation", "--variants", "ours,celll"],
          "--variants must be one of .*'celll'"),
+        (["reproduce", "barn", "--worlds", "0,300"], "--worlds: worlds must be distinct .*300"),
+        (["reproduce", "barn", "--worlds", "val"], "--worlds: worlds must be test, train, all"),
+        (["reproduce", "barn", "--trials", "0"], "--trials must be >= 1"),
     ],
 )  # fmt: skip
 def test_bad_options_are_one_line_errors(argv, message):

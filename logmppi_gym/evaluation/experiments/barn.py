@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from logmppi_gym.checks import is_int
 from logmppi_gym.envs.navigation.barn import TEST_WORLDS, TRAIN_WORLDS
 from logmppi_gym.envs.navigation.barn_worlds import NUM_WORLDS
 from logmppi_gym.evaluation.report import Report
@@ -43,7 +44,7 @@ def world_ids(worlds: str | Sequence[int]) -> tuple[int, ...]:
             raise ValueError(f"worlds must be test, train, all or indices like 0,6,12; got "
                              f"{worlds!r}") from None  # fmt: skip
     ids = tuple(worlds)
-    bad = [i for i in ids if not 0 <= i < NUM_WORLDS]
+    bad = [i for i in ids if not (is_int(i) and 0 <= i < NUM_WORLDS)]
     if not ids or bad or len(set(ids)) != len(ids):
         raise ValueError(f"worlds must be distinct indices in 0-{NUM_WORLDS - 1}, got "
                          f"{list(ids)}")  # fmt: skip
