@@ -696,6 +696,38 @@ _EQUIVALENT_LINES = [
         ">=: only a mantissa equal to fl32(1.4142135) takes the other half of the range "
         "reduction, whose log agrees to float32 rounding"),
 ]  # fmt: skip
+_EQUIVALENT_LINES += [
+    (
+        "logmppi_gym/envs/navigation/barn.py",
+        "self.motion_step: int | None = None",
+        (0,),
+        "an annotation, not evaluated (from __future__ import annotations)",
+    ),
+    (
+        "logmppi_gym/envs/navigation/barn_worlds.py",
+        "return np.array(rows, dtype=np.float64).reshape(-1, 3)",
+        (1,),
+        "reshape(-2, 3): numpy infers any negative size",
+    ),
+    (
+        "logmppi_gym/envs/navigation/barn_worlds.py",
+        "cylinders = np.asarray(cylinders, dtype=np.float64).reshape(-1, 3)",
+        (1,),
+        "reshape(-2, 3): numpy infers any negative size",
+    ),
+    (
+        "logmppi_gym/envs/navigation/barn_worlds.py",
+        "if np.any(np.abs(cylinders[:, 2] - CYLINDER_RADIUS) > 1e-9):",
+        (2,),
+        ">= 1e-9: no radius read as a float lies exactly 1e-9 m from 0.075 m",
+    ),
+    (
+        "logmppi_gym/envs/navigation/barn_worlds.py",
+        "off = (np.abs(col - c) > 1e-6 / GRID_SPACING) | (np.abs(row - r) > 1e-6 / GRID_SPACING)",
+        (1, 6),
+        ">= for >: no centre read as a float lies exactly 1 um off a grid point",
+    ),
+]
 EQUIVALENT = {(module, line, index): why for module, line, indices, why in _EQUIVALENT_LINES
               for index in indices}  # fmt: skip
 

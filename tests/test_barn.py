@@ -13,6 +13,7 @@ import pytest
 
 import logmppi_gym  # noqa: F401
 from logmppi_gym.envs.navigation import World
+from logmppi_gym.envs.navigation import barn as barn_env
 from logmppi_gym.envs.navigation.barn import (
     TEST_WORLDS,
     TRAIN_WORLDS,
@@ -80,6 +81,7 @@ def test_the_reader_refuses_models_that_are_not_upright_cylinders(tmp_path, mode
 @pytest.mark.parametrize(
     ("cylinders", "message"),
     [([[-0.075, 0.075, 0.1]], "radius 0.075 m"),
+     ([[-0.075, 0.075, 0.075 + 1.5e-9]], "radius 0.075 m"),  # past the 1e-9 m tolerance
      ([[-0.1, 0.075, 0.075]], "not on the BARN grid"),
      ([[0.075, 0.075, 0.075]], "not on the BARN grid"),  # column -1
      ([[-0.075, 0.075 + 0.15 * 64, 0.075]], "not on the BARN grid"),  # row 64
@@ -210,6 +212,14 @@ def test_the_score_refuses_bad_inputs(kwargs, message):
         barn_score(True, 5.0, **{"optimal_time": 10.0, **kwargs})
 
 
+def test_the_score_takes_short_optimal_times_and_any_positive_clip():
+    # The edges of what is allowed: an optimal time under 1 s, a clip below 1, a clip of one
+    # value.
+    assert barn_score(True, 0.5, 0.5) == 0.5  # AT = OT, clipped to 2 OT
+    assert barn_score(True, 5.0, 10.0, (0.5, 8.0)) == 2.0
+    assert barn_score(True, 10.0, 10.0, (4.0, 4.0)) == 0.25
+
+
 # -- the env ---------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("kwargs", "message"),
@@ -249,6 +259,7 @@ def test_the_start_goal_and_world_are_the_challenges():
     np.testing.assert_allclose(obs["pose"], [-2.25, 3.0, 1.57], atol=1e-6)
     np.testing.assert_allclose(obs["goal"][:2], [-2.25, 13.0])
     assert obs["scan"].shape == (720,) and info["barn_world"] == 0
+    assert not info["collision"] and not info["stalled"] and not info["is_success"]
     world = env.unwrapped.world
     assert len(world.centers) == filled(barn_record(0).occupancy).sum()
     assert np.all(world.radii == 0.075)
@@ -405,6 +416,11 @@ def test_the_defaults_are_the_challenges():
     assert env.mission.start == (-2.25, 3.0, 1.57)
     assert env.mission.goals[0][:2] == (-2.25, 13.0)
     assert env.world_ids == (0,) and env.v_des == 1.0 and env.sensor.name == "lidar"
+    assert env.stall_steps is None and env.stall_distance == 0.25
+    assert env.motion_step is None  # before any reset too
+    assert repr(env) == "BarnEnv(world=0, v_des=1.0, costmap='lidar')"
+    drawn = gym.make(ENV_ID, worlds="test", costmap="known").unwrapped
+    assert repr(drawn) == "BarnEnv(worlds=50 drawn per reset, v_des=1.0, costmap='known')"
     lidar = env.sensor.lidar.config
     assert (lidar.beams, lidar.fov, lidar.min_range, lidar.range_noise_std) == (
         720, 4.71238, 0.1, 0.001)  # fmt: skip
@@ -417,3 +433,55 @@ def test_the_recomputed_scores_use_both_clips(monkeypatch):
     # Past 8 OT both clip at 80 s; at 3 OT run.py's clip keeps 30 s, the 2022 one 40 s.
     assert (slow["score"], slow["score_2022"]) == (0.125, 0.125)
     assert mid["score"] == pytest.approx(1 / 3) and mid["score_2022"] == 0.25
+
+
+def test_the_world_bounds_are_the_grids_edges():
+    # Columns 0-29 at x = -0.075 - 0.15 c, rows 0-63 at y = 0.075 + 0.15 r: cell edges from
+    # x = -4.5 to 0 and y = 0 to 9.6.
+    bounds = barn_world(barn_record(0)).bounds
+    np.testing.assert_allclose(bounds, (-4.5, 0.0, 0.0, 9.6), atol=1e-12)
+
+
+def test_the_clock_starts_at_exactly_its_distance(monkeypatch):
+    # 0.1 m is no difference of two floats near the start's coordinates; 0.125 m is one, and
+    # the rule is the same comparison.
+    monkeypatch.setattr(barn_env, "MOTION_START", 0.125)
+    env = gym.make(ENV_ID, world=0, costmap="known")
+    env.reset(seed=0)
+    u = env.unwrapped
+    x0, y0, th = u.pose
+    u.pose = (x0 + 0.125, y0, th)  # -2.125: exactly 0.125 m from -2.25
+    env.step([0.0, 0.0])  # standing there
+    assert u.motion_step == 1
+
+
+def test_the_writer_makes_the_shipped_file_from_the_same_records(tmp_path, monkeypatch):
+    from importlib import resources
+
+    from logmppi_gym.envs.navigation import barn_worlds
+
+    # The records as the world files give them (two of which the tests above compare).
+    monkeypatch.setattr(barn_worlds, "record_from_files", lambda i, *_: barn_record(i))
+    barn_worlds.write_barn_data(tmp_path, tmp_path / "out.txt")
+    shipped = resources.files("logmppi_gym.envs.navigation").joinpath("data", "barn_worlds.txt")
+    text = (tmp_path / "out.txt").read_text()
+    assert text == shipped.read_text()
+    assert "from https://github.com/Daffan/the-barn-challenge, as read by" in text
+    assert "# Copyright (c) 2022 Zifan Xu" in text
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_the_grid_points_are_kept_to_1_um(axis):
+    near, far = np.array([[-0.075, 0.075, 0.075]]), np.array([[-0.075, 0.075, 0.075]])
+    near[0, axis] += 0.5e-6
+    far[0, axis] += 1.5e-6
+    assert occupancy_of(near)[0, 0]
+    with pytest.raises(ValueError, match="not on the BARN grid"):
+        occupancy_of(far)
+
+
+def test_off_the_grid_counts_as_free_for_the_interior():
+    full = np.ones(GRID_SHAPE, dtype=bool)
+    core = interior(full)
+    assert core[1:-1, 1:-1].all()
+    assert not core[0].any() and not core[-1].any() and not core[:, 0].any()
