@@ -333,7 +333,7 @@ def test_backing_into_the_bottom_row_collides_at_the_first_touching_step():
 
 
 # -- the report ------------------------------------------------------------------------------
-def test_the_published_dwa_runs_give_the_issue_figures():
+def test_the_published_dwa_runs_give_their_figures():
     runs = barn_results.published_dwa()
     assert len(runs) == 500 and {r["world"] for r in runs} == set(TEST_WORLDS)
     s = barn_results.summary(runs)
