@@ -18,14 +18,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from scipy import ndimage
+from scipy.spatial import cKDTree
 
-from logmppi_gym.envs.navigation.barn import (
-    OPTIMAL_SPEED,
-    SCORE_CLIP,
-    SCORE_CLIP_2022,
-    barn_score,
-)
-from logmppi_gym.envs.navigation.barn_worlds import barn_record
+from logmppi_gym.envs.navigation import barn
+from logmppi_gym.envs.navigation.barn import GRID_BOUNDS, SCORE_CLIP, SCORE_CLIP_2022, barn_score
+from logmppi_gym.envs.navigation.barn_worlds import CYLINDER_RADIUS, GOAL, START, barn_record
+from logmppi_gym.models.unicycle import JACKAL
 
 DWA_FILE = "barn_dwa_out.txt"
 DWA_SOURCE = "Daffan/the-barn-challenge, res/dwa_out.txt (500 runs)"
@@ -36,11 +37,13 @@ DWA_README = {"time_s": 33.4715, "score_2022": 0.1693, "success": 0.88, "collisi
 # Resamples of the worlds for the 95 % intervals, with this generator seed.
 BOOTSTRAP = 2000
 BOOTSTRAP_SEED = 0
+# The per-world means of a summary, each a rate or a score of every run.
+MEANS = ("success", "collision", "timeout", "score", "score_2022")
 
 
 def optimal_time(world: int) -> float:
     """The world's optimal time [s]: its reference path (start and goal added) at 2 m/s."""
-    return barn_record(world).reference_length() / OPTIMAL_SPEED
+    return barn.optimal_time(barn_record(world))
 
 
 @functools.lru_cache(maxsize=512)
@@ -50,12 +53,6 @@ def passage_clearance(world: int, resolution: float = 0.02) -> float:
     centres with at least ``c`` connect the start to the goal (4-connected on a grid of
     ``resolution`` [m]). A disc of radius ``r`` fits through where ``c > r``; the paper's
     crash rule (no footprint point on an inflated cell) asks for about ``c >= 0.22 + 0.25``."""
-    from scipy import ndimage
-    from scipy.spatial import cKDTree
-
-    from logmppi_gym.envs.navigation.barn import GRID_BOUNDS
-    from logmppi_gym.envs.navigation.barn_worlds import CYLINDER_RADIUS, GOAL, START
-
     record = barn_record(world)
     x0, y0, x1, _ = GRID_BOUNDS
     xs = np.arange(x0 - 1.0, x1 + 1.0, resolution)
@@ -129,10 +126,7 @@ def per_world(runs: Sequence[dict[str, Any]]) -> dict[int, dict[str, float | Non
     out = {}
     for world, rs in sorted(by_world.items()):
         times = [r["time_s"] for r in rs if r["success"]]
-        out[world] = {
-            k: float(np.mean([r[k] for r in rs]))
-            for k in ("success", "collision", "timeout", "score", "score_2022")
-        }
+        out[world] = {k: float(np.mean([r[k] for r in rs])) for k in MEANS}
         out[world]["time_s"] = float(np.mean(times)) if times else None
         out[world]["runs"] = len(rs)
     return out
@@ -145,8 +139,7 @@ def summary(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
     worlds = per_world(runs)
     if not worlds:
         raise ValueError("no runs to summarise")
-    table = {k: np.array([w[k] for w in worlds.values()], dtype=float)
-             for k in ("success", "collision", "timeout", "score", "score_2022")}  # fmt: skip
+    table = {k: np.array([w[k] for w in worlds.values()], dtype=float) for k in MEANS}
     times = np.array([np.nan if w["time_s"] is None else w["time_s"] for w in worlds.values()])
     rng = np.random.default_rng(BOOTSTRAP_SEED)
     picks = rng.integers(len(worlds), size=(BOOTSTRAP, len(worlds)))
@@ -227,15 +220,10 @@ def success_by_difficulty_figure(
 ) -> None:
     """Success rate against the worlds' narrowest passage (:func:`passage_clearance`, in
     :data:`CLEARANCE_BINS`), with the robot's disc and the paper's crash rule marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from logmppi_gym.models.unicycle import JACKAL
-
     edges = np.asarray(CLEARANCE_BINS)
-    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    fig = Figure(figsize=(6.4, 3.8))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
     for name, runs in stacks:
         rates = per_world(runs)
         clearance = {w: passage_clearance(w) for w in rates}
@@ -258,17 +246,11 @@ def success_by_difficulty_figure(
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def failures_figure(records: Sequence[dict[str, Any]], path: str | Path, count: int = 4) -> None:
     """The first ``count`` failed runs (by world): each world's cylinders, the reference path,
     and the robot's path to where it ended."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     failed = sorted((r for r in records if r["outcome"] != "success"),
                     key=lambda r: (r["env_kwargs"]["world"], r["agent"], r["seed"]))  # fmt: skip
     seen, picked = set(), []
@@ -280,7 +262,9 @@ def failures_figure(records: Sequence[dict[str, Any]], path: str | Path, count: 
             break
     if not picked:
         return
-    fig, axes = plt.subplots(1, len(picked), figsize=(2.6 * len(picked), 5.2), squeeze=False)
+    fig = Figure(figsize=(2.6 * len(picked), 5.2))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(picked), squeeze=False)
     for ax, r in zip(axes[0], picked, strict=True):
         record = barn_record(int(r["env_kwargs"]["world"]))
         c = record.cylinders()
@@ -298,7 +282,6 @@ def failures_figure(records: Sequence[dict[str, Any]], path: str | Path, count: 
     axes[0][0].legend(fontsize=6, loc="lower left")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 __all__ = [

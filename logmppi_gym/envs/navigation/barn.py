@@ -69,11 +69,18 @@ def barn_score(
     return float(optimal_time / np.clip(actual_time, lo * optimal_time, hi * optimal_time))
 
 
+def optimal_time(record: BarnRecord) -> float:
+    """run.py's optimal time of a world [s]: its reference path (start and goal added) at
+    2 m/s."""
+    return record.reference_length() / OPTIMAL_SPEED
+
+
 def barn_world(record: BarnRecord) -> World:
     """A BARN world as discs: every cylinder of radius 0.075 m, the file's and those it
     leaves out."""
     centers = record.cylinders()
-    meta = {"barn_world": record.index, "reference_length": record.reference_length()}
+    meta = {"barn_world": record.index, "reference_length": record.reference_length(),
+            "optimal_time_s": optimal_time(record)}  # fmt: skip
     return World(centers, np.full(len(centers), CYLINDER_RADIUS), GRID_BOUNDS, meta)
 
 
@@ -226,8 +233,12 @@ class BarnEnv(NavigationEnv):
         """run.py's clock: it starts at the first step the robot stands ``MOTION_START`` from
         its start and runs ``time_limit``; before that, the limit counts from the reset."""
         self._start_clock()
-        start = 0 if self.motion_step is None else self.motion_step
-        return self.steps - start >= self.max_steps
+        return self._clock_steps() >= self.max_steps
+
+    def _clock_steps(self) -> int:
+        """Steps on run.py's clock: since the robot first stood ``MOTION_START`` from its
+        start, or since the reset if it has not yet."""
+        return self.steps - (0 if self.motion_step is None else self.motion_step)
 
     def _start_clock(self) -> None:
         if self.motion_step is None:
@@ -247,9 +258,8 @@ class BarnEnv(NavigationEnv):
     def score(self, success: bool) -> dict[str, float]:
         """The challenge's score of the episode so far, ended with ``success`` or not: both
         formulas and their inputs (the time on run.py's clock [s], the optimal time [s])."""
-        start = 0 if self.motion_step is None else self.motion_step
-        actual = (self.steps - start) * self.robot.dt
-        optimal = self.world.meta["reference_length"] / OPTIMAL_SPEED
+        actual = self._clock_steps() * self.robot.dt
+        optimal = self.world.meta["optimal_time_s"]
         return {
             "barn_score": barn_score(success, actual, optimal, SCORE_CLIP),
             "barn_score_2022": barn_score(success, actual, optimal, SCORE_CLIP_2022),
@@ -277,4 +287,5 @@ __all__ = [
     "BarnEnv",
     "barn_score",
     "barn_world",
+    "optimal_time",
 ]

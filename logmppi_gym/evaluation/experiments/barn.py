@@ -101,12 +101,12 @@ def reproduce(
     dwa = [run for run in published_dwa() if run["world"] in ran]
     rows, stacks = [], []
     for agent in agents:
-        mine = [r for r in records if r["agent"] == agent]
+        mine = runs_of([r for r in records if r["agent"] == agent])
         if mine:
             note = SETTINGS.get(agent, "preset") + (f"; overrides {agent_kwargs}"
                                                     if agent_kwargs else "")  # fmt: skip
-            rows.append((agent, note, summary(runs_of(mine))))
-            stacks.append((agent, runs_of(mine)))
+            rows.append((agent, note, summary(mine)))
+            stacks.append((agent, mine))
     if dwa:
         rows.append(("DWA (published runs)", "move_base defaults", summary(dwa)))
         stacks.append(("DWA (published runs)", dwa))
