@@ -4,7 +4,9 @@ not a number here (``True`` for a step size is a mistake, not a 1)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -40,3 +42,20 @@ def check_non_negative(name: str, value: Any, unit: str = "") -> None:
     if not (is_number(value) and 0 <= value < math.inf):
         raise ValueError(f"{name} must be a finite number >= 0{' ' + unit if unit else ''}, "
                          f"got {value!r}")  # fmt: skip
+
+
+def settings_of(name: str, kind: type, value: Any) -> Any:
+    """``value`` as a ``kind`` dataclass: ``None`` its defaults, an instance as it is, or a
+    mapping of its fields (as JSON kwargs give); ``name`` is the argument's, for errors."""
+    if value is None:
+        return kind()
+    if isinstance(value, kind):
+        return value
+    if isinstance(value, Mapping):
+        known = {f.name for f in dataclasses.fields(kind)}
+        unknown = sorted(set(value) - known)
+        if unknown:
+            raise ValueError(f"{name} has unknown field(s) {unknown}; allowed: "
+                             f"{sorted(known)}")  # fmt: skip
+        return kind(**value)
+    raise ValueError(f"{name} must be a {kind.__name__} or a mapping, got {value!r}")

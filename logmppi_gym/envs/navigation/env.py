@@ -5,7 +5,6 @@ the mission and the default sensor."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -15,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from logmppi_gym.checks import check_finite, check_positive, is_number
+from logmppi_gym.checks import check_finite, check_positive, is_number, settings_of
 from logmppi_gym.envs.navigation.costmap import Costmap
 from logmppi_gym.envs.navigation.lidar import LidarConfig
 from logmppi_gym.envs.navigation.problem import NavigationCost, NavigationProblem
@@ -73,25 +72,8 @@ class Mission:
         check_positive("heading_tolerance", self.heading_tolerance, "rad")
 
 
-def _settings(name: str, kind: type, value: Any) -> Any:
-    """``value`` as a ``kind`` dataclass: ``None`` its defaults, an instance as it is, or a
-    mapping of its fields (as JSON kwargs give); ``name`` is the argument's, for errors."""
-    if value is None:
-        return kind()
-    if isinstance(value, kind):
-        return value
-    if isinstance(value, Mapping):
-        known = {f.name for f in dataclasses.fields(kind)}
-        unknown = sorted(set(value) - known)
-        if unknown:
-            raise ValueError(f"{name} has unknown field(s) {unknown}; allowed: "
-                             f"{sorted(known)}")  # fmt: skip
-        return kind(**value)
-    raise ValueError(f"{name} must be a {kind.__name__} or a mapping, got {value!r}")
-
-
 def _costmap_config(config: CostmapConfig | Mapping[str, Any] | None) -> CostmapConfig:
-    return _settings("costmap_config", CostmapConfig, config)
+    return settings_of("costmap_config", CostmapConfig, config)
 
 
 def wrap_angle(a: float) -> float:
@@ -146,7 +128,7 @@ class NavigationEnv(gym.Env):
         stall_distance: float = 0.25,
     ) -> None:
         check_render_mode(render_mode)
-        self.cost = _settings("cost", NavigationCost, cost)
+        self.cost = settings_of("cost", NavigationCost, cost)
         if not 0 < v_des <= robot.v_max:
             raise ValueError(f"v_des must be in (0, {robot.v_max}] m/s, got {v_des}")
         check_positive("time_limit", time_limit, "s")
