@@ -160,6 +160,9 @@ class PlanningProblem(Protocol):
         ``None`` when it cannot (then the controller draws and calls ``evaluate``), and
         ``rollout(x0, controls) -> (M, N + 1, n)`` must then give the states of a few samples,
         for plotting.
+
+        A problem that keeps state from step to step (a navigation problem's global path) may
+        offer ``reset()``, which the controller's ``reset`` calls at each episode's start.
         """
 
 

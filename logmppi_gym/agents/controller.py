@@ -155,9 +155,13 @@ class MPPIController:
         return self.sampler.covariance
 
     def reset(self, seed: int | None = None) -> None:
-        """Zero the nominal sequence; reseed the generator when ``seed`` is given."""
+        """Zero the nominal sequence; reseed the generator when ``seed`` is given; reset the
+        problem when it keeps state between steps (its ``reset``, where it has one)."""
         self.U.zero_()
         self.plan = None
+        reset = getattr(self.problem, "reset", None)
+        if callable(reset):
+            reset()
         if seed is not None:
             self.noise.seed(int(seed))
 

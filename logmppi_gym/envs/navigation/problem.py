@@ -16,13 +16,16 @@ where ``theta`` is a multiple of 45 deg). Rollouts are not cut short at a collis
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
 import torch
 
+from logmppi_gym.checks import settings_of
 from logmppi_gym.envs.navigation.costmap import NO_INFORMATION, Costmap
+from logmppi_gym.envs.navigation.global_path import PathPlannerConfig
+from logmppi_gym.envs.navigation.path_critics import PathCritics, PathGuidance, path_cost_torch
 from logmppi_gym.models import unicycle
 from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
 from logmppi_gym.planning import LaneTask, Rollouts, numpy_dtype
@@ -46,7 +49,15 @@ class Occupancy(NamedTuple):
 
 @dataclass(frozen=True)
 class NavigationCost:
-    """Weights of the navigation cost (Sec. IV-B1)."""
+    """Weights of the navigation cost (Sec. IV-B1), or the path critics that replace it.
+
+    ``guidance=None`` (the default) is the paper's goal-only cost; ``guidance="path"`` plans a
+    global path on the observed costmap (:mod:`.global_path`, settings ``planner``) and scores
+    rollouts by the path critics (:mod:`.path_critics`, weights ``critics``) instead: the goal's
+    quadratic cost and the four-point crash rule give way to the path terms and a graded cost of
+    the cell under the robot, with ``collision_cost`` per step on an impassable cell. ``critics``
+    and ``planner`` take their dataclass or a mapping of its fields.
+    """
 
     collision_cost: float = 1e7  # per colliding step, Eq. 12
     heading_switch_distance: float = 0.4  # [m], authors' code
@@ -56,13 +67,23 @@ class NavigationCost:
     # The 4 footprint points turn with the heading ("heading"), or by minus it ("authors"), as
     # the authors' get_crash does (its rotation matrix is the transpose of the body-to-world one).
     footprint_rotation: str = "heading"
+    guidance: str | None = None  # None: the paper's cost; "path": a global path and its critics
+    critics: PathCritics = field(default_factory=PathCritics)
+    planner: PathPlannerConfig = field(default_factory=PathPlannerConfig)
 
     rotations = ("heading", "authors")
+    guidances = (None, "path")
 
     def __post_init__(self) -> None:
         if self.footprint_rotation not in self.rotations:
             raise ValueError(f"footprint_rotation must be one of {list(self.rotations)}, got "
                              f"{self.footprint_rotation!r}")  # fmt: skip
+        if self.guidance not in self.guidances:
+            raise ValueError(f"guidance must be one of {list(self.guidances)}, got "
+                             f"{self.guidance!r}")  # fmt: skip
+        object.__setattr__(self, "critics", settings_of("critics", PathCritics, self.critics))
+        object.__setattr__(self, "planner", settings_of("planner", PathPlannerConfig,
+                                                        self.planner))  # fmt: skip
 
     @property
     def footprint_sin_sign(self) -> float:
@@ -138,12 +159,35 @@ class NavigationProblem:
         self._target_windows = has_window_lookups()
         self.window_lookups = True
         self._mask: torch.Tensor | None = None
+        self.guidance = None
+        if self.cost.guidance == "path":
+            self.guidance = PathGuidance(self.cost.critics, self.cost.planner, self.v_des,
+                                         self.dt)  # fmt: skip
+        self._costmap: Costmap | None = None
+        self._grade_np: np.ndarray | None = None
+        self._grade: torch.Tensor | None = None
+
+    @property
+    def path(self) -> np.ndarray | None:
+        """``(P, 2)`` [m] the global path the critics follow (``guidance="path"``), from the
+        robot's position at its last plan; ``None`` without guidance or before a plan."""
+        if self.guidance is None or self.guidance.path is None:
+            return None
+        return self.guidance.path.points
+
+    def reset(self) -> None:
+        """Forget the global path (a new episode); the controller's ``reset`` calls it."""
+        if self.guidance is not None:
+            self.guidance.reset()
 
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:
         self.device, self.dtype = torch.device(device), dtype
         self._mask = None  # made again, on the new device, when the torch path needs it
         if self._mask_np is not None:
             self._mask_np = self._mask_np.astype(numpy_dtype(dtype))
+        self._grade = None
+        if self._grade_np is not None:
+            self._grade_np = self._grade_np.astype(numpy_dtype(dtype))
 
     def set_costmap(self, costmap: Costmap) -> None:
         """Use ``costmap`` for the collision cost (an env's obs does this through ``update``)."""
@@ -171,6 +215,13 @@ class NavigationProblem:
         self._map_shape = (h, w)
         self._origin = (float(costmap.origin[0]), float(costmap.origin[1]))
         self._resolution = float(costmap.resolution)
+        if self.guidance is not None:
+            self._costmap = costmap
+            # The values the Cost critic reads, on a free border; unknown cells free, or lethal.
+            grade = np.pad(data.astype(dtype), 1)
+            grade[1:-1, 1:-1][data == NO_INFORMATION] = 254 if self.cost.unknown_is_obstacle else 0
+            self._grade_np = grade.ravel()
+            self._grade = None
 
     @property
     def occupancy(self) -> Occupancy | None:
@@ -191,6 +242,8 @@ class NavigationProblem:
             self.set_costmap(Costmap(data.astype(np.uint8, copy=False), origin, resolution))
         near = math.hypot(*(self.goal[:2] - pose[:2])) <= self.cost.heading_switch_distance
         self.heading_target = float(self.goal[2]) if near else float(pose[2])
+        if self.guidance is not None and self._costmap is not None:
+            self.guidance.update(self._costmap, pose, self.goal)
         # (on the CPU a third of torch.as_tensor's time; .to is then a no-op)
         return torch.from_numpy(pose.astype(numpy_dtype(self.dtype))).to(self.device)
 
@@ -200,6 +253,8 @@ class NavigationProblem:
         costmap arrives."""
         if not (self.use_kernel and self.device.type == "cpu" and self._mask_np is not None):
             return None
+        if self.guidance is not None:
+            return self._path_lane_task(x0, dtype)
         from logmppi_gym.envs.navigation.kernels import lane_constants
 
         h, w = self._map_shape
@@ -209,6 +264,30 @@ class NavigationProblem:
                    self._bits_np if self.window_lookups and self._bits_np is not None
                    else _NO_BITS)  # fmt: skip
         return LaneTask("logmppi_gym.envs.navigation.kernels", context)
+
+    def _path_lane_task(self, x0: torch.Tensor, dtype: np.dtype) -> LaneTask:
+        """The lane task of the path critics (:mod:`~logmppi_gym.envs.navigation.path_kernels`)."""
+        from logmppi_gym.envs.navigation.path_kernels import PARAMS, lane_constants
+
+        g, f = self.guidance, self.guidance.field
+        w = g.weights()
+        h, wd = self._map_shape
+        values = dict(
+            dt=self.dt, origin_x=self._origin[0], origin_y=self._origin[1],
+            inv_resolution=1.0 / self._resolution, field_origin_x=f.origin[0],
+            field_origin_y=f.origin[1], field_inv_resolution=1.0 / f.resolution,
+            collision_threshold=g.critics.collision_threshold, cost_weight=w["cost"],
+            align_weight=w["align"], goal_weight=w["goal"], goal_x=g.goal[0], goal_y=g.goal[1],
+            goal_yaw=g.goal[2], goal_angle_weight=w["goal_angle"],
+            forward_weight=w["forward"] * self.dt, carrot_x=g.carrot[0], carrot_y=g.carrot[1],
+            follow_weight=w["follow"], angle_weight=w["angle"],
+            collision_cost=self.cost.collision_cost,
+        )  # fmt: skip
+        params = np.array([values[name] for name in PARAMS], dtype=dtype)
+        grade = self._grade_np if self._grade_np.dtype == dtype else self._grade_np.astype(dtype)
+        context = (self._kernel_pose(x0, dtype), params, grade, f.distance.astype(dtype),
+                   lane_constants(wd, h, f.width, f.height, dtype))  # fmt: skip
+        return LaneTask("logmppi_gym.envs.navigation.path_kernels", context)
 
     def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
         """States ``(M, N + 1, 3)`` of ``controls`` ``(M, N, 2)`` from ``x0``."""
@@ -242,6 +321,13 @@ class NavigationProblem:
         over samples and time (Eq. 12)."""
         xs, ys, ths = unicycle.rollout_components(x0, controls, self.dt)
         x, y, th = xs[:, 1:], ys[:, 1:], ths[:, 1:]
+        if self.guidance is not None and self.guidance.path is not None:
+            if self._grade is None:
+                self._grade = torch.as_tensor(self._grade_np, device=self.device)
+            grid = (*self._map_shape, self._origin, self._resolution)
+            cost = path_cost_torch(self.guidance, self._grade, grid, x, y, th, controls[..., 0],
+                                   self.cost.collision_cost, self.dt)  # fmt: skip
+            return Rollouts(cost=cost, components=(xs, ys, ths))
         gx, gy = float(self.goal[0]), float(self.goal[1])
         dth = torch.remainder(th - self.heading_target + math.pi, 2 * math.pi).sub_(math.pi)
         step_cost = (x - gx).square_().add_((y - gy).square_()).mul_(self.q_xy)
