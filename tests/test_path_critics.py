@@ -293,3 +293,19 @@ def test_every_navigation_env_takes_the_guidance(env_id, scheme):
     assert path is not None and path.shape[1] == 2 and len(path) >= 2
     # The path starts where the robot was at its plan, on the costmap's grid.
     assert np.isfinite(path).all()
+
+
+def test_the_plan_and_the_viewer_show_the_path():
+    env = gym.make("logmppi_gym/BARN-v0", world=0, cost={"guidance": "path"},
+                   render_mode="rgb_array")  # fmt: skip
+    agent = make_agent("mppi", env, seed=0, num_samples=64, horizon=60)
+    obs, _ = env.reset(seed=0)
+    agent.reset(seed=0)
+    env.step(agent.act(obs))
+    path = agent.controller.problem.path
+    assert agent.plan.global_path is path
+    env.unwrapped.attach_plan(agent.plan)
+    frame = env.render()
+    assert frame.ndim == 3
+    drawn = np.column_stack(env.unwrapped._viewer._global_path.get_data())
+    np.testing.assert_array_equal(drawn, path)

@@ -214,6 +214,7 @@ class MPPIController:
             _index=index,
             _make_sample_controls=self.backend.sample_controls(it, index),
             _problem=self.problem,
+            global_path=getattr(self.problem, "path", None),
         )
 
 

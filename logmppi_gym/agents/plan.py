@@ -31,6 +31,8 @@ class Plan:
         costs_t, weights_t: ``(M,)`` all samples' total costs and normalised weights, on the
             device.
         sample_index_t: ``(K,)`` the kept samples' indices into them.
+        global_path: ``(P, 2)`` the global path the problem's cost followed in this iteration
+            (a navigation problem with ``guidance="path"``), else ``None``.
     """
 
     x0: torch.Tensor
@@ -40,6 +42,7 @@ class Plan:
     _index: Callable[[], torch.Tensor] = field(repr=False)  # the kept samples' indices
     _make_sample_controls: Callable[[], torch.Tensor] = field(repr=False)
     _problem: PlanningProblem = field(repr=False)
+    global_path: np.ndarray | None = field(default=None, repr=False)
     _nominal_states: np.ndarray | None = field(default=None, repr=False)
     _sample_states: np.ndarray | None = field(default=None, repr=False)
     _sample_controls_t: torch.Tensor | None = field(default=None, repr=False)

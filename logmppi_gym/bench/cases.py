@@ -5,6 +5,7 @@ from __future__ import annotations
 import gc
 import itertools
 import json
+import math
 import os
 import resource
 import statistics
@@ -21,7 +22,8 @@ from logmppi_gym.agents.controller import MPPIController
 from logmppi_gym.agents.presets import preset
 from logmppi_gym.envs.cartpole import CartPoleProblem
 from logmppi_gym.envs.navigation.costmap import Costmap, Inflation, inflate, rasterize_circles
-from logmppi_gym.envs.navigation.problem import NavigationProblem
+from logmppi_gym.envs.navigation.global_path import plan_path
+from logmppi_gym.envs.navigation.problem import NavigationCost, NavigationProblem
 from logmppi_gym.evaluation.runner import kernel_threads
 
 
@@ -80,13 +82,16 @@ class Case:
     generic_problem`), which is what pytorch-mppi gets too; ``"lidar"`` is the fast path on an
     observation of ForestNav-v0 (forest2, 0.2 trees/m^2) after 100 steps: the lidar-built
     rolling costmap instead of a drawn one; ``"user"`` is the task as a user writes it in numba
-    lane kernels (:mod:`~logmppi_gym.bench.user_task`), run by the fused driver.
+    lane kernels (:mod:`~logmppi_gym.bench.user_task`), run by the fused driver; ``"path"`` is the
+    fast path under the path critics (``NavigationCost(guidance="path")``) on the drawn costmap,
+    its global path planned once.
     """
 
     def __init__(self, task: str, samples: int, horizon: int, path: str = "fast") -> None:
         self.task, self.samples, self.horizon, self.path = task, samples, horizon, path
         if task == "navigation":
-            self.problem: Any = NavigationProblem(v_des=1.5)
+            cost = NavigationCost(guidance="path") if path == "path" else None
+            self.problem: Any = NavigationProblem(v_des=1.5, cost=cost)
             self.obs: Any = lidar_observation() if path == "lidar" else _nav_obs(paper_costmap())
         else:
             self.problem = CartPoleProblem()
@@ -150,6 +155,8 @@ CASES: dict[str, tuple[str, int, int, str]] = {
     "cartpole-paper": ("cartpole-swingup", 1000, 100, "fast"),
     "nav-paper-generic": ("navigation", 2500, 250, "generic"),
     "nav-lidar": ("navigation", 2500, 250, "lidar"),
+    # nav-paper with the path critics: run with nav-paper for the ratio of the two.
+    "nav-path": ("navigation", 2500, 250, "path"),
     "user-numba-task": ("navigation", 2500, 250, "user"),
     "cartpole-paper-generic": ("cartpole-swingup", 1000, 100, "generic"),
 }
@@ -211,6 +218,45 @@ def _render_case(env_id: str, action: np.ndarray, **kwargs: Any) -> Callable[[],
     return run
 
 
+def _planner_case(goal: tuple[float, float], scipy: bool = False) -> Callable[[], Any]:
+    """A closure planning on the drawn 240 x 240 costmap from its centre to ``goal`` [m] (the
+    centre at (0, 0)); ``scipy``: SciPy's Dijkstra from the start instead, its graph built from
+    the costmap at each call as a planner must when the costmap changes."""
+    costmap = paper_costmap()
+    start, target = np.zeros(2), np.asarray(goal, dtype=np.float64)
+    if not scipy:
+        return lambda: plan_path(costmap, start, target)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from logmppi_gym.envs.navigation.costmap import INSCRIBED
+
+    h, w = costmap.shape
+    first = (h // 2) * w + w // 2
+
+    def run() -> Any:
+        data = costmap.data.astype(np.float64)
+        weight = np.where(costmap.data >= INSCRIBED, np.inf, 50.0 + 0.8 * data)
+        index = np.arange(h * w).reshape(h, w)
+        rows, cols, costs = [], [], []
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):  # each pair of 8-neighbours once
+            c0, c1 = max(0, -dc), w - max(0, dc)
+            a = index[0 : h - dr, c0:c1]
+            b = index[dr:h, c0 + dc : c1 + dc]
+            step = math.hypot(dr, dc)
+            for u, v in ((a, b), (b, a)):  # a move costs the weight of the cell it enters
+                cost = weight.ravel()[v.ravel()] * step
+                keep = np.isfinite(cost)
+                rows.append(u.ravel()[keep])
+                cols.append(v.ravel()[keep])
+                costs.append(cost[keep])
+        graph = coo_matrix((np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))),
+                           shape=(h * w, h * w)).tocsr()  # fmt: skip
+        return dijkstra(graph, indices=first, return_predecessors=True)
+
+    return run
+
+
 # Env throughput (ms per 1000 steps) and frame time, without a controller.
 ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
     "env-nav-1000-steps": lambda: _env_step_case(
@@ -232,6 +278,11 @@ ENV_CASES: dict[str, Callable[[], Callable[[], Any]]] = {
     "barn-step": lambda: _lidar_step_case(
         "logmppi_gym/BARN-v0", np.array([0.2, 0.0], np.float32), world=0
     ),
+    # The global planner on the drawn 240 x 240 costmap (the paper's 12 m window at 0.05 m):
+    # 5.5 m ahead through the trees, and 20 m ahead, off the map; SciPy's Dijkstra beside it.
+    "global-path": lambda: _planner_case((0.0, 5.5)),
+    "global-path-off-map": lambda: _planner_case((0.0, 20.0)),
+    "global-path-scipy": lambda: _planner_case((0.0, 5.5), scipy=True),
     "render-nav": lambda: _render_case(
         "logmppi_gym/ClutteredNav-v0", np.array([0.2, 0.5], np.float32)
     ),

@@ -54,6 +54,10 @@ class PathPlannerConfig:
             ``neutral_cost``; NavFn's is 253), also the cost of the unknown space off the map.
         allow_unknown: plan through unknown cells (NavFn's and Nav2's default); ``False``: they
             are impassable.
+        switch_margin: a plan made at the rate replaces the path being followed only when it
+            costs less than ``1 - switch_margin`` times what is left of that path on the same
+            costmap (:func:`polyline_cost`): two ways about equally good would otherwise take
+            turns as the costmap changes, and the robot stop between them. 0 takes every plan.
     """
 
     replan_frequency: float = 1.0  # Nav2 planner_server: expected_planner_frequency
@@ -61,6 +65,7 @@ class PathPlannerConfig:
     cost_factor: float = 0.8  # NavFn COST_FACTOR
     unknown_cost: float = 50.0  # free, as neutral_cost (NavFn: 253, COST_OBS - 1)
     allow_unknown: bool = True  # NavFn / Nav2 allow_unknown
+    switch_margin: float = 0.1
 
     def __post_init__(self) -> None:
         check_positive("replan_frequency", self.replan_frequency, "Hz")
@@ -72,6 +77,9 @@ class PathPlannerConfig:
         if not (is_number(self.unknown_cost) and self.neutral_cost <= self.unknown_cost < math.inf):
             raise ValueError(f"unknown_cost must be a finite number >= neutral_cost "
                              f"({self.neutral_cost}), got {self.unknown_cost!r}")  # fmt: skip
+        if not (is_number(self.switch_margin) and 0 <= self.switch_margin < 1):
+            raise ValueError(f"switch_margin must be a number in [0, 1), got "
+                             f"{self.switch_margin!r}")  # fmt: skip
         if not isinstance(self.allow_unknown, bool):
             raise ValueError(f"allow_unknown must be a bool, got {self.allow_unknown!r}")
 
@@ -290,6 +298,34 @@ def _search(weights, start, goal_row, goal_col, inside, neutral, outside, parent
                 key = cost + neutral * _distance(r - goal_row, c - goal_col, inside) - tie * cost
                 size = _heap_push(keys, nodes, size, key, nxt)
     return best, g[best], 2
+
+
+def polyline_cost(points: np.ndarray, costmap: Costmap, config: PathPlannerConfig) -> float:
+    """The planner's cost of the polyline ``points`` ``(P, 2)`` [m] on ``costmap``: each piece of
+    at most half a cell charged the weight of the cell it ends in (off the map: the unknown
+    cost), ``inf`` where it crosses an impassable cell. It compares two paths on one costmap;
+    for the planner's own paths it is close to, not equal to, :attr:`GlobalPath.cost`."""
+    points = np.asarray(points, dtype=np.float64)
+    if len(points) < 2:
+        return 0.0
+    res = costmap.resolution
+    steps = np.diff(points, axis=0)
+    counts = np.maximum(1, np.ceil(np.hypot(*steps.T) / (res / 2)).astype(np.int64))
+    segment = np.repeat(np.arange(len(steps)), counts)
+    lengths = np.repeat(np.hypot(*steps.T) / counts, counts) / res
+    within = np.arange(len(segment)) - np.repeat(np.cumsum(counts) - counts, counts) + 1
+    ends = points[segment] + steps[segment] * (within / counts[segment])[:, None]
+    rows, cols = costmap.cell_of(ends)
+    height, width = costmap.shape
+    on = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+    unknown = config.unknown_cost if config.allow_unknown else np.inf
+    weights = np.full(len(ends), unknown)
+    values = costmap.data[rows[on], cols[on]].astype(np.float64)
+    inner = config.neutral_cost + config.cost_factor * values
+    inner[values >= INSCRIBED] = np.inf
+    inner[values == NO_INFORMATION] = unknown
+    weights[on] = inner
+    return float(np.sum(weights * lengths))
 
 
 def plan_path(

@@ -39,7 +39,12 @@ from scipy import ndimage
 
 from logmppi_gym.checks import check_non_negative, check_positive, is_int
 from logmppi_gym.envs.navigation.costmap import INSCRIBED, NO_INFORMATION, Costmap
-from logmppi_gym.envs.navigation.global_path import GlobalPath, PathPlannerConfig, plan_path
+from logmppi_gym.envs.navigation.global_path import (
+    GlobalPath,
+    PathPlannerConfig,
+    plan_path,
+    polyline_cost,
+)
 
 _WEIGHTS = ("cost_weight", "path_align_weight", "path_follow_weight", "path_angle_weight",
             "goal_weight", "goal_angle_weight", "prefer_forward_weight")  # fmt: skip
@@ -153,9 +158,10 @@ def wrap(a):
 
 
 class PathGuidance:
-    """The global path of a navigation problem, planned again at ``replan_frequency``, when it
-    crosses a cell that turned impassable, and when the goal changes; and the critics' constants
-    for the current pose.
+    """The global path of a navigation problem, planned again when it crosses a cell that turned
+    impassable and when the goal changes, and at ``replan_frequency``, when the new plan beats
+    what is left of the path by the planner's ``switch_margin``; and the critics' constants for
+    the current pose.
 
     Args:
         critics: the critics' weights.
@@ -195,16 +201,18 @@ class PathGuidance:
         forward from the last one), the path left, the carrot and the gates."""
         goal = np.asarray(goal, dtype=np.float64)
         self._since += 1
-        due = (self.path is None or self._since >= self.period or self._goal is None
-               or not np.array_equal(goal, self._goal) or self._blocked(costmap))  # fmt: skip
-        if due:
-            self.path = plan_path(costmap, pose[:2], goal[:2], self.planner)
-            self.field = PathField.of(self.path, costmap, self.critics.field_margin)
-            self._arc = self.path.arc_length
-            self._index = 0
-            self._goal = goal.copy()
+        must = (self.path is None or self._goal is None or not np.array_equal(goal, self._goal)
+                or self._blocked(costmap))  # fmt: skip
+        if must or self._since >= self.period:
+            path = plan_path(costmap, pose[:2], goal[:2], self.planner)
             self._since = 0
-            self.plans += 1
+            if must or self._better(path, costmap, pose):
+                self.path = path
+                self.field = PathField.of(path, costmap, self.critics.field_margin)
+                self._arc = path.arc_length
+                self._index = 0
+                self._goal = goal.copy()
+                self.plans += 1
         points = self.path.points
         # The nearest point ahead, within the next few metres of path (Nav2's path handler
         # searches a bounded stretch so that a path passing near itself is not cut short).
@@ -220,6 +228,13 @@ class PathGuidance:
         bearing = math.atan2(self.carrot[1] - pose[1], self.carrot[0] - pose[0])
         self.angle_on = abs(wrap(pose[2] - bearing)) > self.critics.max_angle_to_carrot
         self.goal = np.array([points[-1, 0], points[-1, 1], goal[2]])
+
+    def _better(self, path: GlobalPath, costmap: Costmap, pose: np.ndarray) -> bool:
+        """Whether ``path`` beats what is left of the current one by the switch margin."""
+        left = np.concatenate([pose[None, :2], self.path.points[self._index + 1 :]])
+        keep = polyline_cost(left, costmap, self.planner)
+        new = polyline_cost(path.points, costmap, self.planner)
+        return bool(new < (1.0 - self.planner.switch_margin) * keep)
 
     def _blocked(self, costmap: Costmap) -> bool:
         """Whether a path point ahead of the robot lies on an impassable cell of ``costmap``

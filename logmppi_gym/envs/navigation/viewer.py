@@ -66,6 +66,9 @@ class NavigationViewer:
         self._rollouts = LineCollection([], cmap="viridis", linewidths=0.6, alpha=0.6, zorder=3)
         self.ax.add_collection(self._rollouts)
         (self._nominal,) = self.ax.plot([], [], color="tab:cyan", lw=2.0, zorder=4)
+        # The global path a guided controller follows, over the costmap.
+        (self._global_path,) = self.ax.plot([], [], color="tab:purple", lw=1.2, ls="--",
+                                            zorder=4)  # fmt: skip
 
     def draw(self, env: Any) -> None:
         world = env.world
@@ -118,6 +121,9 @@ class NavigationViewer:
         else:
             self._rollouts.set_segments([])
             self._nominal.set_data([], [])
+        guide = getattr(plan, "global_path", None)
+        guide = np.zeros((0, 2)) if guide is None else guide
+        self._global_path.set_data(guide[:, 0], guide[:, 1])
         self._draw_walkers(env)
         goals = np.array([g[:2] for g in env.mission.goals])
         self._goals.set_data(goals[:, 0], goals[:, 1])
