@@ -168,16 +168,14 @@ class PathGuidance:
         planner: the planner's settings.
         v_des: desired speed [m/s] (the carrot's distance).
         dt: control step [s] (the replanning period in steps).
-        unknown_is_obstacle: whether unknown cells are collisions for the Cost critic.
     """
 
     def __init__(self, critics: PathCritics, planner: PathPlannerConfig, v_des: float,
-                 dt: float, unknown_is_obstacle: bool = False) -> None:  # fmt: skip
+                 dt: float) -> None:  # fmt: skip
         self.critics = critics
         self.planner = planner
         self.v_des = float(v_des)
         self.dt = float(dt)
-        self.unknown_is_obstacle = unknown_is_obstacle
         self.period = max(1, round(1.0 / (planner.replan_frequency * dt)))
         self.path: GlobalPath | None = None
         self.field: PathField | None = None
@@ -214,8 +212,8 @@ class PathGuidance:
                 self._goal = goal.copy()
                 self.plans += 1
         points = self.path.points
-        # The nearest point ahead, within the next few metres of path (Nav2's path handler
-        # searches a bounded stretch so that a path passing near itself is not cut short).
+        # The nearest point ahead, within the next 2 s of path at v_des and a metre (Nav2's path
+        # handler searches a bounded stretch, so that a path passing near itself is not cut short).
         reach = np.searchsorted(self._arc, self._arc[self._index] + 2.0 * self.v_des + 1.0)
         window = points[self._index : max(reach, self._index + 1) + 1]
         self._index += int(np.argmin(np.hypot(*(window - pose[:2]).T)))

@@ -11,6 +11,9 @@ at the footprint radius, 0.22 m) lies on a cell with cost > 0 other than 255 (un
 with the heading ``theta``; the authors' code turns them by ``-theta``, which
 ``NavigationCost(footprint_rotation="authors")`` reproduces (the cross of points is the same
 where ``theta`` is a multiple of 45 deg). Rollouts are not cut short at a collision.
+
+``NavigationCost(guidance="path")`` replaces this cost by a global path's critics
+(:mod:`.path_critics`, :mod:`.path_kernels`; ``docs/guidance.md``).
 """
 
 from __future__ import annotations
@@ -254,6 +257,7 @@ class NavigationProblem:
         if not (self.use_kernel and self.device.type == "cpu" and self._mask_np is not None):
             return None
         if self.guidance is not None:
+            self._ensure_path(x0)
             return self._path_lane_task(x0, dtype)
         from logmppi_gym.envs.navigation.kernels import lane_constants
 
@@ -285,9 +289,16 @@ class NavigationProblem:
         )  # fmt: skip
         params = np.array([values[name] for name in PARAMS], dtype=dtype)
         grade = self._grade_np if self._grade_np.dtype == dtype else self._grade_np.astype(dtype)
-        context = (self._kernel_pose(x0, dtype), params, grade, f.distance.astype(dtype),
+        context = (self._kernel_pose(x0, dtype), params, grade,
+                   f.distance.astype(dtype, copy=False),
                    lane_constants(wd, h, f.width, f.height, dtype))  # fmt: skip
         return LaneTask("logmppi_gym.envs.navigation.path_kernels", context)
+
+    def _ensure_path(self, x0: torch.Tensor) -> None:
+        """Plan from ``x0`` when a costmap came without an :meth:`update` (set directly)."""
+        if self.guidance.path is None:
+            pose = x0.detach().cpu().double().numpy()
+            self.guidance.update(self._costmap, pose, self.goal)
 
     def rollout(self, x0: torch.Tensor, controls: torch.Tensor) -> torch.Tensor:
         """States ``(M, N + 1, 3)`` of ``controls`` ``(M, N, 2)`` from ``x0``."""
@@ -321,7 +332,8 @@ class NavigationProblem:
         over samples and time (Eq. 12)."""
         xs, ys, ths = unicycle.rollout_components(x0, controls, self.dt)
         x, y, th = xs[:, 1:], ys[:, 1:], ths[:, 1:]
-        if self.guidance is not None and self.guidance.path is not None:
+        if self.guidance is not None and self._costmap is not None:
+            self._ensure_path(x0)
             if self._grade is None:
                 self._grade = torch.as_tensor(self._grade_np, device=self.device)
             grid = (*self._map_shape, self._origin, self._resolution)
