@@ -485,3 +485,20 @@ def test_off_the_grid_counts_as_free_for_the_interior():
     core = interior(full)
     assert core[1:-1, 1:-1].all()
     assert not core[0].any() and not core[-1].any() and not core[:, 0].any()
+
+
+@pytest.mark.parametrize(
+    ("env_kwargs", "words"),
+    [
+        ({}, "the paper's MPPI (Sec. IV-B1), goal-only cost, lidar costmap, v_des 1 m/s"),
+        ({"cost": {"guidance": "path"}, "costmap_config": {"inflation_radius": 0.55}},
+         "the paper's MPPI (Sec. IV-B1), global path and Nav2's critics, lidar costmap, "
+         "v_des 1 m/s, env overrides {'costmap_config': {'inflation_radius': 0.55}}"),
+        ({"cost": {"guidance": None}}, "the paper's MPPI (Sec. IV-B1), goal-only cost, lidar "
+         "costmap, v_des 1 m/s"),
+    ],
+)  # fmt: skip
+def test_the_tables_name_each_stacks_cost(env_kwargs, words):
+    from logmppi_gym.evaluation.experiments.barn import stack_settings
+
+    assert stack_settings("mppi", env_kwargs, {}) == words

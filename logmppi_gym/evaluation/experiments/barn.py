@@ -26,9 +26,25 @@ TRIALS = 3
 # An evaluation setting: a robot that has moved less than 0.25 m in 10 s ends as a timeout.
 STALL = {"stall_timeout": 10.0}
 SETTINGS = {
-    "mppi": "the paper's MPPI (Sec. IV-B1), goal-only cost, lidar costmap, v_des 1 m/s",
-    "log-mppi": "the paper's log-MPPI (Sec. IV-B1), goal-only cost, lidar costmap, v_des 1 m/s",
+    "mppi": "the paper's MPPI (Sec. IV-B1)",
+    "log-mppi": "the paper's log-MPPI (Sec. IV-B1)",
 }
+
+
+def stack_settings(agent: str, env_kwargs: dict[str, Any], agent_kwargs: dict[str, Any]) -> str:
+    """The table's words for a stack: the controller, its cost (goal-only, or the path critics
+    of ``cost={"guidance": "path"}``), the costmap and the overrides."""
+    cost = env_kwargs.get("cost") or {}
+    guided = (cost.get("guidance") if isinstance(cost, dict) else cost.guidance) == "path"
+    words = [SETTINGS.get(agent, "preset"),
+             "global path and Nav2's critics" if guided else "goal-only cost", "lidar costmap",
+             "v_des 1 m/s"]  # fmt: skip
+    others = {k: v for k, v in env_kwargs.items() if k not in ("cost", "stall_timeout")}
+    if others:
+        words.append(f"env overrides {others}")
+    if agent_kwargs:
+        words.append(f"overrides {agent_kwargs}")
+    return ", ".join(words)
 
 
 def world_ids(worlds: str | Sequence[int]) -> tuple[int, ...]:
@@ -103,9 +119,7 @@ def reproduce(
     for agent in agents:
         mine = runs_of([r for r in records if r["agent"] == agent])
         if mine:
-            note = SETTINGS.get(agent, "preset") + (f"; overrides {agent_kwargs}"
-                                                    if agent_kwargs else "")  # fmt: skip
-            rows.append((agent, note, summary(mine)))
+            rows.append((agent, stack_settings(agent, env_kwargs, agent_kwargs), summary(mine)))
             stacks.append((agent, mine))
     if dwa:
         rows.append(("DWA (published runs)", "move_base defaults", summary(dwa)))
