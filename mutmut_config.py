@@ -121,6 +121,7 @@ TESTS = {
         "test_fast_path.py::test_the_recipe_and_the_lane_context_are_in_the_controls_dtype",
         "test_navigation.py",
         "test_fast_path.py::test_seeded_forest_steps_are_the_same_with_the_footprint_windows_or_without",
+        "test_path_critics.py",
     ],
     # The cartpole's lanes on the fast path: the model's sine and cosine, and the lane task
     # that compiles the model and Eq. 10 from their own source.
@@ -179,6 +180,9 @@ OUTCOME_TESTS = {
     "logmppi_gym/envs/navigation/barn_worlds.py": ["test_barn.py"],
     "logmppi_gym/envs/navigation/barn.py": ["test_barn.py", "test_conformance.py"],
     "logmppi_gym/evaluation/barn_results.py": ["test_barn.py"],
+    "logmppi_gym/envs/navigation/global_path.py": ["test_global_path.py", "test_path_critics.py"],
+    "logmppi_gym/envs/navigation/path_critics.py": ["test_path_critics.py"],
+    "logmppi_gym/envs/navigation/path_kernels.py": ["test_path_critics.py"],
     "logmppi_gym/envs/rl.py": [_ADAPTER, "test_rl.py"],
     "logmppi_gym/agents/base.py": [_ADAPTER, "test_agents.py"],
     "logmppi_gym/agents/sb3.py": [_ADAPTER, "test_rl.py"],
