@@ -309,3 +309,18 @@ def test_the_plan_and_the_viewer_show_the_path():
     assert frame.ndim == 3
     drawn = np.column_stack(env.unwrapped._viewer._global_path.get_data())
     np.testing.assert_array_equal(drawn, path)
+
+
+@pytest.mark.parametrize("use_kernel", [True, False])
+def test_scale_multiplies_every_critic_but_not_the_collision_charge(use_kernel):
+    data = np.zeros((200, 200), np.uint8)
+    data[103, 100:130] = 100  # graded under the first 3 m of the rollout's row
+    data[103, 130:160] = 253  # a collision under the rest (x from 3 to 6 m)
+    x0 = (0.05, ROW_Y + 3 * RES, 0.0)
+    both = {"cost_weight": 3.81, "path_align_weight": 10.0, "path_follow_weight": 5.0}
+    base = problem(data, use_kernel=use_kernel, critics=critics(**both))
+    scaled = problem(data, use_kernel=use_kernel, critics=critics(**both, scale=2.5))
+    collisions = 1e7 * 0.02 * 103  # the poses at x >= 3.0: steps 148 to 250
+    a, b = cost_of(base, x0, 1.0, 0.0, 250), cost_of(scaled, x0, 1.0, 0.0, 250)
+    assert a > collisions
+    assert b - collisions == pytest.approx(2.5 * (a - collisions), rel=1e-6)

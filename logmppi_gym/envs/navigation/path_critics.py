@@ -75,6 +75,11 @@ class PathCritics:
         prefer_forward_weight: PreferForwardCritic's.
         field_margin: [m] how far beyond the costmap the path's distance field reaches (the
             window moves on between plans).
+        scale: multiplies every critic (not the collision charge). Nav2 weighs its critics
+            against a control cost of ``gamma = 0.015``; the paper's controller charges
+            ``R = lambda Sigma^(-1/2)`` (about 3.8 per m/s per second of horizon for both schemes),
+            against which PathFollow's pull at Nav2's weight holds the robot near
+            ``path_follow_weight / R``, about 1.3 m/s, less what the other critics take.
     """
 
     cost_weight: float = 3.81  # CostCritic
@@ -94,11 +99,13 @@ class PathCritics:
     goal_angle_threshold: float = 0.5
     prefer_forward_weight: float = 5.0  # PreferForwardCritic
     field_margin: float = 2.0
+    scale: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (*_WEIGHTS, *_DISTANCES):
             check_non_negative(name, getattr(self, name))
         check_positive("carrot_time", self.carrot_time, "s")
+        check_positive("scale", self.scale)
         check_positive("max_angle_to_carrot", self.max_angle_to_carrot, "rad")
         if not (is_int(self.collision_threshold) and 1 <= self.collision_threshold <= 254):
             raise ValueError(f"collision_threshold must be an integer in [1, 254], got "
@@ -250,9 +257,9 @@ class PathGuidance:
         return bool(blocked[leaving:].any()) if not blocked.all() else False
 
     def weights(self) -> dict[str, float]:
-        """The critics' weights now, gated by the path left (0: off)."""
+        """The critics' weights now, gated by the path left (0: off), times ``scale``."""
         c, left = self.critics, self.remaining
-        return {
+        gated = {
             "cost": c.cost_weight / 254.0 if left >= c.cost_near_goal_distance else 0.0,
             "align": c.path_align_weight if left >= c.path_align_threshold else 0.0,
             "follow": c.path_follow_weight if left >= c.path_follow_threshold else 0.0,
@@ -263,6 +270,7 @@ class PathGuidance:
             "goal_angle": c.goal_angle_weight if left <= c.goal_angle_threshold else 0.0,
             "forward": c.prefer_forward_weight,
         }
+        return {name: c.scale * weight for name, weight in gated.items()}
 
 
 def path_cost_torch(
