@@ -224,31 +224,44 @@ def test_path_field_is_the_distance_to_the_nearest_path_cell():
     assert grid[5, 0] == pytest.approx(0.5, rel=1e-6)  # 5 cells before the path's first cell
 
 
-def test_replans_at_the_rate_on_a_new_goal_and_when_the_path_is_blocked():
+def _obs(data, goal=(8.05, ROW_Y, 0.0)):
+    return {"pose": np.array([0.05, ROW_Y, 0.0]), "goal": np.array(goal), "costmap": data[None],
+            "costmap_origin": ORIGIN, "costmap_resolution": np.array([RES])}  # fmt: skip
+
+
+@pytest.mark.parametrize(("margin", "taken"), [(0.0, True), (0.1, False)])
+def test_a_plan_at_the_rate_replaces_the_path_only_when_cheaper_by_the_margin(margin, taken):
     data = np.zeros((200, 200), np.uint8)
-    p = problem(data, planner=PathPlannerConfig(replan_frequency=1.0))
+    p = problem(data, planner=PathPlannerConfig(replan_frequency=1.0, switch_margin=margin))
     g = p.guidance
     assert (g.plans, g.period) == (1, 50)
-
-    def obs(data, goal=(8.05, ROW_Y, 0.0)):
-        return {"pose": np.array([0.05, ROW_Y, 0.0]), "goal": np.array(goal),
-                "costmap": data[None], "costmap_origin": ORIGIN,
-                "costmap_resolution": np.array([RES])}  # fmt: skip
-
     for _ in range(49):
-        p.update(obs(data))
+        p.update(_obs(data))
     assert g.plans == 1
-    p.update(obs(data))
-    assert g.plans == 2  # 50 steps of 0.02 s: 1 s
-    p.update(obs(data, goal=(7.05, ROW_Y, 0.0)))
-    assert g.plans == 3
+    p.update(_obs(data))  # 50 steps of 0.02 s: 1 s; the same map gives the same path
+    assert g.plans == (2 if taken else 1)
+    for _ in range(49):
+        p.update(_obs(data))
+    assert g.plans == (2 if taken else 1)  # the timer started again either way
+    p.update(_obs(data))
+    assert g.plans == (3 if taken else 1)
+
+
+def test_replans_at_once_on_a_new_goal_and_when_the_path_is_blocked():
+    data = np.zeros((200, 200), np.uint8)
+    p = problem(data)
+    g = p.guidance
+    p.update(_obs(data, goal=(7.05, ROW_Y, 0.0)))
+    assert g.plans == 2
     blocked = data.copy()
     blocked[95:106, 140] = 254  # across the path at x = 4 m
-    p.update(obs(blocked, goal=(7.05, ROW_Y, 0.0)))
-    assert g.plans == 4
+    p.update(_obs(blocked, goal=(7.05, ROW_Y, 0.0)))
+    assert g.plans == 3
     cols = np.floor((g.path.points[:, 0] - ORIGIN[0]) / RES).astype(int)
     rows = np.floor((g.path.points[:, 1] - ORIGIN[1]) / RES).astype(int)
     assert (blocked[rows, cols] < 253).all()
+    p.update(_obs(blocked, goal=(7.05, ROW_Y, 0.0)))
+    assert g.plans == 3  # the new path is clear
     p.reset()
     assert g.path is None and p.path is None
 

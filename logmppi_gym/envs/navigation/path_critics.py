@@ -235,7 +235,10 @@ class PathGuidance:
         self.goal = np.array([points[-1, 0], points[-1, 1], goal[2]])
 
     def _better(self, path: GlobalPath, costmap: Costmap, pose: np.ndarray) -> bool:
-        """Whether ``path`` beats what is left of the current one by the switch margin."""
+        """Whether ``path`` beats what is left of the current one by the switch margin (any
+        plan does at a margin of 0)."""
+        if self.planner.switch_margin == 0:
+            return True
         left = np.concatenate([pose[None, :2], self.path.points[self._index + 1 :]])
         keep = polyline_cost(left, costmap, self.planner)
         new = polyline_cost(path.points, costmap, self.planner)
