@@ -118,8 +118,8 @@ class GlobalPath:
         return float(self.arc_length[-1])
 
 
-# A 4-ary heap: half the levels of a binary one, and its pops' sift-downs, the search's main
-# cost, took two thirds of the time (the node moved once, into the hole, not swapped per level).
+# A 4-ary heap: half the levels of a binary one. With the entry moved once into the hole (not
+# swapped level by level), 10,000 pushes and pops took two thirds of a binary heap's time.
 @numba.njit(cache=True, inline="always")
 def _heap_push(keys, nodes, size, key, node):
     i = size
