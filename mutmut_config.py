@@ -77,6 +77,9 @@ TESTS = {
         _EQ,
         "test_navigation.py",
         "test_validation.py",
+        # wrap_angle: the goal's heading tolerance and the critics' angles
+        "test_outcome_edges.py",
+        "test_path_critics.py",
     ],
     "logmppi_gym/models/cartpole.py": [
         "test_cartpole.py::test_accelerations_match_the_lagrangian",
@@ -665,7 +668,7 @@ _EQUIVALENT_LINES = [
      "clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),",
      (2, 3),
         "standard_noise's control_constant or lambda_: sample_perturbations reads neither"),
-    (_NAV_ENV, "return (a + math.pi) % (2.0 * math.pi) - math.pi", (0,),
+    ("logmppi_gym/models/unicycle.py", "return (a + math.pi) % (2.0 * math.pi) - math.pi", (0,),
         "a - pi: a full turn from a + pi, the same wrapped angle (to an ulp of the sum)"),
     (_NAV_ENV,
      "metadata: ClassVar[dict[str, Any]] = "

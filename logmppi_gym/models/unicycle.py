@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
@@ -38,6 +39,11 @@ class DiffDriveParams:
 
 
 JACKAL = DiffDriveParams()
+
+
+def wrap_angle(a: Any) -> Any:
+    """``a`` [rad] (a number, array or tensor) wrapped to ``[-pi, pi)``."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def step(

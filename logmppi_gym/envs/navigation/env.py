@@ -22,7 +22,7 @@ from logmppi_gym.envs.navigation.sensors import CostmapConfig, make_sensor
 from logmppi_gym.envs.navigation.worlds import World, footprint_hits_circles
 from logmppi_gym.envs.rendering import check_render_mode, present
 from logmppi_gym.models import unicycle
-from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams
+from logmppi_gym.models.unicycle import JACKAL, DiffDriveParams, wrap_angle
 
 
 @dataclass(frozen=True)
@@ -74,11 +74,6 @@ class Mission:
 
 def _costmap_config(config: CostmapConfig | Mapping[str, Any] | None) -> CostmapConfig:
     return settings_of("costmap_config", CostmapConfig, config)
-
-
-def wrap_angle(a: float) -> float:
-    """``a`` wrapped to ``[-pi, pi)``."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class NavigationEnv(gym.Env):

@@ -45,6 +45,7 @@ from logmppi_gym.envs.navigation.global_path import (
     plan_path,
     polyline_cost,
 )
+from logmppi_gym.models.unicycle import wrap_angle
 
 _WEIGHTS = ("cost_weight", "path_align_weight", "path_follow_weight", "path_angle_weight",
             "goal_weight", "goal_angle_weight", "prefer_forward_weight")  # fmt: skip
@@ -159,11 +160,6 @@ def _densified(points: np.ndarray, spacing: float) -> np.ndarray:
     return np.concatenate([points[:1], added])
 
 
-def wrap(a):
-    """Angles wrapped to ``[-pi, pi)``."""
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
-
 class PathGuidance:
     """The global path of a navigation problem, planned again when it crosses a cell that turned
     impassable and when the goal changes, and at ``replan_frequency``, when the new plan beats
@@ -231,7 +227,7 @@ class PathGuidance:
         self.carrot = np.array([np.interp(target, self._arc, points[:, 0]),
                                 np.interp(target, self._arc, points[:, 1])])  # fmt: skip
         bearing = math.atan2(self.carrot[1] - pose[1], self.carrot[0] - pose[0])
-        self.angle_on = abs(wrap(pose[2] - bearing)) > self.critics.max_angle_to_carrot
+        self.angle_on = abs(wrap_angle(pose[2] - bearing)) > self.critics.max_angle_to_carrot
         self.goal = np.array([points[-1, 0], points[-1, 1], goal[2]])
 
     def _better(self, path: GlobalPath, costmap: Costmap, pose: np.ndarray) -> bool:
@@ -304,13 +300,13 @@ def path_cost_torch(
     d_path = fd[frow * (f.width + 2) + fcol]
     gx, gy, gyaw = (float(g) for g in guidance.goal)
     d_goal = torch.hypot(xs - gx, ys - gy)
-    yaw_err = wrap(ths - gyaw).abs()
+    yaw_err = wrap_angle(ths - gyaw).abs()
     mean = (w["cost"] * graded + w["align"] * d_path + w["goal"] * d_goal
             + w["goal_angle"] * yaw_err).mean(dim=1)  # fmt: skip
     cx, cy = (float(a) for a in guidance.carrot)
     xn, yn, thn = xs[:, -1], ys[:, -1], ths[:, -1]
     follow = torch.hypot(xn - cx, yn - cy)
-    angle = wrap(thn - torch.atan2(cy - yn, cx - xn)).abs()
+    angle = wrap_angle(thn - torch.atan2(cy - yn, cx - xn)).abs()
     forward = (-v).clamp_(min=0.0).sum(dim=1) * dt
     total = mean + w["follow"] * follow + w["angle"] * angle + w["forward"] * forward
     return total + collision_cost * dt * crash.sum(dim=1).to(total.dtype)
