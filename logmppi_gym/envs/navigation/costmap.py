@@ -60,6 +60,16 @@ class Costmap:
         g = (np.asarray(xy, dtype=np.float64) - self.origin) / self.resolution
         return np.floor(g[..., 1]).astype(np.int64), np.floor(g[..., 0]).astype(np.int64)
 
+    def values_at(self, xy: np.ndarray, outside: int) -> np.ndarray:
+        """int64 costs of the cells under points ``(..., 2)`` [m]; ``outside`` for points off the
+        map."""
+        rows, cols = self.cell_of(xy)
+        height, width = self.shape
+        on = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+        values = np.full(rows.shape, outside, np.int64)
+        values[on] = self.data[rows[on], cols[on]]
+        return values
+
 
 @dataclass(frozen=True)
 class Inflation:

@@ -300,6 +300,19 @@ def _search(weights, start, goal_row, goal_col, inside, neutral, outside, parent
     return best, g[best], 2
 
 
+def polyline_pieces(points: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """The polyline ``points`` ``(P, 2)`` [m] cut into pieces at most ``spacing`` [m] long, each
+    segment into equal ones: their end points ``(K, 2)`` and lengths ``(K,)`` [m]."""
+    steps = np.diff(points, axis=0)
+    lengths = np.hypot(*steps.T)
+    counts = np.maximum(1, np.ceil(lengths / spacing).astype(np.int64))
+    segment = np.repeat(np.arange(len(steps)), counts)
+    # The fraction along its segment of each piece's end: 1/n, 2/n, ..., 1.
+    within = np.arange(len(segment)) - np.repeat(np.cumsum(counts) - counts, counts) + 1
+    ends = points[segment] + steps[segment] * (within / counts[segment])[:, None]
+    return ends, np.repeat(lengths / counts, counts)
+
+
 def polyline_cost(points: np.ndarray, costmap: Costmap, config: PathPlannerConfig) -> float:
     """The planner's cost of the polyline ``points`` ``(P, 2)`` [m] on ``costmap``: each piece of
     at most half a cell charged the weight of the cell it ends in (off the map: the unknown
@@ -308,24 +321,13 @@ def polyline_cost(points: np.ndarray, costmap: Costmap, config: PathPlannerConfi
     points = np.asarray(points, dtype=np.float64)
     if len(points) < 2:
         return 0.0
-    res = costmap.resolution
-    steps = np.diff(points, axis=0)
-    counts = np.maximum(1, np.ceil(np.hypot(*steps.T) / (res / 2)).astype(np.int64))
-    segment = np.repeat(np.arange(len(steps)), counts)
-    lengths = np.repeat(np.hypot(*steps.T) / counts, counts) / res
-    within = np.arange(len(segment)) - np.repeat(np.cumsum(counts) - counts, counts) + 1
-    ends = points[segment] + steps[segment] * (within / counts[segment])[:, None]
-    rows, cols = costmap.cell_of(ends)
-    height, width = costmap.shape
-    on = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+    ends, lengths = polyline_pieces(points, costmap.resolution / 2)
     unknown = config.unknown_cost if config.allow_unknown else np.inf
-    weights = np.full(len(ends), unknown)
-    values = costmap.data[rows[on], cols[on]].astype(np.float64)
-    inner = config.neutral_cost + config.cost_factor * values
-    inner[values >= INSCRIBED] = np.inf
-    inner[values == NO_INFORMATION] = unknown
-    weights[on] = inner
-    return float(np.sum(weights * lengths))
+    values = costmap.values_at(ends, NO_INFORMATION).astype(np.float64)
+    weights = config.neutral_cost + config.cost_factor * values
+    weights[values >= INSCRIBED] = np.inf
+    weights[values == NO_INFORMATION] = unknown
+    return float(np.sum(weights * (lengths / costmap.resolution)))
 
 
 def plan_path(

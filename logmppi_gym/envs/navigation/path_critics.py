@@ -38,12 +38,13 @@ import torch
 from scipy import ndimage
 
 from logmppi_gym.checks import check_non_negative, check_positive, is_int
-from logmppi_gym.envs.navigation.costmap import INSCRIBED, NO_INFORMATION, Costmap
+from logmppi_gym.envs.navigation.costmap import FREE, INSCRIBED, NO_INFORMATION, Costmap
 from logmppi_gym.envs.navigation.global_path import (
     GlobalPath,
     PathPlannerConfig,
     plan_path,
     polyline_cost,
+    polyline_pieces,
 )
 from logmppi_gym.models.unicycle import wrap_angle
 
@@ -133,7 +134,7 @@ class PathField:
         height, width = costmap.shape[0] + 2 * pad, costmap.shape[1] + 2 * pad
         origin = costmap.origin - pad * res
         # The path's points every half cell, so that its cells are 8-connected.
-        points = _densified(path.points, res / 2)
+        points = np.concatenate([path.points[:1], polyline_pieces(path.points, res / 2)[0]])
         cols = np.floor((points[:, 0] - origin[0]) / res).astype(np.int64)
         rows = np.floor((points[:, 1] - origin[1]) / res).astype(np.int64)
         keep = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
@@ -147,17 +148,6 @@ class PathField:
             grid = np.min(np.linalg.norm(centres[:, :, None] - path.points, axis=-1), axis=-1)
         padded = np.pad(grid.astype(np.float32), 1, mode="edge")
         return cls(padded.ravel(), height, width, (float(origin[0]), float(origin[1])), res)
-
-
-def _densified(points: np.ndarray, spacing: float) -> np.ndarray:
-    """``points`` ``(P, 2)`` with points added along each segment at most ``spacing`` apart."""
-    steps = np.diff(points, axis=0)
-    counts = np.maximum(1, np.ceil(np.hypot(*steps.T) / spacing).astype(np.int64))
-    segment = np.repeat(np.arange(len(steps)), counts)
-    # The fraction along its segment of each added point: 1/n, 2/n, ..., 1.
-    within = np.arange(len(segment)) - np.repeat(np.cumsum(counts) - counts, counts) + 1
-    added = points[segment] + steps[segment] * (within / counts[segment])[:, None]
-    return np.concatenate([points[:1], added])
 
 
 class PathGuidance:
@@ -245,12 +235,7 @@ class PathGuidance:
         (past those the robot may be leaving, at the path's start)."""
         if self.path is None:
             return True
-        ahead = self.path.points[self._index + 1 :]
-        rows, cols = costmap.cell_of(ahead)
-        h, w = costmap.shape
-        on = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-        values = np.zeros(len(ahead), np.int64)
-        values[on] = costmap.data[rows[on], cols[on]]
+        values = costmap.values_at(self.path.points[self._index + 1 :], FREE)
         blocked = (values >= INSCRIBED) & (values != NO_INFORMATION)
         leaving = np.argmin(blocked) if blocked.any() else 0  # the first passable one
         return bool(blocked[leaving:].any()) if not blocked.all() else False
