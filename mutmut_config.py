@@ -45,6 +45,7 @@ TESTS = {
         "test_validation.py",
         "test_mppi.py",
         "test_agents.py",
+        "test_path_critics.py",
     ],
     "logmppi_gym/agents/backends.py": [
         _EQ,

@@ -162,7 +162,9 @@ class PlanningProblem(Protocol):
         for plotting.
 
         A problem that keeps state from step to step (a navigation problem's global path) may
-        offer ``reset()``, which the controller's ``reset`` calls at each episode's start.
+        offer ``reset()``, which the controller's ``reset`` calls at each episode's start, and
+        ``observe_nominal(x0, controls)``, which the controller's ``command`` calls after
+        ``update`` with the nominal sequence ``(N, m)`` the iteration is about to sample around.
         """
 
 

@@ -181,6 +181,35 @@ def test_gates_at_their_thresholds(left, on):
     assert {name for name, value in g.weights().items() if value > 0 and name != "forward"} == on
 
 
+@pytest.mark.parametrize(
+    ("offset", "reach", "on"),
+    [(0.95, 0.9, False), (0.95, 1.0, True), (0.95, 0.0, False), (0.0, 0.0, True)],
+)
+def test_path_align_waits_until_the_nominal_reaches_along_the_path(offset, reach, on):
+    p = problem(critics=critics(path_align_weight=10.0, path_align_offset=offset))
+    x0 = torch.tensor((0.05, ROW_Y, 0.0), dtype=torch.float64)
+    steps = 100
+    nominal = torch.zeros(steps, 2, dtype=torch.float64)
+    nominal[:, 0] = reach / (steps * p.dt)  # straight along the path, ending ``reach`` ahead
+    p.observe_nominal(x0, nominal)
+    assert p.guidance.weights()["align"] == (10.0 if on else 0.0)
+    # The gate reaches the kernels: a rollout 0.3 m off the path costs PathAlign only when on.
+    cost = cost_of(p, (0.05, ROW_Y + 0.3, 0.0), 1.0, 0.0, 250)
+    assert cost == pytest.approx(10.0 * 0.3 if on else 0.0, rel=1e-6, abs=1e-9)
+
+
+@pytest.mark.parametrize(("offset", "on"), [(1.0, False), (0.0, True)])
+def test_a_controller_at_rest_starts_with_path_align_off_at_an_offset(offset, on):
+    env_id = "logmppi_gym/ClutteredNav-v0"
+    cost = {"guidance": "path", "critics": {"path_align_offset": offset}}
+    env = gym.make(env_id, cost=cost, **SMALL[env_id])
+    agent = make_agent("mppi", env, seed=0)
+    obs, _ = env.reset(seed=0)
+    agent.reset(seed=0)
+    agent.act(obs)  # the nominal is zero: its rollout stays at the robot
+    assert agent.controller.problem.guidance.align_on is on
+
+
 @pytest.mark.parametrize("use_kernel", [True, False])
 def test_prefer_forward_charges_reversing(use_kernel):
     robot = DiffDriveParams(allow_reverse=True)

@@ -168,6 +168,9 @@ class MPPIController:
     def command(self, obs: Any) -> np.ndarray:
         """One MPPI iteration from an observation; returns ``u0`` ``(m,)`` float64 and shifts."""
         x0 = self.problem.update(obs)
+        observe = getattr(self.problem, "observe_nominal", None)
+        if callable(observe):
+            observe(x0, self.U)
         u0 = self.optimize(x0)
         self.shift()
         return u0

@@ -50,7 +50,8 @@ from logmppi_gym.models.unicycle import wrap_angle
 
 _WEIGHTS = ("cost_weight", "path_align_weight", "path_follow_weight", "path_angle_weight",
             "goal_weight", "goal_angle_weight", "prefer_forward_weight")  # fmt: skip
-_DISTANCES = ("cost_near_goal_distance", "path_align_threshold", "path_follow_threshold",
+_DISTANCES = ("cost_near_goal_distance", "path_align_threshold", "path_align_offset",
+              "path_follow_threshold",
               "path_angle_threshold", "goal_threshold", "goal_angle_threshold",
               "field_margin")  # fmt: skip
 
@@ -67,6 +68,13 @@ class PathCritics:
         cost_near_goal_distance: CostCritic's ``near_goal_distance`` [m].
         path_align_weight, path_align_threshold: PathAlignCritic's ``cost_weight`` and
             ``threshold_to_consider`` [m].
+        path_align_offset: [m] PathAlign is off while the controller's nominal rollout ends
+            less than this far along the path beyond the robot (PathAlignCritic's
+            ``offset_from_furthest``, 20 path points, 1 m at Nav2's 0.05 m, keeps a robot that
+            has not got going from leaving its path to gain heading). 0, always on, by default:
+            with the paper's small noise the nominal's reach falls under 1 m whenever the robot
+            slows, and on Table I's training worlds the gate at 1 m let 2 of 8 arrive where
+            always on let 6 (docs/lab-notes.md, 2026-12-25).
         path_follow_weight, path_follow_threshold: PathFollowCritic's.
         carrot_time: [s] the carrot lies ``carrot_time * v_des`` along the path beyond the robot
             (the paper's horizon, 5 s, Sec. IV-B1).
@@ -89,6 +97,7 @@ class PathCritics:
     cost_near_goal_distance: float = 0.5  # CostCritic near_goal_distance
     path_align_weight: float = 10.0  # PathAlignCritic
     path_align_threshold: float = 0.5
+    path_align_offset: float = 0.0  # Nav2's 1.0 m gate measured worse here (above)
     path_follow_weight: float = 5.0  # PathFollowCritic
     path_follow_threshold: float = 1.4
     carrot_time: float = 5.0  # t_p, Sec. IV-B1
@@ -186,6 +195,7 @@ class PathGuidance:
         self.carrot = np.zeros(2)
         self.remaining = math.inf
         self.angle_on = False
+        self.align_on = True
 
     def update(self, costmap: Costmap, pose: np.ndarray, goal: np.ndarray) -> None:
         """Plan again when due, then place the robot on the path: its nearest point (searched
@@ -220,6 +230,17 @@ class PathGuidance:
         self.angle_on = abs(wrap_angle(pose[2] - bearing)) > self.critics.max_angle_to_carrot
         self.goal = np.array([points[-1, 0], points[-1, 1], goal[2]])
 
+    def observe_nominal(self, end: np.ndarray) -> None:
+        """Gate PathAlign by how far along the path the end ``(2,)`` [m] of the nominal rollout
+        this iteration samples around lies beyond the robot (its nearest path point's arc
+        length less the robot's); a problem that never calls this leaves PathAlign on."""
+        if self.path is None:
+            return
+        ahead = self.path.points[self._index :]
+        nearest = self._index + int(np.argmin(np.hypot(*(ahead - np.asarray(end)[:2]).T)))
+        reach = self._arc[nearest] - self._arc[self._index]
+        self.align_on = bool(reach >= self.critics.path_align_offset)
+
     def _better(self, path: GlobalPath, costmap: Costmap, pose: np.ndarray) -> bool:
         """Whether ``path`` beats what is left of the current one by the switch margin (any
         plan does at a margin of 0)."""
@@ -245,7 +266,9 @@ class PathGuidance:
         c, left = self.critics, self.remaining
         gated = {
             "cost": c.cost_weight / 254.0 if left >= c.cost_near_goal_distance else 0.0,
-            "align": c.path_align_weight if left >= c.path_align_threshold else 0.0,
+            "align": c.path_align_weight
+            if left >= c.path_align_threshold and self.align_on
+            else 0.0,
             "follow": c.path_follow_weight if left >= c.path_follow_threshold else 0.0,
             "angle": c.path_angle_weight
             if left >= c.path_angle_threshold and self.angle_on

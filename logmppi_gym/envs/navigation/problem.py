@@ -183,6 +183,18 @@ class NavigationProblem:
         if self.guidance is not None:
             self.guidance.reset()
 
+    def observe_nominal(self, x0: torch.Tensor, controls: torch.Tensor) -> None:
+        """Look at the nominal sequence ``controls`` ``(N, 2)`` the next iteration samples around,
+        from ``x0`` ``(3,)``: where its rollout ends gates PathAlign (the controller's
+        ``command`` calls this after :meth:`update`)."""
+        if self.guidance is None or self.guidance.path is None:
+            return
+        from logmppi_gym.models.unicycle import rollout_components
+
+        xs, ys, _ = rollout_components(x0.detach().cpu().double(),
+                                       controls.detach().cpu().double()[None], self.dt)  # fmt: skip
+        self.guidance.observe_nominal(np.array([float(xs[0, -1]), float(ys[0, -1])]))
+
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:
         self.device, self.dtype = torch.device(device), dtype
         self._mask = None  # made again, on the new device, when the torch path needs it
