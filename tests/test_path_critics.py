@@ -198,6 +198,34 @@ def test_path_align_waits_until_the_nominal_reaches_along_the_path(offset, reach
     assert cost == pytest.approx(10.0 * 0.3 if on else 0.0, rel=1e-6, abs=1e-9)
 
 
+def test_the_carrot_moves_on_along_the_straight_line_to_a_goal_off_the_map():
+    # The map ends at x = 10 m; the path reaches its edge, then runs straight to x = 30.05 m.
+    p = problem(goal=(30.05, ROW_Y, 0.0), critics=critics(path_follow_weight=5.0))
+    for x in (2.05, 4.05, 6.05, 8.05, 10.05, 12.05, 14.05):
+        obs = _obs(np.zeros((200, 200), np.uint8), goal=(30.05, ROW_Y, 0.0))
+        obs["pose"] = np.array([x, ROW_Y, 0.0])
+        p.update(obs)
+        # The robot's place on the path is its nearest tracked point, at most a cell off.
+        assert p.guidance.remaining == pytest.approx(30.05 - x, abs=RES + 1e-9)
+        np.testing.assert_allclose(p.guidance.carrot, (x + 5.0, ROW_Y), atol=RES + 1e-9)
+
+
+def test_path_align_stays_on_once_the_nominal_reached_the_offset_until_a_reset():
+    p = problem(critics=critics(path_align_weight=10.0, path_align_offset=0.95))
+    x0 = torch.tensor((0.05, ROW_Y, 0.0), dtype=torch.float64)
+    rest, going = torch.zeros(100, 2, dtype=torch.float64), torch.zeros(100, 2, dtype=torch.float64)
+    going[:, 0] = 1.0 / (100 * p.dt)  # ends 1 m ahead
+    ons = []
+    for nominal in (rest, going, rest):
+        p.observe_nominal(x0, nominal)
+        ons.append(p.guidance.weights()["align"] > 0)
+    p.reset()
+    p.update(_obs(np.zeros((200, 200), np.uint8)))
+    p.observe_nominal(x0, rest)
+    ons.append(p.guidance.weights()["align"] > 0)
+    assert ons == [False, True, True, False]
+
+
 @pytest.mark.parametrize(("offset", "on"), [(1.0, False), (0.0, True)])
 def test_a_controller_at_rest_starts_with_path_align_off_at_an_offset(offset, on):
     env_id = "logmppi_gym/ClutteredNav-v0"

@@ -68,13 +68,11 @@ class PathCritics:
         cost_near_goal_distance: CostCritic's ``near_goal_distance`` [m].
         path_align_weight, path_align_threshold: PathAlignCritic's ``cost_weight`` and
             ``threshold_to_consider`` [m].
-        path_align_offset: [m] PathAlign is off while the controller's nominal rollout ends
-            less than this far along the path beyond the robot (PathAlignCritic's
-            ``offset_from_furthest``, 20 path points, 1 m at Nav2's 0.05 m, keeps a robot that
-            has not got going from leaving its path to gain heading). 0, always on, by default:
-            with the paper's small noise the nominal's reach falls under 1 m whenever the robot
-            slows, and on Table I's training worlds the gate at 1 m let 2 of 8 arrive where
-            always on let 6 (docs/lab-notes.md, 2026-12-25).
+        path_align_offset: [m] PathAlign is off until the controller's nominal rollout first
+            ends this far along the path beyond the robot, then on for the episode
+            (PathAlignCritic's ``offset_from_furthest``, 20 path points, 1 m at Nav2's 0.05 m:
+            at rest a turn in place changes no position, and at 45 deg off the path PathAlign
+            cancels PathFollow's gain, so a robot at rest would stay there; 0: always on).
         path_follow_weight, path_follow_threshold: PathFollowCritic's.
         carrot_time: [s] the carrot lies ``carrot_time * v_des`` along the path beyond the robot
             (the paper's horizon, 5 s, Sec. IV-B1).
@@ -97,7 +95,7 @@ class PathCritics:
     cost_near_goal_distance: float = 0.5  # CostCritic near_goal_distance
     path_align_weight: float = 10.0  # PathAlignCritic
     path_align_threshold: float = 0.5
-    path_align_offset: float = 0.0  # Nav2's 1.0 m gate measured worse here (above)
+    path_align_offset: float = 1.0  # PathAlignCritic offset_from_furthest, 20 x 0.05 m
     path_follow_weight: float = 5.0  # PathFollowCritic
     path_follow_threshold: float = 1.4
     carrot_time: float = 5.0  # t_p, Sec. IV-B1
@@ -188,6 +186,7 @@ class PathGuidance:
         """Forget the path (a new episode)."""
         self.path = None
         self.field = None
+        self._points = np.zeros((0, 2))
         self._arc = np.zeros(0)
         self._index = 0
         self._goal = None
@@ -196,6 +195,7 @@ class PathGuidance:
         self.remaining = math.inf
         self.angle_on = False
         self.align_on = True
+        self._going = False
 
     def update(self, costmap: Costmap, pose: np.ndarray, goal: np.ndarray) -> None:
         """Plan again when due, then place the robot on the path: its nearest point (searched
@@ -210,11 +210,16 @@ class PathGuidance:
             if must or self._better(path, costmap, pose):
                 self.path = path
                 self.field = PathField.of(path, costmap, self.critics.field_margin)
-                self._arc = path.arc_length
+                # Tracked on points at most two cells apart (the planner's steps, 1 or 1.41
+                # cells, stay whole): a path to a goal beyond the window ends in one long
+                # segment, along which the robot must find itself and the carrot move on.
+                ends, lengths = polyline_pieces(path.points, 2.0 * costmap.resolution)
+                self._points = np.concatenate([path.points[:1], ends])
+                self._arc = np.concatenate([[0.0], np.cumsum(lengths)])
                 self._index = 0
                 self._goal = goal.copy()
                 self.plans += 1
-        points = self.path.points
+        points = self._points
         # The nearest point ahead, within the next 2 s of path at v_des and a metre (Nav2's path
         # handler searches a bounded stretch, so that a path passing near itself is not cut short).
         reach = np.searchsorted(self._arc, self._arc[self._index] + 2.0 * self.v_des + 1.0)
@@ -236,17 +241,20 @@ class PathGuidance:
         length less the robot's); a problem that never calls this leaves PathAlign on."""
         if self.path is None:
             return
-        ahead = self.path.points[self._index :]
+        ahead = self._points[self._index :]
         nearest = self._index + int(np.argmin(np.hypot(*(ahead - np.asarray(end)[:2]).T)))
         reach = self._arc[nearest] - self._arc[self._index]
-        self.align_on = bool(reach >= self.critics.path_align_offset)
+        # Latched: once going, PathAlign stays on (a robot slowing in front of obstacles would
+        # otherwise lose the pull around them).
+        self._going = self._going or bool(reach >= self.critics.path_align_offset)
+        self.align_on = self._going
 
     def _better(self, path: GlobalPath, costmap: Costmap, pose: np.ndarray) -> bool:
         """Whether ``path`` beats what is left of the current one by the switch margin (any
         plan does at a margin of 0)."""
         if self.planner.switch_margin == 0:
             return True
-        left = np.concatenate([pose[None, :2], self.path.points[self._index + 1 :]])
+        left = np.concatenate([pose[None, :2], self._points[self._index + 1 :]])
         keep = polyline_cost(left, costmap, self.planner)
         new = polyline_cost(path.points, costmap, self.planner)
         return bool(new < (1.0 - self.planner.switch_margin) * keep)
@@ -256,7 +264,7 @@ class PathGuidance:
         (past those the robot may be leaving, at the path's start)."""
         if self.path is None:
             return True
-        values = costmap.values_at(self.path.points[self._index + 1 :], FREE)
+        values = costmap.values_at(self._points[self._index + 1 :], FREE)
         blocked = (values >= INSCRIBED) & (values != NO_INFORMATION)
         leaving = np.argmin(blocked) if blocked.any() else 0  # the first passable one
         return bool(blocked[leaving:].any()) if not blocked.all() else False
