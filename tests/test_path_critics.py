@@ -181,12 +181,14 @@ def test_gates_at_their_thresholds(left, on):
     assert {name for name, value in g.weights().items() if value > 0 and name != "forward"} == on
 
 
+@pytest.mark.parametrize("use_kernel", [True, False])
 @pytest.mark.parametrize(
     ("offset", "reach", "on"),
     [(0.95, 0.9, False), (0.95, 1.0, True), (0.95, 0.0, False), (0.0, 0.0, True)],
 )
-def test_path_align_waits_until_the_nominal_reaches_along_the_path(offset, reach, on):
-    p = problem(critics=critics(path_align_weight=10.0, path_align_offset=offset))
+def test_path_align_waits_until_the_nominal_reaches_along_the_path(use_kernel, offset, reach, on):
+    p = problem(use_kernel=use_kernel,
+                critics=critics(path_align_weight=10.0, path_align_offset=offset))  # fmt: skip
     x0 = torch.tensor((0.05, ROW_Y, 0.0), dtype=torch.float64)
     steps = 100
     nominal = torch.zeros(steps, 2, dtype=torch.float64)
