@@ -221,11 +221,36 @@ def test_path_align_stays_on_once_the_nominal_reached_the_offset_until_a_reset()
     for nominal in (rest, going, rest):
         p.observe_nominal(x0, nominal)
         ons.append(p.guidance.weights()["align"] > 0)
+    blocked = np.zeros((200, 200), np.uint8)
+    blocked[95:106, 140] = 254  # across the path at x = 4 m: a new plan at once
+    plans = p.guidance.plans
+    p.update(_obs(blocked))
+    p.observe_nominal(x0, rest)
+    assert p.guidance.plans == plans + 1
+    ons.append(p.guidance.weights()["align"] > 0)  # a new path keeps the latch
     p.reset()
     p.update(_obs(np.zeros((200, 200), np.uint8)))
     p.observe_nominal(x0, rest)
     ons.append(p.guidance.weights()["align"] > 0)
-    assert ons == [False, True, True, False]
+    assert ons == [False, True, True, True, False]
+
+
+def test_path_align_gate_reads_only_as_far_along_as_the_nominal_drove():
+    # A corridor one cell wide along y = 0.05, closed behind the robot, open 4 m ahead: the path
+    # runs out 4 m along it, then back to the goal at (0.05, 2.05), above the robot.
+    data = np.zeros((200, 200), np.uint8)
+    data[[99, 101], 99:140] = 254
+    data[100, 99] = 254
+    p = problem(data, goal=(0.05, 2.05, 0.0),
+                critics=critics(path_align_weight=10.0, path_align_offset=0.95))  # fmt: skip
+    assert p.guidance.remaining > 7.0
+    x0 = torch.tensor((0.05, ROW_Y, math.pi / 2), dtype=torch.float64)
+    nominal = torch.zeros(100, 2, dtype=torch.float64)
+    nominal[:, 0] = 1.9 / (100 * p.dt)  # 1.9 m straight up, ending 0.1 m from the goal
+    p.observe_nominal(x0, nominal)
+    # Only the path's first 1.9 m (and a cell) are within its reach: the nearest of those is the
+    # robot's own point, no reach along the path.
+    assert p.guidance.weights()["align"] == 0.0
 
 
 @pytest.mark.parametrize(("offset", "on"), [(1.0, False), (0.0, True)])

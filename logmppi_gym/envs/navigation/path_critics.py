@@ -14,7 +14,9 @@ where Nav2 takes the last; no factor ``dt`` except PreferForward's, as in Nav2):
   Off within ``cost_near_goal_distance`` of the path's end (Nav2's ``near_goal_distance``).
 - **PathAlign**: ``path_align_weight * mean_k d(p_k)``, ``d`` the distance to the path, read from a
   distance field of the path computed when it is planned (the path-distance map of move_base's
-  DWA; Nav2 pairs poses with path points by arc length instead).
+  DWA; Nav2 pairs poses with path points by arc length instead). Off until the controller's
+  nominal rollout first reaches ``path_align_offset`` along the path (Nav2's
+  ``offset_from_furthest``), then on for the episode.
 - **PathFollow**: ``path_follow_weight * |p_N - carrot|``, the carrot the path's point
   ``carrot_time * v_des`` beyond the robot's nearest one (Nav2: 6 points beyond the furthest point
   any rollout reached; the horizon at ``v_des`` reaches about as far).
@@ -233,20 +235,31 @@ class PathGuidance:
                                 np.interp(target, self._arc, points[:, 1])])  # fmt: skip
         bearing = math.atan2(self.carrot[1] - pose[1], self.carrot[0] - pose[0])
         self.angle_on = abs(wrap_angle(pose[2] - bearing)) > self.critics.max_angle_to_carrot
-        self.goal = np.array([points[-1, 0], points[-1, 1], goal[2]])
+        end = self.path.points[-1]
+        self.goal = np.array([end[0], end[1], goal[2]])
 
-    def observe_nominal(self, end: np.ndarray) -> None:
+    @property
+    def wants_nominal(self) -> bool:
+        """Whether :meth:`observe_nominal` may still change anything (the gate is not yet
+        latched on)."""
+        return self.path is not None and not self._going and self.critics.path_align_offset > 0
+
+    def observe_nominal(self, end: np.ndarray, travelled: float) -> None:
         """Gate PathAlign by how far along the path the end ``(2,)`` [m] of the nominal rollout
         this iteration samples around lies beyond the robot (its nearest path point's arc
-        length less the robot's); a problem that never calls this leaves PathAlign on."""
-        if self.path is None:
+        length less the robot's), searched among the points no further along than the
+        rollout's own length ``travelled`` [m] and a cell (a path that doubles back passes near
+        itself); a problem that never calls this leaves PathAlign on."""
+        if not self.wants_nominal:
             return
-        ahead = self._points[self._index :]
+        start = self._arc[self._index]
+        last = np.searchsorted(self._arc, start + travelled + self.field.resolution, "right")
+        ahead = self._points[self._index : max(last, self._index + 1)]
         nearest = self._index + int(np.argmin(np.hypot(*(ahead - np.asarray(end)[:2]).T)))
-        reach = self._arc[nearest] - self._arc[self._index]
+        reach = self._arc[nearest] - start
         # Latched: once going, PathAlign stays on (a robot slowing in front of obstacles would
         # otherwise lose the pull around them).
-        self._going = self._going or bool(reach >= self.critics.path_align_offset)
+        self._going = bool(reach >= self.critics.path_align_offset)
         self.align_on = self._going
 
     def _better(self, path: GlobalPath, costmap: Costmap, pose: np.ndarray) -> bool:
@@ -261,7 +274,9 @@ class PathGuidance:
 
     def _blocked(self, costmap: Costmap) -> bool:
         """Whether a path point ahead of the robot lies on an impassable cell of ``costmap``
-        (past those the robot may be leaving, at the path's start)."""
+        (past those the robot may be leaving, at the path's start); the straight run to a goal
+        beyond the window is checked every two cells, so that an obstacle coming into view on
+        it makes a new plan at once."""
         if self.path is None:
             return True
         values = costmap.values_at(self._points[self._index + 1 :], FREE)

@@ -187,13 +187,14 @@ class NavigationProblem:
         """Look at the nominal sequence ``controls`` ``(N, 2)`` the next iteration samples around,
         from ``x0`` ``(3,)``: where its rollout ends gates PathAlign (the controller's
         ``command`` calls this after :meth:`update`)."""
-        if self.guidance is None or self.guidance.path is None:
+        if self.guidance is None or not self.guidance.wants_nominal:
             return
         from logmppi_gym.models.unicycle import rollout_components
 
-        xs, ys, _ = rollout_components(x0.detach().cpu().double(),
-                                       controls.detach().cpu().double()[None], self.dt)  # fmt: skip
-        self.guidance.observe_nominal(np.array([float(xs[0, -1]), float(ys[0, -1])]))
+        u = controls.detach().cpu().double()
+        xs, ys, _ = rollout_components(x0.detach().cpu().double(), u[None], self.dt)
+        travelled = float(u[:, 0].abs().sum()) * self.dt
+        self.guidance.observe_nominal(np.array([float(xs[0, -1]), float(ys[0, -1])]), travelled)
 
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:
         self.device, self.dtype = torch.device(device), dtype
