@@ -90,7 +90,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         if args.scenarios:
             scenarios = args.scenarios.split(",")
         done = table1.reproduce(args.out or "docs/results/table1", scenarios, args.tasks or 50,
-                                args.variant, **overrides, **common)  # fmt: skip
+                                args.variant, base_seed=args.base_seed, **overrides,
+                                **common)  # fmt: skip
     elif name == "table1-ablation":
         from logmppi_gym.evaluation.experiments import ablation
 
@@ -329,6 +330,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=None,
         help="table1: worlds per scenario (50); table1-ablation: per cell (25)",
+    )
+    rep.add_argument(
+        "--base-seed",
+        type=int,
+        default=0,
+        help="table1: task i is world seed base + i (0: the evaluation worlds; 1000+: training)",
     )
     rep.add_argument(
         "--variant",

@@ -46,6 +46,18 @@ def test_reproduce_table1_scenario1_writes_its_sweep_and_takes_overrides(tmp_pat
     assert (tmp_path / "heat_maps.png").stat().st_size > 10_000
 
 
+def test_reproduce_table1_runs_the_training_worlds_from_the_base_seed(tmp_path, capsys):
+    argv = ["reproduce", "table1", "--scenarios", "scenario2", "--tasks", "2", "--base-seed",
+            "1000", "--env-kwargs", SMALL_NAV, "--agent-kwargs", '{"num_samples": 64}',
+            "--quiet", "--out", str(tmp_path)]  # fmt: skip
+    assert main(argv) == 0
+    records = read_records(tmp_path / "episodes.jsonl")
+    assert sorted((r["agent"], r["seed"]) for r in records) == [
+        ("log-mppi", 1000), ("log-mppi", 1001), ("mppi", 1000), ("mppi", 1001)
+    ]  # fmt: skip
+    assert (tmp_path / "paths_scenario2.png").stat().st_size > 10_000
+
+
 def test_bench_prints_one_json_line_per_case(capsys):
     argv = ["bench", "--cases", "lidar-step,env-cartpole-1000-steps", "--repeats", "2",
             "--warmup", "1", "--no-peers"]  # fmt: skip

@@ -37,11 +37,12 @@ def critics(**weights) -> PathCritics:
 
 
 def problem(data=None, pose=(0.05, ROW_Y, 0.0), goal=(8.05, ROW_Y, 0.0), use_kernel=True,
-            robot=JACKAL, **settings):  # fmt: skip
+            robot=JACKAL, goal_heading=True, **settings):  # fmt: skip
     """A guided problem at ``pose`` on a free 20 m map at 0.1 m (or ``data``), double precision,
     after one update (which plans)."""
     cost = NavigationCost(guidance="path", **settings)
-    p = NavigationProblem(1.0, robot=robot, cost=cost, use_kernel=use_kernel)
+    p = NavigationProblem(1.0, robot=robot, cost=cost, use_kernel=use_kernel,
+                          goal_heading=goal_heading)  # fmt: skip
     p.bind(torch.device("cpu"), torch.float64)
     data = np.zeros((200, 200), np.uint8) if data is None else data
     obs = {"pose": np.array(pose), "goal": np.array(goal), "costmap": data[None],
@@ -145,6 +146,27 @@ def test_goal_critics_near_the_goal(use_kernel, goal_x, goal_yaw, expected):
     p = problem(goal=(goal_x, ROW_Y, goal_yaw), use_kernel=use_kernel,
                 critics=critics(goal_weight=5.0, goal_angle_weight=3.0))  # fmt: skip
     assert cost_of(p, (0.05, ROW_Y, 0.0), 0.0, 0.0, 20) == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("use_kernel", [True, False])
+def test_goal_angle_is_off_where_the_goal_heading_is_not_part_of_the_task(use_kernel):
+    # 0.4 m from a goal whose yaw is 90 deg off the robot's: only the goal critic's 5 * 0.4.
+    p = problem(goal=(0.45, ROW_Y, math.pi / 2), use_kernel=use_kernel, goal_heading=False,
+                critics=critics(goal_weight=5.0, goal_angle_weight=3.0))  # fmt: skip
+    assert p.guidance.weights()["goal_angle"] == 0.0
+    assert cost_of(p, (0.05, ROW_Y, 0.0), 0.0, 0.0, 20) == pytest.approx(5.0 * 0.4, rel=1e-9)
+
+
+# Whether each env's success needs the goal's heading, from its documented mission.
+GOAL_HEADING = {"ClutteredNav": False, "ForestNav": True,
+                "IndoorNav": True, "PedestrianCorridor": False, "BARN": False}  # fmt: skip
+
+
+@pytest.mark.parametrize("env_id", [i for i in SMALL if "CartPole" not in i])
+def test_envs_aim_at_the_goal_heading_only_where_success_needs_it(env_id):
+    env = gym.make(env_id, **SMALL[env_id], cost={"guidance": "path"})
+    name = env_id.split("/")[1].removesuffix("-v0")
+    assert env.unwrapped.planning_problem().guidance.goal_heading is GOAL_HEADING[name]
 
 
 @pytest.mark.parametrize(

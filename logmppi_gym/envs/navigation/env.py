@@ -256,8 +256,10 @@ class NavigationEnv(gym.Env):
         self.plan = plan
 
     def planning_problem(self) -> NavigationProblem:
-        """The navigation task for a controller: this robot, ``v_des`` and the paper's cost."""
-        return NavigationProblem(self.v_des, self.robot, self.cost, name=self.task_name)
+        """The navigation task for a controller: this robot, ``v_des`` and the env's cost (the
+        path critics aim at the goal's heading only where the mission needs it)."""
+        return NavigationProblem(self.v_des, self.robot, self.cost, name=self.task_name,
+                                 goal_heading=self.mission.use_heading)  # fmt: skip
 
     # -- internals ---------------------------------------------------------------------------
     def _goal(self) -> tuple[float, float, float]:

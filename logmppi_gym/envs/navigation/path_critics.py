@@ -170,11 +170,15 @@ class PathGuidance:
         planner: the planner's settings.
         v_des: desired speed [m/s] (the carrot's distance).
         dt: control step [s] (the replanning period in steps).
+        goal_heading: whether the goal's yaw is part of the task; ``False`` turns GoalAngle
+            off (a goal given by its position alone carries a yaw that means nothing, and
+            turning to it near the goal can cost more than the goal's pull gains).
     """
 
     def __init__(self, critics: PathCritics, planner: PathPlannerConfig, v_des: float,
-                 dt: float) -> None:  # fmt: skip
+                 dt: float, goal_heading: bool = True) -> None:  # fmt: skip
         self.critics = critics
+        self.goal_heading = bool(goal_heading)
         self.planner = planner
         self.v_des = float(v_des)
         self.dt = float(dt)
@@ -285,7 +289,8 @@ class PathGuidance:
         return bool(blocked[leaving:].any()) if not blocked.all() else False
 
     def weights(self) -> dict[str, float]:
-        """The critics' weights now, gated by the path left (0: off), times ``scale``."""
+        """The critics' weights now, gated by the path left (0: off), times ``scale``;
+        GoalAngle's 0 throughout where the goal's heading is not part of the task."""
         c, left = self.critics, self.remaining
         gated = {
             "cost": c.cost_weight / 254.0 if left >= c.cost_near_goal_distance else 0.0,
@@ -297,7 +302,9 @@ class PathGuidance:
             if left >= c.path_angle_threshold and self.angle_on
             else 0.0,
             "goal": c.goal_weight if left <= c.goal_threshold else 0.0,
-            "goal_angle": c.goal_angle_weight if left <= c.goal_angle_threshold else 0.0,
+            "goal_angle": c.goal_angle_weight
+            if left <= c.goal_angle_threshold and self.goal_heading
+            else 0.0,
             "forward": c.prefer_forward_weight,
         }
         return {name: c.scale * weight for name, weight in gated.items()}

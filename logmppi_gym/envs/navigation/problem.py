@@ -120,6 +120,9 @@ class NavigationProblem:
             (:mod:`~logmppi_gym.envs.navigation.kernels`, :meth:`lane_task`), which the
             controller's fused driver runs; ``False``: only the torch path, which also serves
             CUDA and is the reference the kernels are tested against.
+        goal_heading: whether the goal's yaw is part of the task (the env's
+            ``Mission.use_heading``); with ``guidance="path"``, ``False`` turns GoalAngle off.
+            The paper's cost ignores it (its heading target is the authors' rule).
 
     Attribute ``window_lookups`` (default ``True``): the kernels look up the footprint points
     of 16 samples at once where the target has AVX-512
@@ -137,6 +140,7 @@ class NavigationProblem:
         cost: NavigationCost | None = None,
         use_kernel: bool = True,
         name: str = "navigation",
+        goal_heading: bool = True,
     ) -> None:
         if not 0 < v_des <= robot.v_max:
             raise ValueError(f"v_des must be in (0, {robot.v_max}] m/s, got {v_des}")
@@ -165,7 +169,7 @@ class NavigationProblem:
         self.guidance = None
         if self.cost.guidance == "path":
             self.guidance = PathGuidance(self.cost.critics, self.cost.planner, self.v_des,
-                                         self.dt)  # fmt: skip
+                                         self.dt, goal_heading)  # fmt: skip
         self._costmap: Costmap | None = None
         self._grade_np: np.ndarray | None = None
         self._grade: torch.Tensor | None = None

@@ -69,13 +69,16 @@ def run(
     env_kwargs: dict[str, Any] | None = None,
     backend: str | None = None,
     address: str | None = None,
+    base_seed: int = 0,
 ) -> list[dict[str, Any]]:
-    """Run (or resume) the scenarios; records go to ``out_dir/episodes.jsonl``. ``variant``
+    """Run (or resume) the scenarios on world seeds ``base_seed`` .. ``base_seed + tasks - 1``
+    (0: the evaluation worlds; the training worlds of any tuning are 1000 and up); records go
+    to ``out_dir/episodes.jsonl``. ``variant``
     names a setup of :data:`~logmppi_gym.evaluation.experiments.ablation.VARIANTS` (e.g.
     ``"authors"``), run with the ablation's early end of stuck episodes; ``None``: ours, to the
     time limit. ``env_kwargs`` and ``agent_kwargs`` override the scenario's and the variant's
     settings."""
-    todo = specs(scenarios, tasks)
+    todo = specs(scenarios, tasks, base_seed)
     env_kwargs = dict(env_kwargs or {})
     agent_kwargs = dict(agent_kwargs or {})
     if variant is not None:
@@ -96,6 +99,7 @@ def reproduce(
     agent_kwargs: dict[str, Any] | None = None,
     command: str = "",
     progress: bool = True,
+    base_seed: int = 0,
     **executor: Any,
 ) -> Report:
     """:func:`run`, then ``table.md`` (ours beside the paper's), ``success_rates.png``, the
@@ -111,7 +115,8 @@ def reproduce(
 
     out = Path(out_dir)
     records = run(out, scenarios, tasks, progress=progress, agent_kwargs=agent_kwargs,
-                  variant=variant, env_kwargs=env_kwargs, **executor)  # fmt: skip
+                  variant=variant, env_kwargs=env_kwargs, base_seed=base_seed,
+                  **executor)  # fmt: skip
     table = navigation_table(records)
     paper = "\n".join(
         f"| {name} | {p['tasks']} | {p['mppi']} | {p['log-mppi']} |"
@@ -130,7 +135,9 @@ def reproduce(
     for name in ("scenario2", "scenario3"):
         if name in scenarios:
             made.append(out / f"paths_{name}.png")
-            navigation_paths_figure(records, made[-1], name, seeds=(0, 1, 2))
+            navigation_paths_figure(
+                records, made[-1], name, seeds=tuple(base_seed + i for i in range(min(3, tasks)))
+            )
     return Report(table, made)
 
 
