@@ -239,7 +239,7 @@ FIRST_TESTS = {
         "_times_halves": _MIXINGS + _PAIRS,
         "_mixed_counters": _MIXINGS + _PAIRS,
         "_mixed_words": _MIXINGS + _PAIRS,
-        "_gaussian_pairs": _PAIRS,
+        "gaussian_pairs": _PAIRS,
         "_exp_inplace": _oracles(
             "the_exp_polynomial_is_libms_exp_to_its_documented_error",
             "the_exp_saturates_at_float32s_normal_range",

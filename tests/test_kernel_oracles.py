@@ -21,10 +21,10 @@ from oracles import GOLDEN, MASK64, splitmix64_box_muller, splitmix64_output
 from logmppi_gym.agents.fused.sample_kernels import (
     WEIGHT_FLOOR,
     _exp_inplace,
-    _gaussian_pairs,
     _mixed_counters,
     _mixed_words,
     block_update,
+    gaussian_pairs,
     iteration_key,
     perturb_block,
     perturb_lanes,
@@ -64,7 +64,7 @@ def pairs(key: int, first: int, count: int) -> np.ndarray:
     """``(2, count)``: the cosine and sine halves of pairs ``first .. first + count``."""
     out = np.empty((2, count), np.float32)
     scratch = [np.empty(count, t) for t in (np.uint32, np.uint32, np.float32)]
-    _gaussian_pairs(np.uint64(key), np.uint64(first), count, out[0], out[1], *scratch)
+    gaussian_pairs(np.uint64(key), np.uint64(first), count, out[0], out[1], *scratch)
     return out
 
 

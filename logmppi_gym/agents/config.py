@@ -14,7 +14,13 @@ from numpy.typing import ArrayLike
 from logmppi_gym.agents.smoothing import check_savgol
 from logmppi_gym.checks import is_int, is_number
 
-SAMPLERS = ("gaussian", "nln")
+# The paper's two, and each with its noise correlated over the horizon (docs/samplers.md):
+# coloured 1/f^beta noise and AR(1) (Ornstein-Uhlenbeck) noise, alone or as log-MPPI's normal
+# factor.
+SAMPLERS = ("gaussian", "nln", "coloured", "coloured-nln", "ou", "ou-nln")
+COLOURED_SAMPLERS = ("coloured", "coloured-nln")
+OU_SAMPLERS = ("ou", "ou-nln")
+NLN_SAMPLERS = ("nln", "coloured-nln", "ou-nln")
 _SWITCHES = ("nln_shared", "clip_perturbation", "noise_free_sample", "fused_kernels", "kernel_team")
 TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
@@ -29,9 +35,19 @@ class MPPIConfig:
         horizon: ``N`` steps (``t_p = N * dt``).
         lambda_: temperature ``lambda`` > 0 of the weights ``exp(-(S - min S) / lambda)``
             (Eq. 4): a larger ``lambda`` spreads the weight over more samples.
-        sampler: ``"gaussian"`` (MPPI) or ``"nln"`` (log-MPPI).
+        sampler: ``"gaussian"`` (MPPI), ``"nln"`` (log-MPPI), or either with its (normal)
+            noise correlated over the horizon: ``"coloured"`` / ``"coloured-nln"``
+            (``1/f^beta`` noise, exponent ``noise_beta``), ``"ou"`` / ``"ou-nln"`` (AR(1)
+            noise, time constant ``noise_time_constant``); :data:`SAMPLERS`.
         noise_sigma: Gaussian: ``Sigma_u`` as a scalar, ``(m,)`` variances or ``(m, m)``;
-            NLN: ``Sigma_n``, the variances of the normal factor, scalar or ``(m,)``.
+            NLN: ``Sigma_n``, the variances of the normal factor, scalar or ``(m,)``; the
+            correlated samplers: each step's variances (diagonal), as the white ones.
+        noise_beta: coloured samplers: the spectrum's exponent per channel (scalar or
+            ``(m,)``) in ``[0, 2]``: 0 white, 1 pink, 2 red; ``None``: 1 (pink noise, the
+            choice of Eberhard et al., ICLR 2023).
+        noise_time_constant: AR(1) samplers: the time constant ``tau`` [s] > 0 per channel
+            (scalar or ``(m,)``), a step-to-step correlation of ``exp(-dt / tau)``; ``None``:
+            0.5 s.
         nln_mu_ln, nln_sigma_ln_sq: explicit log-normal parameters ``(m,)``; ``None`` takes the
             paper's rule from ``sqrt(noise_sigma)``.
         nln_shared: one log-normal pair for all channels from the mean std (authors' code).
@@ -67,6 +83,8 @@ class MPPIConfig:
     lambda_: float = 0.572  # MPPI, Sec. IV-B1
     sampler: str = "gaussian"
     noise_sigma: ArrayLike = (0.023, 0.028)  # Sigma_u of MPPI, Sec. IV-B1
+    noise_beta: ArrayLike | None = None  # beyond the paper
+    noise_time_constant: ArrayLike | None = None  # [s], beyond the paper
     nln_mu_ln: ArrayLike | None = None
     nln_sigma_ln_sq: ArrayLike | None = None
     nln_shared: bool = False
@@ -105,6 +123,11 @@ class MPPIConfig:
             raise ValueError(f"lambda_ must be a finite number > 0, got {self.lambda_!r}")
         if self.sampler not in SAMPLERS:
             raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        for name, owners in (("noise_beta", COLOURED_SAMPLERS),
+                             ("noise_time_constant", OU_SAMPLERS)):  # fmt: skip
+            if getattr(self, name) is not None and self.sampler not in owners:
+                raise ValueError(f"{name} applies only to sampler in {owners}, got sampler="
+                                 f"{self.sampler!r}")  # fmt: skip
         if not (is_number(self.nu) and self.nu >= 1):
             raise ValueError(f"nu must be a number >= 1, got {self.nu!r}")
         if not (is_number(self.control_cost_scale) and 0 <= self.control_cost_scale < math.inf):

@@ -27,10 +27,19 @@ from logmppi_gym.agents.backends import (
     Iteration,
     TorchBackend,
 )
-from logmppi_gym.agents.config import TORCH_DTYPES, MPPIConfig
+from logmppi_gym.agents.config import (
+    COLOURED_SAMPLERS,
+    NLN_SAMPLERS,
+    OU_SAMPLERS,
+    TORCH_DTYPES,
+    MPPIConfig,
+)
+from logmppi_gym.agents.noise_filters import ar1_filter, coloured_filter
 from logmppi_gym.agents.plan import Plan
 from logmppi_gym.agents.sampling import (
     CounterNoise,
+    FilteredGaussianSampler,
+    FilteredNLNSampler,
     GaussianSampler,
     NLNSampler,
     NoiseStreams,
@@ -42,35 +51,51 @@ from logmppi_gym.planning import (
 )
 
 
-def _sampler_from_config(config: MPPIConfig, control_dim: int) -> GaussianSampler | NLNSampler:
-    if config.sampler == "gaussian":
+def _sampler_from_config(config: MPPIConfig, control_dim: int, dt: float) -> Any:
+    """The sampler ``config.sampler`` names, for ``control_dim`` channels and control period
+    ``dt`` [s] (the AR(1) samplers' step correlation)."""
+    if config.sampler not in NLN_SAMPLERS:
         if config.nln_mu_ln is not None or config.nln_sigma_ln_sq is not None or config.nln_shared:
-            raise ValueError("nln_* settings apply only to sampler='nln'")
+            raise ValueError(f"nln_* settings apply only to sampler in {NLN_SAMPLERS}")
+    if config.sampler == "gaussian":
         return GaussianSampler(config.noise_sigma, control_dim)
     variance = np.atleast_1d(np.asarray(config.noise_sigma, dtype=np.float64))
     if variance.ndim == 2:
         if not np.allclose(variance, np.diag(np.diag(variance))):
             raise ValueError(
-                "noise_sigma for sampler='nln' must be diagonal (independent channels)"
+                f"noise_sigma for sampler={config.sampler!r} must be diagonal (independent "
+                "channels)"
             )
         variance = np.diag(variance)
     if variance.ndim != 1 or np.any(variance <= 0):
         raise ValueError(
-            f"noise_sigma for sampler='nln' must be positive variances, scalar or ({control_dim},),"
-            f" got {np.asarray(config.noise_sigma).tolist()}"
+            f"noise_sigma for sampler={config.sampler!r} must be positive variances, scalar or "
+            f"({control_dim},), got {np.asarray(config.noise_sigma).tolist()}"
         )
-    return NLNSampler(
-        np.sqrt(variance),
-        control_dim,
-        mu_ln=config.nln_mu_ln,
-        sigma_ln_sq=config.nln_sigma_ln_sq,
-        shared=config.nln_shared,
-    )
+    std = np.sqrt(as_channel_vector(variance, "noise_sigma", control_dim))
+    noise_filter = None
+    if config.sampler in COLOURED_SAMPLERS:
+        beta = 1.0 if config.noise_beta is None else config.noise_beta
+        noise_filter = coloured_filter(as_channel_vector(beta, "noise_beta", control_dim),
+                                       config.horizon)  # fmt: skip
+    elif config.sampler in OU_SAMPLERS:
+        tau = 0.5 if config.noise_time_constant is None else config.noise_time_constant
+        tau = as_channel_vector(tau, "noise_time_constant", control_dim)
+        if np.any(tau <= 0):
+            raise ValueError(f"noise_time_constant must be > 0 s per channel, got {tau.tolist()}")
+        noise_filter = ar1_filter(np.exp(-dt / tau))
+    if config.sampler not in NLN_SAMPLERS:
+        return FilteredGaussianSampler(std, noise_filter, control_dim)
+    nln = NLNSampler(std, control_dim, mu_ln=config.nln_mu_ln,
+                     sigma_ln_sq=config.nln_sigma_ln_sq, shared=config.nln_shared)  # fmt: skip
+    return nln if noise_filter is None else FilteredNLNSampler(nln, noise_filter)
 
 
 def _control_cost_matrix(config: MPPIConfig, sampler: Any, control_dim: int) -> np.ndarray:
     if config.control_cost_R is None:
-        std_n = sampler.std_n if isinstance(sampler, NLNSampler) else sampler.std
+        std_n = (
+            sampler.std_n if isinstance(sampler, NLNSampler | FilteredNLNSampler) else sampler.std
+        )
         return np.diag(config.control_cost_scale * config.lambda_ / std_n)
     r = np.asarray(config.control_cost_R, dtype=np.float64)
     if r.ndim <= 1:
@@ -106,7 +131,7 @@ class MPPIController:
         self.device = torch.device(config.device)
         self.dtype = TORCH_DTYPES[config.dtype]
         m = problem.control_dim
-        self.sampler = _sampler_from_config(config, m)
+        self.sampler = _sampler_from_config(config, m, problem.dt)
         self.sampler.bind(self.device, self.dtype)
         self.R = _control_cost_matrix(config, self.sampler, m)
         kw = {"device": self.device, "dtype": self.dtype}
@@ -122,7 +147,10 @@ class MPPIController:
         problem.bind(self.device, self.dtype)
         r_diag = bool(np.allclose(self.R, np.diag(np.diag(self.R))))
         self.backend: TorchBackend | FusedCPUBackend
-        if config.fused_kernels and self.device.type == "cpu" and r_diag:
+        # The fused kernels draw white noise on independent channels (sampler.fused); the rest
+        # goes the torch way.
+        fusable = self.sampler.fused is not None
+        if config.fused_kernels and self.device.type == "cpu" and r_diag and fusable:
             self.backend = FusedCPUBackend(problem, config, self.sampler, self.R, self.dtype)
         else:
             self.backend = TorchBackend(problem, config, self.sampler, self.R, self.device,

@@ -12,7 +12,12 @@ import math
 import numba
 import numpy as np
 
-from logmppi_gym.agents.fused.sample_kernels import WEIGHT_FLOOR, perturb_block, scratch_buffers
+from logmppi_gym.agents.fused.sample_kernels import (
+    WEIGHT_FLOOR,
+    gaussian_pairs,
+    perturb_block,
+    scratch_buffers,
+)
 from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import Perturbations
 
@@ -66,6 +71,24 @@ def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndar
         clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),
     )  # fmt: skip
     sample_perturbations(recipe, out, np.empty_like(out), np.empty(out.shape[1], np.float32))
+
+
+@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def standard_pairs(key: np.uint64, block: int, cos_out: np.ndarray, sin_out: np.ndarray) -> None:
+    """The Box-Muller pairs NLN draws, one per element, into ``cos_out`` and ``sin_out``
+    ``(R, M)`` float32: pair ``r M + b`` of ``key`` for row ``r`` and sample ``b`` (NLN's normal
+    factor is the cosine half, its exponent's normal the sine half), ``block`` samples per
+    parallel task."""
+    rows, num_samples = cos_out.shape
+    for index in numba.prange((num_samples + block - 1) // block):
+        first = index * block
+        count = min(block, num_samples - first)
+        z_cos, z_sin, bits, low_bits, expo = scratch_buffers(block)
+        for r in range(rows):
+            pair = np.uint64(r) * np.uint64(num_samples) + np.uint64(first)
+            gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
+            cos_out[r, first : first + count] = z_cos[:count]
+            sin_out[r, first : first + count] = z_sin[:count]
 
 
 @numba.njit(fastmath=False, cache=True)

@@ -1,13 +1,15 @@
-"""Control-perturbation samplers: Gaussian (MPPI) and normal log-normal mixture (log-MPPI).
+"""Control-perturbation samplers: Gaussian (MPPI), normal log-normal mixture (log-MPPI), and
+both with noise correlated over the horizon (:class:`FilteredGaussianSampler`,
+:class:`FilteredNLNSampler`: coloured and AR(1) noise, :mod:`logmppi_gym.agents.noise_filters`).
 
 A sampler draws ``du`` of shape ``(M, N, m)`` (samples, horizon steps, control channels) with
-zero mean. The controller is the same for both; only the sampler differs.
+zero mean. The controller is the same for all; only the sampler differs.
 
 Where the standard draws come from is a *noise source*: :class:`CounterNoise` on the CPU (the
 counter-based generator of the fused kernel, :mod:`logmppi_gym.agents.kernels`, so the fused and
 the torch paths see the very same draws) or :class:`NoiseStreams` (``torch.randn``, any device).
-Both have ``seed``, ``advance`` (once per controller iteration), ``normal(out)`` and
-``nln_product(out, mu_ln, std_ln)``.
+Both have ``seed``, ``advance`` (once per controller iteration), ``normal(out)``,
+``normal_pairs(cos_out, sin_out)`` and ``nln_product(out, mu_ln, std_ln)``.
 """
 
 from __future__ import annotations
@@ -77,6 +79,12 @@ class NoiseStreams:
 
     def advance(self) -> None:
         """Start a new controller iteration (the generators simply continue)."""
+
+    def normal_pairs(self, cos_out: torch.Tensor, sin_out: torch.Tensor) -> None:
+        """Fill ``cos_out`` and ``sin_out`` (the same shape) with independent standard
+        normals."""
+        self.normal(sin_out)
+        self.normal(cos_out)
 
     def nln_product(
         self, out: torch.Tensor, mu_ln: torch.Tensor, std_ln: torch.Tensor
@@ -148,6 +156,19 @@ class CounterNoise:
     def nln_product(self, out: torch.Tensor, mu_ln: Any, std_ln: Any) -> torch.Tensor:
         """Fill ``out`` ``(M, N, m)`` with ``z_n exp(mu_ln + std_ln z_ln)``, per channel."""
         return self._draw(out, True, mu_ln.cpu().numpy(), std_ln.cpu().numpy())
+
+    def normal_pairs(self, cos_out: torch.Tensor, sin_out: torch.Tensor) -> None:
+        """Fill ``cos_out`` and ``sin_out`` ``(M, N, m)`` with the two halves of the Box-Muller
+        pairs NLN draws, one pair per element: ``cos_out`` its normal factors ``z_n``,
+        ``sin_out`` the normals of its log-normal factors' exponents ``z_ln``."""
+        from logmppi_gym.agents.kernels import standard_pairs
+
+        samples, horizon, dim = cos_out.shape
+        cos_rows = np.empty((horizon * dim, samples), dtype=np.float32)
+        sin_rows = np.empty_like(cos_rows)
+        standard_pairs(self.key, sample_block_size(samples), cos_rows, sin_rows)
+        for out, rows in ((cos_out, cos_rows), (sin_out, sin_rows)):
+            out.copy_(torch.from_numpy(rows).view(horizon, dim, samples).permute(2, 0, 1))
 
 
 def as_channel_vector(value: ArrayLike, name: str, control_dim: int | None = None) -> np.ndarray:
@@ -327,3 +348,140 @@ class NLNSampler:
     def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
         """Fill ``out`` ``(M, N, m)`` with draws from ``source`` and return it."""
         return source.nln_product(out, self._mu_ln, self._std_ln).mul_(self._std_n)
+
+
+class FilteredGaussianSampler:
+    """``du = std * f(z)``: white standard normals ``z`` through a recursive filter along the
+    horizon (:class:`~logmppi_gym.agents.noise_filters.RecursiveNoiseFilter`: coloured or AR(1)
+    noise), independent per sample and channel; every step's ``du`` has variance ``std^2``.
+
+    The draws: the white normals of a Gaussian draw of ``N + K`` steps, whose first ``N`` steps
+    drive the filter and whose last ``K`` steps set its stationary start.
+
+    Args:
+        std: ``(m,)`` (or scalar) standard deviation of each step's ``du``.
+        noise_filter: the filter, one channel per control channel.
+        control_dim: ``m``.
+    """
+
+    def __init__(self, std: ArrayLike, noise_filter: Any, control_dim: int) -> None:
+        std = as_channel_vector(std, "noise_sigma (std per step)", control_dim)
+        if np.any(std <= 0):
+            raise ValueError(f"noise_sigma must be > 0 per channel, got variances {std**2}")
+        if noise_filter.poles.shape[0] != control_dim:
+            raise ValueError(
+                f"the noise filter has {noise_filter.poles.shape[0]} channels, the controls "
+                f"{control_dim}"
+            )
+        self.control_dim = control_dim
+        self.filter = noise_filter
+        self._std_np = std
+        self.bind(torch.device("cpu"), torch.float32)
+
+    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
+        self._std = torch.as_tensor(self._std_np, device=device, dtype=dtype)
+        f = self.filter
+        self._poles, self._zeros, self._start = (
+            torch.as_tensor(a, device=device, dtype=dtype) for a in (f.poles.T, f.zeros.T, f.start)
+        )
+        self._gain = torch.as_tensor(f.gain, device=device, dtype=dtype)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """``(m, m)`` covariance of one step's ``du``."""
+        return np.diag(self._std_np**2)
+
+    @property
+    def std(self) -> np.ndarray:
+        """``(m,)`` per-channel standard deviation of one step's ``du``."""
+        return self._std_np.copy()
+
+    @property
+    def fused(self) -> None:
+        """The fused CPU kernel does not draw filtered noise (the torch path does)."""
+        return None
+
+    def shape(self, white: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
+        """``white`` ``(M, N, m)`` filtered in place (unit variance per step), from the start
+        normals ``start`` ``(M, K, m)``."""
+        k = self.filter.sections
+        # The start states (M, K, m): start[j] @ w per channel.
+        state = torch.einsum("jkl,blj->bkj", self._start, start)
+        for t in range(white.shape[1]):
+            x = white[:, t]
+            for i in range(k):
+                y = x + state[:, i]
+                state[:, i] = self._poles[i] * y - self._zeros[i] * x
+                x = y
+            white[:, t] = x
+        return white.mul_(self._gain)
+
+    def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with draws from ``source`` and return it."""
+        samples, horizon, dim = out.shape
+        drawn = torch.empty((samples, horizon + self.filter.sections, dim), dtype=out.dtype,
+                            device=out.device)  # fmt: skip
+        source.normal(drawn)
+        out.copy_(drawn[:, :horizon])
+        return self.shape(out, drawn[:, horizon:]).mul_(self._std)
+
+
+class FilteredNLNSampler:
+    """``du = std_n f(z_n) exp(mu_ln + std_ln z_ln)``: log-MPPI's product with its normal factor
+    through a recursive filter along the horizon (coloured or AR(1)), the log-normal factor
+    white, as in :class:`NLNSampler`.
+
+    The draws: NLN's Box-Muller pairs of ``N + K`` steps, one pair per element (the cosine half
+    the normal factor, the sine half the exponent's normal); the cosine halves of the last ``K``
+    steps set the filter's stationary start.
+
+    Args:
+        nln: the white sampler whose normal factor is filtered.
+        noise_filter: the filter, one channel per control channel.
+    """
+
+    def __init__(self, nln: NLNSampler, noise_filter: Any) -> None:
+        self.nln = nln
+        self.control_dim = nln.control_dim
+        self.std_n = nln.std_n
+        self.mu_ln, self.sigma_ln_sq = nln.mu_ln, nln.sigma_ln_sq
+        self._normal = FilteredGaussianSampler(np.ones(nln.control_dim), noise_filter,
+                                               nln.control_dim)  # fmt: skip
+        self.filter = noise_filter
+        self.bind(torch.device("cpu"), torch.float32)
+
+    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
+        self.nln.bind(device, dtype)
+        self._normal.bind(device, dtype)
+
+    @property
+    def variance(self) -> np.ndarray:
+        """``(m,)`` variance of one step's ``du``, as :attr:`NLNSampler.variance`."""
+        return self.nln.variance
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """``(m, m)`` diagonal covariance of one step's ``du``."""
+        return self.nln.covariance
+
+    @property
+    def std(self) -> np.ndarray:
+        """``(m,)`` per-channel standard deviation of one step's ``du``."""
+        return self.nln.std
+
+    @property
+    def fused(self) -> None:
+        """The fused CPU kernel does not draw filtered noise (the torch path does)."""
+        return None
+
+    def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with draws from ``source`` and return it."""
+        samples, horizon, dim = out.shape
+        shape = (samples, horizon + self.filter.sections, dim)
+        normal = torch.empty(shape, dtype=out.dtype, device=out.device)
+        exponent = torch.empty_like(normal)
+        source.normal_pairs(normal, exponent)
+        out.copy_(normal[:, :horizon])
+        self._normal.shape(out, normal[:, horizon:])
+        factor = torch.addcmul(self.nln._mu_ln, exponent[:, :horizon], self.nln._std_ln).exp_()
+        return out.mul_(factor).mul_(self.nln._std_n)

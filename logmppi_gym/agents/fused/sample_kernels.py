@@ -98,7 +98,7 @@ def _mixed_counters(key, first, count, high, low, u1_bits, low_bits):
     :func:`mix64` with each word as two uint32 halves, the same bits: x86 has no vector 64 x
     64-bit multiply below AVX-512, and LLVM's emulation of it took a third longer than these
     halves (docs/lab-notes.md). A function of its own: written inside
-    :func:`_gaussian_pairs`, on views of its scratch, or with the xor-shift as a helper taking
+    :func:`gaussian_pairs`, on views of its scratch, or with the xor-shift as a helper taking
     the shift as an argument, the loop ran slower than the 64-bit one."""
     as_float = u1_bits.view(np.float32)
     for b in range(count):
@@ -139,7 +139,7 @@ def _mixed_words(key, first, count, u1_bits, low_bits):
 
 
 @_jit
-def _gaussian_pairs(key, first, count, cos_out, sin_out, bits, low_bits, expo):
+def gaussian_pairs(key, first, count, cos_out, sin_out, bits, low_bits, expo):
     """Fill ``cos_out[:count]``, ``sin_out[:count]`` with the pairs ``first .. first + count``.
 
     ``bits``, ``low_bits`` (uint32) and ``expo`` (float32) are scratch of at least ``count``.
@@ -258,7 +258,7 @@ def standard_rows(key: np.uint64, q: int, num_samples: int, first: int, count: i
     ``2q + 1``: the two halves of the Box-Muller pairs."""
     z_cos, z_sin, bits, low_bits, expo = scratch
     pair = np.uint64(q) * np.uint64(num_samples) + np.uint64(first)
-    _gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
+    gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
     if nln:
         j = q % mu_ln.shape[0]
         mu, sl = _f32(mu_ln[j]), _f32(std_ln[j])
