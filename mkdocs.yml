@@ -60,6 +60,7 @@ nav:
   - Agents:
       - agents.md
       - Presets: presets.md
+      - Samplers: samplers.md
   - Guidance (global path, path critics): guidance.md
   - Your own task: your-own-task.md
   - Reproducing the paper:

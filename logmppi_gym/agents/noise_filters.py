@@ -37,9 +37,9 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-# Sections per decade of the coloured ladder: the log-spectrum stays within 0.07 of its line
-# on the fitted band for beta <= 2 at 2 (a ripple that 3 or 4 do not lower, by the design notes
-# in docs/samplers.md).
+# Sections per decade of the coloured ladder: at 2 the log-spectrum stays within 0.09 of its
+# line on the fitted band for beta <= 2 and horizons of 250-500 steps, a ripple that 3 or 4 a
+# decade do not lower (docs/samplers.md).
 SECTIONS_PER_DECADE = 2
 # The fitted band's top [cycles per step]: above it the recursive spectrum flattens.
 FITTED_BAND_TOP = 0.25
