@@ -92,6 +92,13 @@ class Perturbations(NamedTuple):
     control_constant: float  # sum_k u_k^T R u_k / 2, the same for every sample
     lambda_: float  # temperature of the weights exp(-(S - min S) / lambda_)
     block: int  # samples per block (sample_block_size)
+    # The noise filter along the horizon (logmppi_gym.agents.noise_filters): each channel's K
+    # sections' poles and zeros (m, K), output gain (m,) and stationary start factor (m, K, K);
+    # K = 0 (the defaults): white noise.
+    poles: np.ndarray = np.zeros((0, 0), np.float32)
+    zeros: np.ndarray = np.zeros((0, 0), np.float32)
+    gain: np.ndarray = np.zeros(0, np.float32)
+    start: np.ndarray = np.zeros((0, 0, 0), np.float32)
 
 
 class BlockUpdates(NamedTuple):

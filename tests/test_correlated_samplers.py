@@ -140,15 +140,16 @@ def test_nln_with_a_filtered_normal_factor_keeps_nlns_variance(source_kind):
     assert float((factor[:, 1:] * factor[:, :-1]).mean()) > 0.5
 
 
-def test_counter_pairs_are_nlns_halves():
+def test_counter_nln_factors_are_nlns_product_taken_apart():
     source = CounterNoise()
     source.seed(2)
-    cos, sin = torch.empty(50, 6, 2), torch.empty(50, 6, 2)
-    source.normal_pairs(cos, sin)
-    product = torch.empty(50, 6, 2)
     mu, std = torch.tensor([0.3, -0.2]), torch.tensor([0.5, 1.5])
+    normal, factor = torch.empty(50, 6, 2), torch.empty(50, 6, 2)
+    source.nln_factors(normal, factor, mu, std)
+    product = torch.empty(50, 6, 2)
     source.nln_product(product, mu, std)
-    torch.testing.assert_close(product, cos * torch.exp(mu + std * sin), rtol=2e-6, atol=1e-7)
+    torch.testing.assert_close(product, normal * factor, rtol=2e-7, atol=1e-8)
+    assert float(factor.min()) > 0 and abs(float(normal.mean())) < 0.2
 
 
 @pytest.mark.parametrize("sampler", SAMPLERS)

@@ -312,11 +312,13 @@ class _TwoPass:
         return getattr(self._problem, name)
 
 
-def _controller(task, path, scheme, clip, noise_free, overflow=1.0):
+def _controller(task, path, scheme, clip, noise_free, overflow=1.0, sampler=None):
     problem = _nav_problem() if task == "navigation" else CartPoleProblem()
     preset_name = "navigation" if task == "navigation" else "cartpole-swingup"
     # An odd horizon: the cartpole's Gaussian pairs then straddle the last step.
     cfg = {**preset(preset_name, scheme), "num_samples": 700, "horizon": 61, "sg_window": 11}
+    if sampler is not None:
+        cfg["sampler"] = sampler
     cfg.update(clip_perturbation=clip, noise_free_sample=noise_free, num_plot_rollouts=9)
     if overflow != 1.0:
         # Noise wide enough that many samples cross the bounds and are folded back.
@@ -368,6 +370,36 @@ def test_problem_draws_in_its_kernel_as_the_controller_would(
         np.testing.assert_allclose(plan_one.sample_costs, plan.sample_costs, rtol=1e-7)
         np.testing.assert_allclose(plan_one.sample_controls, plan.sample_controls, atol=1e-6)
         assert plan_one.ess == pytest.approx(plan.ess, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("scheme", "sampler", "clip", "overflow"),
+    [("mppi", "coloured", False, 1.0), ("mppi", "ou", True, 1.0), ("mppi", "coloured", False, 0.6),
+     ("log-mppi", "coloured-nln", False, 1.0), ("log-mppi", "ou-nln", True, 0.6)],
+)  # fmt: skip
+@pytest.mark.parametrize("task", ["navigation", "cartpole"])
+def test_correlated_noise_is_drawn_alike_on_every_path(task, scheme, sampler, clip, overflow):
+    """The filtered samplers: the fused driver, the two-pass kernels and the torch paths give
+    the same controls, costs and plan samples (the draws of N + K steps, the filter's
+    stationary start among them)."""
+    obs = bench._nav_obs(paper_costmap()) if task == "navigation" else None
+    runs = {}
+    for path in ("one-pass", "two-pass", "torch"):
+        controller = _controller(task, path, scheme, clip, True, overflow, sampler=sampler)
+        actions = []
+        for k in range(4):
+            if task == "navigation":
+                obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
+            else:
+                obs = np.array([0.05 * k, 0.0, 0.3 * k, -0.1])
+            actions.append(controller.command(obs))
+        runs[path] = (np.array(actions), controller.plan)
+    u_one, plan_one = runs["one-pass"]
+    for path in ("two-pass", "torch"):
+        u, plan = runs[path]
+        np.testing.assert_allclose(u_one, u, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(plan_one.sample_costs, plan.sample_costs, rtol=1e-7)
+        np.testing.assert_allclose(plan_one.sample_controls, plan.sample_controls, atol=1e-6)
 
 
 @settings(max_examples=60, deadline=None)
@@ -521,7 +553,8 @@ def test_the_recipe_and_the_lane_context_are_in_the_controls_dtype(dtype, scheme
     recipe = controller.backend.recipe
     arrays = {k: v for k, v in recipe._asdict().items() if isinstance(v, np.ndarray)}
     assert sorted(arrays) == sorted(["nominal", "std", "mu_ln", "std_ln", "low", "high",
-                                     "fold_low", "fold_high", "r_diag", "r_quad"])  # fmt: skip
+                                     "fold_low", "fold_high", "r_diag", "r_quad", "poles",
+                                     "zeros", "gain", "start"])  # fmt: skip
     assert {k: v.dtype for k, v in arrays.items()} == dict.fromkeys(arrays, np.dtype(dtype))
     for asked in (np.float32, np.float64):  # lane_task takes any dtype, not only the bound one
         context = problem.lane_task(torch.zeros(3, dtype=torch.float64), np.dtype(asked)).context

@@ -209,8 +209,12 @@ def _problem(task):
 
 
 def _controller(task, scheme, kernel_team, **kw):
+    """``scheme``: a preset's scheme, or ``"scheme:sampler"`` with that sampler."""
     problem, obs = _problem(task)
     name = "navigation" if task == "navigation" else "cartpole-swingup"
+    scheme, _, sampler = scheme.partition(":")
+    if sampler:
+        kw["sampler"] = sampler
     # An odd horizon: the cartpole's Gaussian pairs then straddle the last step.
     cfg = {**preset(name, scheme), "num_samples": 700, "horizon": 61, "sg_window": 11, **kw}
     return MPPIController(problem, MPPIConfig(**cfg, kernel_team=kernel_team), seed=4), obs
@@ -246,7 +250,7 @@ def _assert_same(got, expected):
         np.testing.assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
 
 
-@pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
+@pytest.mark.parametrize("scheme", ["mppi", "log-mppi", "mppi:coloured"])
 @pytest.mark.parametrize("task", ["navigation", "cartpole"])
 def test_the_driver_uses_the_rows_drawn_ahead_as_its_own(task, scheme):
     """Bit for bit, for any number of rows drawn ahead; and it does read them."""
@@ -270,7 +274,7 @@ def test_the_driver_uses_the_rows_drawn_ahead_as_its_own(task, scheme):
     assert not np.array_equal(run(wrong, 2).cost, own.cost)
 
 
-@pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
+@pytest.mark.parametrize("scheme", ["mppi", "log-mppi", "mppi:coloured"])
 @pytest.mark.parametrize("task", ["navigation", "cartpole"])
 def test_the_team_gives_openmps_results_to_the_bit(task, scheme):
     """Iterations chained by their keys, the caller away between them (the helper's time to
@@ -326,7 +330,7 @@ def test_rows_drawn_for_another_key_are_not_used():
     kernel_team.close()
 
 
-@pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
+@pytest.mark.parametrize("scheme", ["mppi", "log-mppi", "mppi:coloured"])
 @pytest.mark.parametrize("task", ["navigation", "cartpole"])
 def test_seeded_controls_are_the_same_with_and_without_the_team(task, scheme):
     runs, used = [], []
@@ -493,3 +497,18 @@ def test_a_failed_helper_is_raised_by_the_caller_and_replaced():
     kernel_team.run(driver, context, recipe, got, np.uint64(9))
     assert team.helper() is not failed
     _assert_same(got, _by_openmp(driver, context, recipe, outputs))
+
+
+def test_a_filtered_nln_normal_factor_runs_without_rows_drawn_ahead():
+    # The helper draws NLN's products ahead, of no use to a filtered normal factor: the
+    # controller runs without the team, and gets what it gets with it switched off.
+    runs = []
+    for kernel_team in (True, False):
+        controller, obs = _controller("navigation", "log-mppi:coloured-nln", kernel_team)
+        actions = []
+        for k in range(4):
+            obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
+            actions.append(controller.command(obs))
+            assert controller.backend.rows_ahead == 0
+        runs.append(np.array(actions))
+    np.testing.assert_array_equal(runs[0], runs[1])

@@ -184,7 +184,20 @@ class FusedCPUBackend:
         self._r_diag64 = np.diag(R).astype(np.float64)
         self.np_dtype = np_dtype = numpy_dtype(dtype)
         self.block = sample_block_size(config.num_samples)
-        nln, std, mu_ln, std_ln = sampler.fused
+        nln, std, mu_ln, std_ln, noise_filter = sampler.fused
+        # The filter's arrays (K = 0 sections: white noise), in the controls' dtype.
+        self.filter_arrays = tuple(
+            np.asarray(a, dtype=np_dtype)
+            for a in (
+                (noise_filter.poles, noise_filter.zeros, noise_filter.gain, noise_filter.start)
+                if noise_filter is not None
+                else (np.zeros((len(std), 0)), np.zeros((len(std), 0)), np.ones(len(std)),
+                      np.zeros((len(std), 0, 0)))
+            )
+        )  # fmt: skip
+        # The kernel team's helper draws the next iteration's unscaled rows ahead: NLN's
+        # products, which a filtered normal factor cannot use.
+        self.draws_ahead = noise_filter is None or not nln
         self.constants = (
             nln,
             *(np.asarray(a, dtype=np_dtype) for a in (std, mu_ln, std_ln)),
@@ -241,7 +254,8 @@ class FusedCPUBackend:
             fold_high=fold_high, r_diag=r_diag, r_quad=r_quad,
             clip=cfg.clip_perturbation, noise_free=cfg.noise_free_sample,
             control_constant=constant,
-            lambda_=cfg.lambda_, block=block,
+            lambda_=cfg.lambda_, block=block, poles=self.filter_arrays[0],
+            zeros=self.filter_arrays[1], gain=self.filter_arrays[2], start=self.filter_arrays[3],
         )  # fmt: skip
 
     def draw_in_one_pass(
@@ -269,7 +283,7 @@ class FusedCPUBackend:
         driver = fused.lane_driver(task.module)
         # The team with exactly two threads: with more, OpenMP's keeps them all busy in the
         # kernel; with one, the caller asked for one core.
-        if self.team is not None and numba.get_num_threads() == 2:
+        if self.team is not None and numba.get_num_threads() == 2 and self.draws_ahead:
             self.rows_ahead = self.team.run(driver, task.context, recipe, out, source.next_key())
         else:
             self.rows_ahead = 0

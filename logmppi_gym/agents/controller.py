@@ -147,8 +147,8 @@ class MPPIController:
         problem.bind(self.device, self.dtype)
         r_diag = bool(np.allclose(self.R, np.diag(np.diag(self.R))))
         self.backend: TorchBackend | FusedCPUBackend
-        # The fused kernels draw white noise on independent channels (sampler.fused); the rest
-        # goes the torch way.
+        # The fused kernels draw noise on independent channels (sampler.fused); correlated
+        # channels go the torch way.
         fusable = self.sampler.fused is not None
         if config.fused_kernels and self.device.type == "cpu" and r_diag and fusable:
             self.backend = FusedCPUBackend(problem, config, self.sampler, self.R, self.dtype)

@@ -16,7 +16,9 @@ from logmppi_gym.agents.fused.sample_kernels import (
     WEIGHT_FLOOR,
     gaussian_pairs,
     perturb_block,
+    perturb_filtered_block,
     scratch_buffers,
+    times_lognormal,
 )
 from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import Perturbations
@@ -47,9 +49,13 @@ def sample_perturbations(
         first = index * block
         count = min(block, num_samples - first)
         acc = np.zeros(block, e_out.dtype)
-        perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, fold_low,
-                      fold_high, r_diag, r_quad, clip, noise_free, num_samples, first,
-                      count, scratch_buffers(block), e_out, v_out, first, acc)  # fmt: skip
+        if p.poles.shape[1] > 0:
+            perturb_filtered_block(p, num_samples, first, count, scratch_buffers(block), e_out,
+                                   v_out, first, acc)  # fmt: skip
+        else:
+            perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, fold_low,
+                          fold_high, r_diag, r_quad, clip, noise_free, num_samples, first,
+                          count, scratch_buffers(block), e_out, v_out, first, acc)  # fmt: skip
         for b in range(count):
             cost_out[first + b] = acc[b]
 
@@ -69,26 +75,34 @@ def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndar
         std_ln=np.asarray(std_ln, np.float32), low=-big, high=big, fold_low=-big, fold_high=big,
         r_diag=zeros, r_quad=zeros,
         clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),
+        poles=np.zeros((dim, 0), np.float32), zeros=np.zeros((dim, 0), np.float32),
+        gain=np.ones(dim, np.float32), start=np.zeros((dim, 0, 0), np.float32),
     )  # fmt: skip
     sample_perturbations(recipe, out, np.empty_like(out), np.empty(out.shape[1], np.float32))
 
 
 @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def standard_pairs(key: np.uint64, block: int, cos_out: np.ndarray, sin_out: np.ndarray) -> None:
-    """The Box-Muller pairs NLN draws, one per element, into ``cos_out`` and ``sin_out``
-    ``(R, M)`` float32: pair ``r M + b`` of ``key`` for row ``r`` and sample ``b`` (NLN's normal
-    factor is the cosine half, its exponent's normal the sine half), ``block`` samples per
-    parallel task."""
-    rows, num_samples = cos_out.shape
+def nln_factors(key: np.uint64, block: int, mu_ln: np.ndarray, std_ln: np.ndarray,
+                normal_out: np.ndarray, factor_out: np.ndarray) -> None:  # fmt: skip
+    """NLN's two factors, unscaled, each on its own, into ``normal_out`` and ``factor_out``
+    ``(R, M)`` float32 (rows of the flattened ``(N, m)``, samples last): from the pair
+    ``r M + b`` of ``key`` for row ``r`` and sample ``b``, its cosine half ``z_n`` and
+    ``exp(mu_ln + std_ln z_ln)`` of its sine half, as the kernels compute them, ``block``
+    samples per parallel task."""
+    rows, num_samples = normal_out.shape
+    dim = mu_ln.shape[0]
     for index in numba.prange((num_samples + block - 1) // block):
         first = index * block
         count = min(block, num_samples - first)
         z_cos, z_sin, bits, low_bits, expo = scratch_buffers(block)
+        ones = np.ones(block, np.float32)
         for r in range(rows):
             pair = np.uint64(r) * np.uint64(num_samples) + np.uint64(first)
             gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
-            cos_out[r, first : first + count] = z_cos[:count]
-            sin_out[r, first : first + count] = z_sin[:count]
+            ones[:] = 1.0
+            times_lognormal(ones, z_sin, mu_ln[r % dim], std_ln[r % dim], count, bits)
+            normal_out[r, first : first + count] = z_cos[:count]
+            factor_out[r, first : first + count] = ones[:count]
 
 
 @numba.njit(fastmath=False, cache=True)

@@ -9,7 +9,7 @@ Where the standard draws come from is a *noise source*: :class:`CounterNoise` on
 counter-based generator of the fused kernel, :mod:`logmppi_gym.agents.kernels`, so the fused and
 the torch paths see the very same draws) or :class:`NoiseStreams` (``torch.randn``, any device).
 Both have ``seed``, ``advance`` (once per controller iteration), ``normal(out)``,
-``normal_pairs(cos_out, sin_out)`` and ``nln_product(out, mu_ln, std_ln)``.
+``nln_product(out, mu_ln, std_ln)`` and ``nln_factors(normal_out, factor_out, mu_ln, std_ln)``.
 """
 
 from __future__ import annotations
@@ -80,11 +80,13 @@ class NoiseStreams:
     def advance(self) -> None:
         """Start a new controller iteration (the generators simply continue)."""
 
-    def normal_pairs(self, cos_out: torch.Tensor, sin_out: torch.Tensor) -> None:
-        """Fill ``cos_out`` and ``sin_out`` (the same shape) with independent standard
-        normals."""
-        self.normal(sin_out)
-        self.normal(cos_out)
+    def nln_factors(self, normal_out: torch.Tensor, factor_out: torch.Tensor,
+                    mu_ln: torch.Tensor, std_ln: torch.Tensor) -> None:  # fmt: skip
+        """Fill ``normal_out`` ``(M, N, m)`` with standard normals ``z_n`` and ``factor_out``
+        with independent log-normal factors ``exp(mu_ln + std_ln z_ln)``, per channel."""
+        self.normal(factor_out)
+        torch.addcmul(mu_ln, factor_out, std_ln, out=factor_out).exp_()
+        self.normal(normal_out)
 
     def nln_product(
         self, out: torch.Tensor, mu_ln: torch.Tensor, std_ln: torch.Tensor
@@ -157,17 +159,21 @@ class CounterNoise:
         """Fill ``out`` ``(M, N, m)`` with ``z_n exp(mu_ln + std_ln z_ln)``, per channel."""
         return self._draw(out, True, mu_ln.cpu().numpy(), std_ln.cpu().numpy())
 
-    def normal_pairs(self, cos_out: torch.Tensor, sin_out: torch.Tensor) -> None:
-        """Fill ``cos_out`` and ``sin_out`` ``(M, N, m)`` with the two halves of the Box-Muller
-        pairs NLN draws, one pair per element: ``cos_out`` its normal factors ``z_n``,
-        ``sin_out`` the normals of its log-normal factors' exponents ``z_ln``."""
-        from logmppi_gym.agents.kernels import standard_pairs
+    def nln_factors(self, normal_out: torch.Tensor, factor_out: torch.Tensor, mu_ln: Any,
+                    std_ln: Any) -> None:  # fmt: skip
+        """NLN's two factors, each on its own: ``normal_out`` ``(M, N, m)`` the normal factors
+        ``z_n`` (the cosine halves of its pairs, one per element), ``factor_out`` the
+        log-normal ones ``exp(mu_ln + std_ln z_ln)`` of the sine halves, as the kernels compute
+        them (:func:`~logmppi_gym.agents.kernels.nln_factors`)."""
+        from logmppi_gym.agents.kernels import nln_factors
 
-        samples, horizon, dim = cos_out.shape
-        cos_rows = np.empty((horizon * dim, samples), dtype=np.float32)
-        sin_rows = np.empty_like(cos_rows)
-        standard_pairs(self.key, sample_block_size(samples), cos_rows, sin_rows)
-        for out, rows in ((cos_out, cos_rows), (sin_out, sin_rows)):
+        samples, horizon, dim = normal_out.shape
+        normal_rows = np.empty((horizon * dim, samples), dtype=np.float32)
+        factor_rows = np.empty_like(normal_rows)
+        mu = np.asarray(mu_ln.cpu(), dtype=np.float32).reshape(-1)
+        sl = np.asarray(std_ln.cpu(), dtype=np.float32).reshape(-1)
+        nln_factors(self.key, sample_block_size(samples), mu, sl, normal_rows, factor_rows)
+        for out, rows in ((normal_out, normal_rows), (factor_out, factor_rows)):
             out.copy_(torch.from_numpy(rows).view(horizon, dim, samples).permute(2, 0, 1))
 
 
@@ -261,12 +267,12 @@ class GaussianSampler:
         return self._std_np.copy()
 
     @property
-    def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray] | None:
-        """``(nln, std, mu_ln, std_ln)`` for the fused CPU kernel; ``None`` when the channels
-        are correlated."""
+    def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, None] | None:
+        """``(nln, std, mu_ln, std_ln, noise filter)`` for the fused CPU kernel (no filter:
+        white noise); ``None`` when the channels are correlated."""
         if not self._diagonal:
             return None
-        return False, self._std_np, np.zeros(self.control_dim), np.ones(self.control_dim)
+        return False, self._std_np, np.zeros(self.control_dim), np.ones(self.control_dim), None
 
     def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
         """Fill ``out`` ``(M, N, m)`` with draws from ``source`` and return it."""
@@ -341,9 +347,10 @@ class NLNSampler:
         return np.sqrt(self.variance)
 
     @property
-    def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
-        """``(nln, std_n, mu_ln, std_ln)`` for the fused CPU kernel."""
-        return True, self.std_n, self.mu_ln, np.sqrt(self.sigma_ln_sq)
+    def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, None]:
+        """``(nln, std_n, mu_ln, std_ln, noise filter)`` for the fused CPU kernel (no filter:
+        white noise)."""
+        return True, self.std_n, self.mu_ln, np.sqrt(self.sigma_ln_sq), None
 
     def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
         """Fill ``out`` ``(M, N, m)`` with draws from ``source`` and return it."""
@@ -397,9 +404,10 @@ class FilteredGaussianSampler:
         return self._std_np.copy()
 
     @property
-    def fused(self) -> None:
-        """The fused CPU kernel does not draw filtered noise (the torch path does)."""
-        return None
+    def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, Any]:
+        """``(nln, std, mu_ln, std_ln, noise filter)`` for the fused CPU kernel."""
+        ones = np.ones(self.control_dim)
+        return False, self._std_np, np.zeros(self.control_dim), ones, self.filter
 
     def shape(self, white: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
         """``white`` ``(M, N, m)`` filtered in place (unit variance per step), from the start
@@ -432,8 +440,8 @@ class FilteredNLNSampler:
     white, as in :class:`NLNSampler`.
 
     The draws: NLN's Box-Muller pairs of ``N + K`` steps, one pair per element (the cosine half
-    the normal factor, the sine half the exponent's normal); the cosine halves of the last ``K``
-    steps set the filter's stationary start.
+    the normal factor, the sine half the exponent's normal; ``source.nln_factors``); the cosine
+    halves of the last ``K`` steps set the filter's stationary start.
 
     Args:
         nln: the white sampler whose normal factor is filtered.
@@ -470,18 +478,17 @@ class FilteredNLNSampler:
         return self.nln.std
 
     @property
-    def fused(self) -> None:
-        """The fused CPU kernel does not draw filtered noise (the torch path does)."""
-        return None
+    def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, Any]:
+        """``(nln, std_n, mu_ln, std_ln, noise filter)`` for the fused CPU kernel."""
+        return True, self.std_n, self.mu_ln, np.sqrt(self.sigma_ln_sq), self.filter
 
     def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
         """Fill ``out`` ``(M, N, m)`` with draws from ``source`` and return it."""
         samples, horizon, dim = out.shape
         shape = (samples, horizon + self.filter.sections, dim)
         normal = torch.empty(shape, dtype=out.dtype, device=out.device)
-        exponent = torch.empty_like(normal)
-        source.normal_pairs(normal, exponent)
+        factor = torch.empty_like(normal)
+        source.nln_factors(normal, factor, self.nln._mu_ln, self.nln._std_ln)
         out.copy_(normal[:, :horizon])
         self._normal.shape(out, normal[:, horizon:])
-        factor = torch.addcmul(self.nln._mu_ln, exponent[:, :horizon], self.nln._std_ln).exp_()
-        return out.mul_(factor).mul_(self.nln._std_n)
+        return out.mul_(factor[:, :horizon]).mul_(self.nln._std_n)

@@ -261,12 +261,69 @@ def standard_rows(key: np.uint64, q: int, num_samples: int, first: int, count: i
     gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
     if nln:
         j = q % mu_ln.shape[0]
-        mu, sl = _f32(mu_ln[j]), _f32(std_ln[j])
+        times_lognormal(z_cos, z_sin, mu_ln[j], std_ln[j], count, bits)
+
+
+@_jit
+def times_lognormal(z: np.ndarray, z_ln: np.ndarray, mu: float, sl: float, count: int,
+                    bits: np.ndarray) -> None:  # fmt: skip
+    """``z[:count] *= exp(mu + sl z_ln[:count])``, NLN's log-normal factor (``z_ln`` is
+    overwritten; ``bits`` (uint32) is scratch)."""
+    mu, sl = _f32(mu), _f32(sl)
+    for b in range(count):
+        z_ln[b] = mu + sl * z_ln[b]
+    _exp_inplace(z_ln, count, bits)
+    for b in range(count):
+        z[b] *= z_ln[b]
+
+
+@_jit
+def filter_start(key: np.uint64, horizon_rows: int, num_samples: int, first: int, count: int,
+                 nln: bool, start: np.ndarray, state: np.ndarray,
+                 scratch: tuple) -> None:  # fmt: skip
+    """The noise filter's stationary start for samples ``first .. first + count`` into
+    ``state`` ``(m, K, >= count)``: ``state[j, k] = sum_l start[j, k, l] w_l`` with ``w_l`` the
+    standard normal of row ``horizon_rows + l m + j`` (the rows after the horizon's), drawn as
+    the sampler draws its rows: the Gaussian pairs' halves, or NLN's pair per row, its cosine
+    half (:mod:`logmppi_gym.agents.noise_filters`)."""
+    dim, sections = start.shape[0], start.shape[1]
+    z_cos, z_sin, bits, low_bits, expo = scratch
+    for j in range(dim):
+        for k in range(sections):
+            for b in range(count):
+                state[j, k, b] = 0.0
+    for l in range(sections):  # noqa: E741  (the start factor's column, as in the formula)
+        for j in range(dim):
+            row = horizon_rows + l * dim + j
+            q = row if nln else row // 2
+            pair = np.uint64(q) * np.uint64(num_samples) + np.uint64(first)
+            gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
+            w = z_sin if not nln and row % 2 == 1 else z_cos
+            for k in range(l, sections):
+                c = start[j, k, l]
+                for b in range(count):
+                    state[j, k, b] += c * w[b]
+
+
+@_jit
+def filter_lanes(z: np.ndarray, j: int, poles: np.ndarray, zeros: np.ndarray, gain: np.ndarray,
+                 state: np.ndarray, count: int, out: np.ndarray) -> None:  # fmt: skip
+    """``out[:count]``: the white ``z`` of channel ``j`` through its sections, one step (``y =
+    x + s_i``, ``s_i = a_i y - b_i x``), times its gain; ``state`` ``(m, K, >= count)``
+    advances."""
+    for b in range(count):
+        out[b] = z[b]
+    for i in range(poles.shape[1]):
+        a, q = poles[j, i], zeros[j, i]
+        s = state[j, i]
         for b in range(count):
-            z_sin[b] = mu + sl * z_sin[b]
-        _exp_inplace(z_sin, count, bits)
-        for b in range(count):
-            z_cos[b] *= z_sin[b]
+            x = out[b]
+            y = x + s[b]
+            s[b] = a * y - q * x
+            out[b] = y
+    g = gain[j]
+    for b in range(count):
+        out[b] *= g
 
 
 @_jit
@@ -325,6 +382,53 @@ def perturb_block(key: np.uint64, nominal: np.ndarray, nln: bool, std: np.ndarra
             perturb_lanes(scratch[1], row + 1, first, count, nominal, std, low, high,
                           fold_low, fold_high, r_diag, r_quad, clip, False, e_out[row +
                           1, column:last], v_out[row + 1, column:last], acc)  # fmt: skip
+    if noise_free and first == 0:
+        total = 0.0
+        for row in range(rows):
+            j = row % dim
+            u = nominal[row]
+            v = fold_high[j] if u > high[j] else (fold_low[j] if u < low[j] else u)
+            d = v - u if clip else u - u
+            e_out[row, column] = d
+            v_out[row, column] = v
+            total += (r_quad[j] * d + r_diag[j] * u) * d
+        acc[0] = total
+
+
+@_jit
+def perturb_filtered_block(p: Perturbations, num_samples: int, first: int, count: int,
+                           scratch: tuple, e_out: np.ndarray, v_out: np.ndarray, column: int,
+                           acc: np.ndarray) -> None:  # fmt: skip
+    """:func:`perturb_block` for a recipe with a noise filter (``p.poles`` of ``K > 0``
+    sections): each row's white noise through the filter, the NLN product's normal factor
+    only, from the filter's stationary start."""
+    key, nominal, nln, std = p.key, p.nominal, p.nln, p.std
+    mu_ln, std_ln, low, high = p.mu_ln, p.std_ln, p.low, p.high
+    fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad
+    poles, zeros, gain, start = p.poles, p.zeros, p.gain, p.start
+    clip, noise_free = p.clip, p.noise_free
+    rows, dim = e_out.shape[0], std.shape[0]
+    z_cos, z_sin, bits, low_bits, expo = scratch
+    state = np.empty((dim, poles.shape[1], count), e_out.dtype)
+    filter_start(key, rows, num_samples, first, count, nln, start, state, scratch)
+    shaped = np.empty(count, e_out.dtype)
+    last = column + count
+    for row in range(rows):
+        j = row % dim
+        if nln:
+            pair = np.uint64(row) * np.uint64(num_samples) + np.uint64(first)
+            gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
+            filter_lanes(z_cos, j, poles, zeros, gain, state, count, shaped)
+            times_lognormal(shaped, z_sin, mu_ln[j], std_ln[j], count, bits)
+        else:
+            if row % 2 == 0:
+                standard_rows(key, row // 2, num_samples, first, count, False, mu_ln, std_ln,
+                              scratch)  # fmt: skip
+            filter_lanes(z_cos if row % 2 == 0 else z_sin, j, poles, zeros, gain, state, count,
+                         shaped)  # fmt: skip
+        perturb_lanes(shaped, row, first, count, nominal, std, low, high, fold_low, fold_high,
+                      r_diag, r_quad, clip, False, e_out[row, column:last],
+                      v_out[row, column:last], acc)  # fmt: skip
     if noise_free and first == 0:
         total = 0.0
         for row in range(rows):
@@ -405,10 +509,14 @@ def sample_controls(p: Perturbations, num_samples: int, samples: np.ndarray,
         run = stop - start
         e = np.empty((rows, run), v_out.dtype)
         v = np.empty((rows, run), v_out.dtype)
-        perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, fold_low,
-                      fold_high, r_diag, r_quad, clip, noise_free, num_samples,
-                      samples[start], run, scratch_buffers(run), e, v, 0, np.zeros(run,
-                      v_out.dtype))  # fmt: skip
+        if p.poles.shape[1] > 0:
+            perturb_filtered_block(p, num_samples, samples[start], run, scratch_buffers(run), e,
+                                   v, 0, np.zeros(run, v_out.dtype))  # fmt: skip
+        else:
+            perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, fold_low,
+                          fold_high, r_diag, r_quad, clip, noise_free, num_samples,
+                          samples[start], run, scratch_buffers(run), e, v, 0, np.zeros(run,
+                          v_out.dtype))  # fmt: skip
         for b in range(run):
             v_out[start + b] = v[:, b]
         start = stop

@@ -28,9 +28,13 @@ import numpy as np
 from logmppi_gym.agents.fused.double_integrator import advance, finish, start, time_step  # TASK
 from logmppi_gym.agents.fused.sample_kernels import (
     block_update,
+    filter_lanes,
+    filter_start,
+    gaussian_pairs,
     perturb_lanes,
     scratch_buffers,
     standard_rows,
+    times_lognormal,
 )
 from logmppi_gym.agents.fused.team import (
     HELPED,
@@ -63,6 +67,7 @@ def _run_block(index, context, p, out, ahead, ahead_rows):
     fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad
     clip, noise_free, control_constant = p.clip, p.noise_free, p.control_constant
     lambda_, block = p.lambda_, p.block
+    poles, zeros, gain, filter_factor = p.poles, p.zeros, p.gain, p.start
     cost_out, shifts, norms, sums = out.cost, out.shifts, out.norms, out.sums
     num_samples = cost_out.shape[0]
     rows = nominal.shape[0]
@@ -73,24 +78,47 @@ def _run_block(index, context, p, out, ahead, ahead_rows):
     u = np.empty((dim, block), cost_out.dtype)
     e_block = np.empty((rows, block), cost_out.dtype)
     acc = np.zeros(block, cost_out.dtype)
+    # Noise correlated over the horizon: the white rows through the filter's sections, whose
+    # states start stationary (sample_kernels.filter_start).
+    filtered = poles.shape[1] > 0
+    filter_state = np.empty((dim, poles.shape[1], block), cost_out.dtype)
+    shaped = np.empty(block, cost_out.dtype)
+    if filtered:
+        filter_start(key, rows, num_samples, first, count, nln, filter_factor, filter_state,
+                     scratch)  # fmt: skip
     lanes = start(context, count)
     for k in range(rows // dim):
         for j in range(dim):
             r = k * dim + j
-            if r < ahead_rows:
-                # Read in place (the noise-free sample's noise is set to 0 there).
-                z = ahead[r, first : first + count]
+            if filtered and nln:
+                # The normal factor filtered, the log-normal one white (no rows drawn ahead).
+                pair = np.uint64(r) * np.uint64(num_samples) + np.uint64(first)
+                gaussian_pairs(key, pair, count, scratch[0], scratch[1], scratch[2], scratch[3],
+                               scratch[4])  # fmt: skip
+                filter_lanes(scratch[0], j, poles, zeros, gain, filter_state, count, shaped)
+                times_lognormal(shaped, scratch[1], mu_ln[j], std_ln[j], count, scratch[2])
             else:
-                if nln:
-                    standard_rows(key, r, num_samples, first, count, nln, mu_ln, std_ln,
-                                  scratch)  # fmt: skip
-                elif r % 2 == 0:
-                    standard_rows(key, r // 2, num_samples, first, count, nln, mu_ln,
-                                  std_ln, scratch)  # fmt: skip
-                z = scratch[1] if not nln and r % 2 == 1 else scratch[0]
-            perturb_lanes(z, r, first, count, nominal, std, low, high, fold_low,
-                          fold_high, r_diag, r_quad, clip, noise_free, e_block[r],
-                          u[j], acc)  # fmt: skip
+                if r < ahead_rows:
+                    # Read in place (the noise-free sample's noise is set to 0 there).
+                    z = ahead[r, first : first + count]
+                else:
+                    if nln:
+                        standard_rows(key, r, num_samples, first, count, nln, mu_ln, std_ln,
+                                      scratch)  # fmt: skip
+                    elif r % 2 == 0:
+                        standard_rows(key, r // 2, num_samples, first, count, nln, mu_ln,
+                                      std_ln, scratch)  # fmt: skip
+                    z = scratch[1] if not nln and r % 2 == 1 else scratch[0]
+                if filtered:
+                    filter_lanes(z, j, poles, zeros, gain, filter_state, count, shaped)
+                else:
+                    perturb_lanes(z, r, first, count, nominal, std, low, high, fold_low,
+                                  fold_high, r_diag, r_quad, clip, noise_free, e_block[r],
+                                  u[j], acc)  # fmt: skip
+            if filtered:
+                perturb_lanes(shaped, r, first, count, nominal, std, low, high, fold_low,
+                              fold_high, r_diag, r_quad, clip, noise_free, e_block[r], u[j],
+                              acc)  # fmt: skip
         advance(context, lanes, u, count)
     state = finish(context, lanes, count)
     costs = cost_out[first : first + count]
