@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import itertools
 import json
@@ -84,7 +85,9 @@ class Case:
     rolling costmap instead of a drawn one; ``"user"`` is the task as a user writes it in numba
     lane kernels (:mod:`~logmppi_gym.bench.user_task`), run by the fused driver; ``"path"`` is the
     fast path under the path critics (``NavigationCost(guidance="path")``) on the drawn costmap,
-    its global path planned once.
+    its global path planned once; ``"coloured"`` and ``"ou"`` are the fast path with the
+    sampler of noise correlated over the horizon, at its default setting (MPPI ``"coloured"``,
+    log-MPPI ``"coloured-nln"``, and so on; docs/samplers.md).
     """
 
     def __init__(self, task: str, samples: int, horizon: int, path: str = "fast") -> None:
@@ -110,6 +113,9 @@ class Case:
         else:
             problem = self.problem
         cfg = _config(self.task, scheme, self.samples, self.horizon, device)
+        if self.path in CORRELATED_PATHS:
+            nln = "-nln" if cfg.sampler == "nln" else ""
+            cfg = dataclasses.replace(cfg, sampler=f"{self.path}{nln}")
         return MPPIController(problem, cfg, seed=0)
 
     def pytorch_mppi(self, device: str = "cpu") -> Callable[[], Any] | None:
@@ -149,6 +155,7 @@ def _buffers_mb(controller: MPPIController) -> float:
     return round((total + (mask.nbytes if mask is not None else 0)) / 2**20, 3)
 
 
+CORRELATED_PATHS = ("coloured", "ou")
 # name -> (task, M, N, path)
 CASES: dict[str, tuple[str, int, int, str]] = {
     "nav-paper": ("navigation", 2500, 250, "fast"),
@@ -157,6 +164,9 @@ CASES: dict[str, tuple[str, int, int, str]] = {
     "nav-lidar": ("navigation", 2500, 250, "lidar"),
     # nav-paper with the path critics: run with nav-paper for the ratio of the two.
     "nav-path": ("navigation", 2500, 250, "path"),
+    # nav-paper with noise correlated over the horizon: run with nav-paper for the ratios.
+    "nav-coloured": ("navigation", 2500, 250, "coloured"),
+    "nav-ou": ("navigation", 2500, 250, "ou"),
     "user-numba-task": ("navigation", 2500, 250, "user"),
     "cartpole-paper-generic": ("cartpole-swingup", 1000, 100, "generic"),
 }
