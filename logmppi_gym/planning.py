@@ -99,6 +99,9 @@ class Perturbations(NamedTuple):
     zeros: np.ndarray = np.zeros((0, 0), np.float32)
     gain: np.ndarray = np.zeros(0, np.float32)
     start: np.ndarray = np.zeros((0, 0, 0), np.float32)
+    # Knots interpolated over the horizon instead of a draw per step: (N, K) each step's
+    # combination of the K knots (logmppi_gym.agents.noise_filters.knot_matrix); K = 0: none.
+    knot_matrix: np.ndarray = np.zeros((0, 0), np.float32)
 
 
 class BlockUpdates(NamedTuple):

@@ -1,7 +1,8 @@
-"""The samplers with noise correlated over the horizon (``sampler="coloured"``, ``"ou"`` and
-their NLN forms): the spectrum against ``-beta`` and against an independent generator
-(``colorednoise``), each step's variance, the AR(1) autocorrelation, the filter's recursion on a
-hand-worked sequence, the controller's use of them on every task, and bad settings named."""
+"""The samplers with noise correlated over the horizon (``sampler="coloured"``, ``"ou"``, their
+NLN forms, and ``"knots"``): the knots' interpolation at and between the knots, the spectrum
+against ``-beta`` and against an independent generator (``colorednoise``), each step's variance,
+the AR(1) autocorrelation, the filter's recursion on a hand-worked sequence, the controller's use
+of them on every task, and bad settings named."""
 
 from __future__ import annotations
 
@@ -16,11 +17,17 @@ import torch
 from logmppi_gym.agents.config import SAMPLERS, MPPIConfig
 from logmppi_gym.agents.controller import MPPIController
 from logmppi_gym.agents.factory import make_agent
-from logmppi_gym.agents.noise_filters import ar1_filter, coloured_filter
+from logmppi_gym.agents.noise_filters import (
+    KnotInterpolation,
+    ar1_filter,
+    coloured_filter,
+    knot_matrix,
+)
 from logmppi_gym.agents.sampling import (
     CounterNoise,
     FilteredGaussianSampler,
     FilteredNLNSampler,
+    KnotSampler,
     NLNSampler,
     NoiseStreams,
 )
@@ -152,6 +159,37 @@ def test_counter_nln_factors_are_nlns_product_taken_apart():
     assert float(factor.min()) > 0 and abs(float(normal.mean())) < 0.2
 
 
+def test_linear_knots_halfway_are_the_mean_of_their_neighbours_at_unit_variance():
+    # Three knots over five steps: the knots at steps 0, 2, 4; steps 1 and 3 halfway, where
+    # (a + b) / 2 has variance 1/2, so the weights are 1/sqrt(2) each.
+    h = 1 / math.sqrt(2)
+    expected = np.array([[1, 0, 0], [h, h, 0], [0, 1, 0], [0, h, h], [0, 0, 1]])
+    np.testing.assert_allclose(knot_matrix(3, 5, "linear"), expected, atol=1e-15)
+
+
+def test_cubic_knots_pass_through_the_knots_and_take_catmull_roms_weights_between():
+    w = knot_matrix(5, 9, "cubic")  # knots at steps 0, 2, 4, 6, 8
+    np.testing.assert_allclose(w[::2], np.eye(5), atol=1e-15)
+    # Halfway along the interior piece from knot 1 to knot 2: (-1, 9, 9, -1) / 16, normalised.
+    taps = np.array([-1.0, 9.0, 9.0, -1.0, 0.0]) / 16
+    np.testing.assert_allclose(w[3], taps / np.linalg.norm(taps), atol=1e-15)
+    # Halfway along the first piece the knot before the first is the first, repeated.
+    first = np.array([-1.0 + 9.0, 9.0, -1.0, 0.0, 0.0]) / 16
+    np.testing.assert_allclose(w[1], first / np.linalg.norm(first), atol=1e-15)
+
+
+def test_knot_noise_is_its_knots_at_the_knots_and_spreads_sigma_everywhere():
+    std = np.array([0.2, 0.5])
+    sampler = KnotSampler(std, KnotInterpolation(knot_matrix(4, 31, "cubic")), 2)
+    source = CounterNoise()
+    source.seed(9)
+    x = sampler.sample(torch.empty(6000, 31, 2), source).double().numpy()
+    knots = torch.empty(6000, 4, 2)
+    source.normal(knots)  # the same iteration's draw: knot k of channel j is row k m + j
+    np.testing.assert_allclose(x[:, ::10], knots.double().numpy() * std, rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(x.std(axis=0), np.tile(std, (31, 1)), rtol=0.05)
+
+
 @pytest.mark.parametrize("sampler", SAMPLERS)
 @pytest.mark.parametrize("env_id", list(SMALL))
 def test_every_sampler_drives_every_task(env_id, sampler):
@@ -197,6 +235,10 @@ def test_correlated_channels_take_the_torch_path_on_the_cpu():
         ),
         ({"sampler": "coloured", "nln_shared": True}, "nln_\\* settings apply only"),
         ({"sampler": "pink"}, "sampler must be one of"),
+        ({"sampler": "knots", "noise_knots": 1}, r"noise_knots must be an integer in \[2, "),
+        ({"sampler": "knots", "noise_knots": 61}, r"noise_knots must be an integer in \[2, "),
+        ({"sampler": "knots", "noise_interpolation": "spline"}, "noise_interpolation must be"),
+        ({"sampler": "gaussian", "noise_knots": 4}, "noise_knots applies only to sampler"),
     ],
 )
 def test_bad_sampler_settings_are_named(settings, message):

@@ -375,7 +375,8 @@ def test_problem_draws_in_its_kernel_as_the_controller_would(
 @pytest.mark.parametrize(
     ("scheme", "sampler", "clip", "overflow"),
     [("mppi", "coloured", False, 1.0), ("mppi", "ou", True, 1.0), ("mppi", "coloured", False, 0.6),
-     ("log-mppi", "coloured-nln", False, 1.0), ("log-mppi", "ou-nln", True, 0.6)],
+     ("log-mppi", "coloured-nln", False, 1.0), ("log-mppi", "ou-nln", True, 0.6),
+     ("mppi", "knots", False, 1.0)],
 )  # fmt: skip
 @pytest.mark.parametrize("task", ["navigation", "cartpole"])
 def test_correlated_noise_is_drawn_alike_on_every_path(task, scheme, sampler, clip, overflow):

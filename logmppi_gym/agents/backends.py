@@ -22,6 +22,7 @@ from logmppi_gym.agents import fused
 from logmppi_gym.agents.config import MPPIConfig
 from logmppi_gym.agents.fused import sync
 from logmppi_gym.agents.fused.team import KernelTeam
+from logmppi_gym.agents.noise_filters import KnotInterpolation, RecursiveNoiseFilter
 from logmppi_gym.agents.sampling import CounterNoise, GaussianSampler, NLNSampler, NoiseStreams
 from logmppi_gym.planning import (
     BlockUpdates,
@@ -184,20 +185,25 @@ class FusedCPUBackend:
         self._r_diag64 = np.diag(R).astype(np.float64)
         self.np_dtype = np_dtype = numpy_dtype(dtype)
         self.block = sample_block_size(config.num_samples)
-        nln, std, mu_ln, std_ln, noise_filter = sampler.fused
-        # The filter's arrays (K = 0 sections: white noise), in the controls' dtype.
+        nln, std, mu_ln, std_ln, shape = sampler.fused
+        # The noise's shape over the horizon, in the controls' dtype: a filter's arrays (K = 0
+        # sections: none), a knot matrix (K = 0 knots: none).
+        m = len(std)
+        noise_filter = shape if isinstance(shape, RecursiveNoiseFilter) else None
         self.filter_arrays = tuple(
             np.asarray(a, dtype=np_dtype)
             for a in (
                 (noise_filter.poles, noise_filter.zeros, noise_filter.gain, noise_filter.start)
                 if noise_filter is not None
-                else (np.zeros((len(std), 0)), np.zeros((len(std), 0)), np.ones(len(std)),
-                      np.zeros((len(std), 0, 0)))
+                else (np.zeros((m, 0)), np.zeros((m, 0)), np.ones(m), np.zeros((m, 0, 0)))
             )
         )  # fmt: skip
-        # The kernel team's helper draws the next iteration's unscaled rows ahead: NLN's
-        # products, which a filtered normal factor cannot use.
-        self.draws_ahead = noise_filter is None or not nln
+        self.knot_matrix = np.asarray(
+            shape.matrix if isinstance(shape, KnotInterpolation) else np.zeros((0, 0)), np_dtype
+        )
+        # The kernel team's helper draws the next iteration's unscaled rows ahead: white
+        # normals or NLN's products, of no use to a filtered normal factor or to knots.
+        self.draws_ahead = shape is None or (noise_filter is not None and not nln)
         self.constants = (
             nln,
             *(np.asarray(a, dtype=np_dtype) for a in (std, mu_ln, std_ln)),
@@ -256,6 +262,7 @@ class FusedCPUBackend:
             control_constant=constant,
             lambda_=cfg.lambda_, block=block, poles=self.filter_arrays[0],
             zeros=self.filter_arrays[1], gain=self.filter_arrays[2], start=self.filter_arrays[3],
+            knot_matrix=self.knot_matrix,
         )  # fmt: skip
 
     def draw_in_one_pass(

@@ -16,10 +16,11 @@ from logmppi_gym.checks import is_int, is_number
 
 # The paper's two, and each with its noise correlated over the horizon (docs/samplers.md):
 # coloured 1/f^beta noise and AR(1) (Ornstein-Uhlenbeck) noise, alone or as log-MPPI's normal
-# factor.
-SAMPLERS = ("gaussian", "nln", "coloured", "coloured-nln", "ou", "ou-nln")
+# factor; and Gaussian knots interpolated over the horizon.
+SAMPLERS = ("gaussian", "nln", "coloured", "coloured-nln", "ou", "ou-nln", "knots")
 COLOURED_SAMPLERS = ("coloured", "coloured-nln")
 OU_SAMPLERS = ("ou", "ou-nln")
+KNOT_SAMPLERS = ("knots",)
 NLN_SAMPLERS = ("nln", "coloured-nln", "ou-nln")
 _SWITCHES = ("nln_shared", "clip_perturbation", "noise_free_sample", "fused_kernels", "kernel_team")
 TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
@@ -38,7 +39,8 @@ class MPPIConfig:
         sampler: ``"gaussian"`` (MPPI), ``"nln"`` (log-MPPI), or either with its (normal)
             noise correlated over the horizon: ``"coloured"`` / ``"coloured-nln"``
             (``1/f^beta`` noise, exponent ``noise_beta``), ``"ou"`` / ``"ou-nln"`` (AR(1)
-            noise, time constant ``noise_time_constant``); :data:`SAMPLERS`.
+            noise, time constant ``noise_time_constant``), ``"knots"`` (``noise_knots``
+            Gaussian knots interpolated over the horizon); :data:`SAMPLERS`.
         noise_sigma: Gaussian: ``Sigma_u`` as a scalar, ``(m,)`` variances or ``(m, m)``;
             NLN: ``Sigma_n``, the variances of the normal factor, scalar or ``(m,)``; the
             correlated samplers: each step's variances (diagonal), as the white ones.
@@ -48,6 +50,9 @@ class MPPIConfig:
         noise_time_constant: AR(1) samplers: the time constant ``tau`` [s] > 0 per channel
             (scalar or ``(m,)``), a step-to-step correlation of ``exp(-dt / tau)``; ``None``:
             0.5 s.
+        noise_knots, noise_interpolation: the knots sampler: knots per channel, from the
+            horizon's first step to its last (``None``: 6, one a second at the paper's 5 s),
+            and ``"linear"`` or ``"cubic"`` (``None``: cubic, Catmull-Rom through the knots).
         nln_mu_ln, nln_sigma_ln_sq: explicit log-normal parameters ``(m,)``; ``None`` takes the
             paper's rule from ``sqrt(noise_sigma)``.
         nln_shared: one log-normal pair for all channels from the mean std (authors' code).
@@ -85,6 +90,8 @@ class MPPIConfig:
     noise_sigma: ArrayLike = (0.023, 0.028)  # Sigma_u of MPPI, Sec. IV-B1
     noise_beta: ArrayLike | None = None  # beyond the paper
     noise_time_constant: ArrayLike | None = None  # [s], beyond the paper
+    noise_knots: int | None = None  # beyond the paper
+    noise_interpolation: str | None = None  # beyond the paper
     nln_mu_ln: ArrayLike | None = None
     nln_sigma_ln_sq: ArrayLike | None = None
     nln_shared: bool = False
@@ -124,7 +131,8 @@ class MPPIConfig:
         if self.sampler not in SAMPLERS:
             raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
         for name, owners in (("noise_beta", COLOURED_SAMPLERS),
-                             ("noise_time_constant", OU_SAMPLERS)):  # fmt: skip
+                             ("noise_time_constant", OU_SAMPLERS), ("noise_knots", KNOT_SAMPLERS),
+                             ("noise_interpolation", KNOT_SAMPLERS)):  # fmt: skip
             if getattr(self, name) is not None and self.sampler not in owners:
                 raise ValueError(f"{name} applies only to sampler in {owners}, got sampler="
                                  f"{self.sampler!r}")  # fmt: skip

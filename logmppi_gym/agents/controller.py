@@ -29,18 +29,25 @@ from logmppi_gym.agents.backends import (
 )
 from logmppi_gym.agents.config import (
     COLOURED_SAMPLERS,
+    KNOT_SAMPLERS,
     NLN_SAMPLERS,
     OU_SAMPLERS,
     TORCH_DTYPES,
     MPPIConfig,
 )
-from logmppi_gym.agents.noise_filters import ar1_filter, coloured_filter
+from logmppi_gym.agents.noise_filters import (
+    KnotInterpolation,
+    ar1_filter,
+    coloured_filter,
+    knot_matrix,
+)
 from logmppi_gym.agents.plan import Plan
 from logmppi_gym.agents.sampling import (
     CounterNoise,
     FilteredGaussianSampler,
     FilteredNLNSampler,
     GaussianSampler,
+    KnotSampler,
     NLNSampler,
     NoiseStreams,
     as_channel_vector,
@@ -73,6 +80,11 @@ def _sampler_from_config(config: MPPIConfig, control_dim: int, dt: float) -> Any
             f"({control_dim},), got {np.asarray(config.noise_sigma).tolist()}"
         )
     std = np.sqrt(as_channel_vector(variance, "noise_sigma", control_dim))
+    if config.sampler in KNOT_SAMPLERS:
+        knots = 6 if config.noise_knots is None else config.noise_knots
+        kind = "cubic" if config.noise_interpolation is None else config.noise_interpolation
+        matrix = knot_matrix(knots, config.horizon, kind)
+        return KnotSampler(std, KnotInterpolation(matrix), control_dim)
     noise_filter = None
     if config.sampler in COLOURED_SAMPLERS:
         beta = 1.0 if config.noise_beta is None else config.noise_beta

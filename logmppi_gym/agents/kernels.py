@@ -16,7 +16,7 @@ from logmppi_gym.agents.fused.sample_kernels import (
     WEIGHT_FLOOR,
     gaussian_pairs,
     perturb_block,
-    perturb_filtered_block,
+    perturb_shaped_block,
     scratch_buffers,
     times_lognormal,
 )
@@ -49,8 +49,8 @@ def sample_perturbations(
         first = index * block
         count = min(block, num_samples - first)
         acc = np.zeros(block, e_out.dtype)
-        if p.poles.shape[1] > 0:
-            perturb_filtered_block(p, num_samples, first, count, scratch_buffers(block), e_out,
+        if p.poles.shape[1] > 0 or p.knot_matrix.shape[1] > 0:
+            perturb_shaped_block(p, num_samples, first, count, scratch_buffers(block), e_out,
                                    v_out, first, acc)  # fmt: skip
         else:
             perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, fold_low,
@@ -77,6 +77,7 @@ def standard_noise(key: np.uint64, nln: bool, mu_ln: np.ndarray, std_ln: np.ndar
         clip=False, noise_free=False, control_constant=0.0, lambda_=1.0, block=int(block),
         poles=np.zeros((dim, 0), np.float32), zeros=np.zeros((dim, 0), np.float32),
         gain=np.ones(dim, np.float32), start=np.zeros((dim, 0, 0), np.float32),
+        knot_matrix=np.zeros((0, 0), np.float32),
     )  # fmt: skip
     sample_perturbations(recipe, out, np.empty_like(out), np.empty(out.shape[1], np.float32))
 

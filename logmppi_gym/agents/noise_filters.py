@@ -1,4 +1,5 @@
-"""Temporally correlated noise as white noise through a recursive filter along the horizon.
+"""Temporally correlated noise: white noise through a recursive filter along the horizon, or a
+few knots interpolated over it (:func:`knot_matrix`).
 
 A sampler that correlates its noise over time (coloured ``1/f^beta`` noise, AR(1) /
 Ornstein-Uhlenbeck noise) draws the same white standard normals ``z_t`` as the Gaussian one and
@@ -174,3 +175,47 @@ def ar1_filter(correlation: np.ndarray) -> RecursiveNoiseFilter:
     if not np.all((c >= 0) & (c < 1)):
         raise ValueError(f"the step correlation must be in [0, 1) per channel, got {c.tolist()}")
     return _build([np.array([v]) for v in c], [np.zeros(1) for _ in c])
+
+
+KNOT_INTERPOLATIONS = ("linear", "cubic")
+
+
+class KnotInterpolation(NamedTuple):
+    """Noise drawn at a few knots and interpolated over the horizon: ``matrix`` ``(N, K)``
+    float64, step ``t``'s noise ``sum_k matrix[t, k] w_k`` of the knots' standard normals
+    ``w`` (:func:`knot_matrix`)."""
+
+    matrix: np.ndarray
+
+    @property
+    def knots(self) -> int:
+        """``K``, the knots per channel."""
+        return self.matrix.shape[1]
+
+
+def knot_matrix(knots: int, horizon: int, interpolation: str = "cubic") -> np.ndarray:
+    """``(N, K)``: each step's noise as a combination of ``K = knots`` knot values spread evenly
+    over the horizon (the first at step 0, the last at step ``N - 1``), interpolated linearly or
+    by Catmull-Rom cubics (``"cubic"``: through the knots, the end knots repeated beyond the
+    ends); each row scaled to unit norm, so that every step of noise drawn from independent
+    standard normal knots has unit variance (between knots an interpolation of independent
+    values has less: ``(1 - f)^2 + f^2`` halfway along a linear piece)."""
+    if not (isinstance(knots, int | np.integer) and 2 <= knots <= horizon):
+        raise ValueError(f"noise_knots must be an integer in [2, horizon = {horizon}], got "
+                         f"{knots!r}")  # fmt: skip
+    if interpolation not in KNOT_INTERPOLATIONS:
+        raise ValueError(f"noise_interpolation must be one of {KNOT_INTERPOLATIONS}, got "
+                         f"{interpolation!r}")  # fmt: skip
+    weights = np.zeros((horizon, knots))
+    position = np.arange(horizon) * (knots - 1) / max(horizon - 1, 1)
+    piece = np.minimum(np.floor(position).astype(np.int64), knots - 2)
+    f = position - piece
+    if interpolation == "linear":
+        taps = ((0, 1.0 - f), (1, f))
+    else:
+        taps = ((-1, (-f + 2 * f**2 - f**3) / 2), (0, (2 - 5 * f**2 + 3 * f**3) / 2),
+                (1, (f + 4 * f**2 - 3 * f**3) / 2), (2, (-(f**2) + f**3) / 2))  # fmt: skip
+    rows = np.arange(horizon)
+    for offset, w in taps:
+        np.add.at(weights, (rows, np.clip(piece + offset, 0, knots - 1)), w)
+    return weights / np.linalg.norm(weights, axis=1, keepdims=True)

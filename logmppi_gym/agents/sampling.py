@@ -1,6 +1,7 @@
 """Control-perturbation samplers: Gaussian (MPPI), normal log-normal mixture (log-MPPI), and
 both with noise correlated over the horizon (:class:`FilteredGaussianSampler`,
-:class:`FilteredNLNSampler`: coloured and AR(1) noise, :mod:`logmppi_gym.agents.noise_filters`).
+:class:`FilteredNLNSampler`: coloured and AR(1) noise; :class:`KnotSampler`: knots interpolated;
+:mod:`logmppi_gym.agents.noise_filters`).
 
 A sampler draws ``du`` of shape ``(M, N, m)`` (samples, horizon steps, control channels) with
 zero mean. The controller is the same for all; only the sampler differs.
@@ -268,8 +269,8 @@ class GaussianSampler:
 
     @property
     def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, None] | None:
-        """``(nln, std, mu_ln, std_ln, noise filter)`` for the fused CPU kernel (no filter:
-        white noise); ``None`` when the channels are correlated."""
+        """``(nln, std, mu_ln, std_ln, noise shape)`` for the fused CPU kernel (``None``: white
+        noise); ``None`` when the channels are correlated."""
         if not self._diagonal:
             return None
         return False, self._std_np, np.zeros(self.control_dim), np.ones(self.control_dim), None
@@ -348,7 +349,7 @@ class NLNSampler:
 
     @property
     def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, None]:
-        """``(nln, std_n, mu_ln, std_ln, noise filter)`` for the fused CPU kernel (no filter:
+        """``(nln, std_n, mu_ln, std_ln, noise shape)`` for the fused CPU kernel (``None``:
         white noise)."""
         return True, self.std_n, self.mu_ln, np.sqrt(self.sigma_ln_sq), None
 
@@ -405,7 +406,7 @@ class FilteredGaussianSampler:
 
     @property
     def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, Any]:
-        """``(nln, std, mu_ln, std_ln, noise filter)`` for the fused CPU kernel."""
+        """``(nln, std, mu_ln, std_ln, noise shape)`` for the fused CPU kernel."""
         ones = np.ones(self.control_dim)
         return False, self._std_np, np.zeros(self.control_dim), ones, self.filter
 
@@ -479,7 +480,7 @@ class FilteredNLNSampler:
 
     @property
     def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, Any]:
-        """``(nln, std_n, mu_ln, std_ln, noise filter)`` for the fused CPU kernel."""
+        """``(nln, std_n, mu_ln, std_ln, noise shape)`` for the fused CPU kernel."""
         return True, self.std_n, self.mu_ln, np.sqrt(self.sigma_ln_sq), self.filter
 
     def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
@@ -492,3 +493,56 @@ class FilteredNLNSampler:
         out.copy_(normal[:, :horizon])
         self._normal.shape(out, normal[:, horizon:])
         return out.mul_(factor[:, :horizon]).mul_(self.nln._std_n)
+
+
+class KnotSampler:
+    """``du = std * W w``: per sample and channel, ``K`` standard normal knots ``w`` spread over
+    the horizon and interpolated (``W`` ``(N, K)``, :func:`~logmppi_gym.agents.noise_filters.
+    knot_matrix`, rows of unit norm: every step's ``du`` has variance ``std^2``), as the knots
+    of pytorch_mppi's KMPPI, with linear or cubic interpolation in place of its kernel.
+
+    The draws: the white normals of a Gaussian draw of ``K`` steps (knot ``k`` of channel ``j``
+    is row ``k m + j``); nothing is drawn per step.
+
+    Args:
+        std: ``(m,)`` (or scalar) standard deviation of each step's ``du``.
+        knots: the interpolation.
+        control_dim: ``m``.
+    """
+
+    def __init__(self, std: ArrayLike, knots: Any, control_dim: int) -> None:
+        std = as_channel_vector(std, "noise_sigma (std per step)", control_dim)
+        if np.any(std <= 0):
+            raise ValueError(f"noise_sigma must be > 0 per channel, got variances {std**2}")
+        self.control_dim = control_dim
+        self.knots = knots
+        self._std_np = std
+        self.bind(torch.device("cpu"), torch.float32)
+
+    def bind(self, device: torch.device, dtype: torch.dtype) -> None:
+        self._std = torch.as_tensor(self._std_np, device=device, dtype=dtype)
+        self._matrix = torch.as_tensor(self.knots.matrix, device=device, dtype=dtype)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """``(m, m)`` covariance of one step's ``du``."""
+        return np.diag(self._std_np**2)
+
+    @property
+    def std(self) -> np.ndarray:
+        """``(m,)`` per-channel standard deviation of one step's ``du``."""
+        return self._std_np.copy()
+
+    @property
+    def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, Any]:
+        """``(nln, std, mu_ln, std_ln, noise shape)`` for the fused CPU kernel."""
+        ones = np.ones(self.control_dim)
+        return False, self._std_np, np.zeros(self.control_dim), ones, self.knots
+
+    def sample(self, out: torch.Tensor, source: NoiseStreams | CounterNoise) -> torch.Tensor:
+        """Fill ``out`` ``(M, N, m)`` with draws from ``source`` and return it."""
+        samples, _, dim = out.shape
+        knots = torch.empty((samples, self.knots.knots, dim), dtype=out.dtype, device=out.device)
+        source.normal(knots)
+        out.copy_(torch.einsum("nk,bkj->bnj", self._matrix, knots))
+        return out.mul_(self._std)

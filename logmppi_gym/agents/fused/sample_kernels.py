@@ -278,31 +278,62 @@ def times_lognormal(z: np.ndarray, z_ln: np.ndarray, mu: float, sl: float, count
 
 
 @_jit
+def draw_latent(key: np.uint64, first_row: int, num_samples: int, first: int, count: int,
+                nln: bool, out: np.ndarray, scratch: tuple) -> None:  # fmt: skip
+    """Standard normals of samples ``first .. first + count`` into ``out`` ``(m, L, >= count)``:
+    ``out[j, l]`` is row ``first_row + l m + j``, drawn as the sampler draws its rows: the
+    Gaussian pairs' halves (``nln`` false), or NLN's pair per row, its cosine half. The noise
+    filter's start (the rows after the horizon's) and the knots (from row 0) are drawn so."""
+    dim, latent = out.shape[0], out.shape[1]
+    z_cos, z_sin, bits, low_bits, expo = scratch
+    for l in range(latent):  # noqa: E741  (the latent index, as in the formulas)
+        for j in range(dim):
+            row = first_row + l * dim + j
+            q = row if nln else row // 2
+            pair = np.uint64(q) * np.uint64(num_samples) + np.uint64(first)
+            gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
+            w = z_sin if not nln and row % 2 == 1 else z_cos
+            target = out[j, l]
+            for b in range(count):
+                target[b] = w[b]
+
+
+@_jit
 def filter_start(key: np.uint64, horizon_rows: int, num_samples: int, first: int, count: int,
                  nln: bool, start: np.ndarray, state: np.ndarray,
                  scratch: tuple) -> None:  # fmt: skip
     """The noise filter's stationary start for samples ``first .. first + count`` into
     ``state`` ``(m, K, >= count)``: ``state[j, k] = sum_l start[j, k, l] w_l`` with ``w_l`` the
-    standard normal of row ``horizon_rows + l m + j`` (the rows after the horizon's), drawn as
-    the sampler draws its rows: the Gaussian pairs' halves, or NLN's pair per row, its cosine
-    half (:mod:`logmppi_gym.agents.noise_filters`)."""
+    standard normal of row ``horizon_rows + l m + j`` (the rows after the horizon's;
+    :func:`draw_latent`; :mod:`logmppi_gym.agents.noise_filters`)."""
     dim, sections = start.shape[0], start.shape[1]
-    z_cos, z_sin, bits, low_bits, expo = scratch
+    w = np.empty((dim, sections, count), state.dtype)
+    draw_latent(key, horizon_rows, num_samples, first, count, nln, w, scratch)
     for j in range(dim):
         for k in range(sections):
+            s = state[j, k]
             for b in range(count):
-                state[j, k, b] = 0.0
-    for l in range(sections):  # noqa: E741  (the start factor's column, as in the formula)
-        for j in range(dim):
-            row = horizon_rows + l * dim + j
-            q = row if nln else row // 2
-            pair = np.uint64(q) * np.uint64(num_samples) + np.uint64(first)
-            gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
-            w = z_sin if not nln and row % 2 == 1 else z_cos
-            for k in range(l, sections):
+                s[b] = 0.0
+            for l in range(k + 1):  # noqa: E741
                 c = start[j, k, l]
+                wl = w[j, l]
                 for b in range(count):
-                    state[j, k, b] += c * w[b]
+                    s[b] += c * wl[b]
+
+
+@_jit
+def knot_lanes(knots: np.ndarray, j: int, weights: np.ndarray, count: int,
+               out: np.ndarray) -> None:  # fmt: skip
+    """``out[:count] = sum_k weights[k] knots[j, k]``: one step of channel ``j``'s noise from
+    its knots ``knots`` ``(m, K, >= count)`` (a row of the knot matrix)."""
+    for b in range(count):
+        out[b] = 0.0
+    for k in range(weights.shape[0]):
+        w = weights[k]
+        if w != 0.0:
+            kn = knots[j, k]
+            for b in range(count):
+                out[b] += w * kn[b]
 
 
 @_jit
@@ -396,26 +427,35 @@ def perturb_block(key: np.uint64, nominal: np.ndarray, nln: bool, std: np.ndarra
 
 
 @_jit
-def perturb_filtered_block(p: Perturbations, num_samples: int, first: int, count: int,
-                           scratch: tuple, e_out: np.ndarray, v_out: np.ndarray, column: int,
-                           acc: np.ndarray) -> None:  # fmt: skip
-    """:func:`perturb_block` for a recipe with a noise filter (``p.poles`` of ``K > 0``
-    sections): each row's white noise through the filter, the NLN product's normal factor
-    only, from the filter's stationary start."""
+def perturb_shaped_block(p: Perturbations, num_samples: int, first: int, count: int,
+                         scratch: tuple, e_out: np.ndarray, v_out: np.ndarray, column: int,
+                         acc: np.ndarray) -> None:  # fmt: skip
+    """:func:`perturb_block` for a recipe whose noise has a shape over the horizon: a noise
+    filter (``p.poles`` of ``K > 0`` sections; each row's white noise through it, the NLN
+    product's normal factor only, from the filter's stationary start) or knots
+    (``p.knot_matrix`` of ``K > 0`` knots; each step a combination of the knots' normals)."""
     key, nominal, nln, std = p.key, p.nominal, p.nln, p.std
     mu_ln, std_ln, low, high = p.mu_ln, p.std_ln, p.low, p.high
     fold_low, fold_high, r_diag, r_quad = p.fold_low, p.fold_high, p.r_diag, p.r_quad
     poles, zeros, gain, start = p.poles, p.zeros, p.gain, p.start
+    knot_matrix = p.knot_matrix
     clip, noise_free = p.clip, p.noise_free
     rows, dim = e_out.shape[0], std.shape[0]
     z_cos, z_sin, bits, low_bits, expo = scratch
+    filtered, knotted = poles.shape[1] > 0, knot_matrix.shape[1] > 0
     state = np.empty((dim, poles.shape[1], count), e_out.dtype)
-    filter_start(key, rows, num_samples, first, count, nln, start, state, scratch)
+    if filtered:
+        filter_start(key, rows, num_samples, first, count, nln, start, state, scratch)
+    knots = np.empty((dim, knot_matrix.shape[1], count), e_out.dtype)
+    if knotted:
+        draw_latent(key, 0, num_samples, first, count, False, knots, scratch)
     shaped = np.empty(count, e_out.dtype)
     last = column + count
     for row in range(rows):
         j = row % dim
-        if nln:
+        if knotted:
+            knot_lanes(knots, j, knot_matrix[row // dim], count, shaped)
+        elif nln:
             pair = np.uint64(row) * np.uint64(num_samples) + np.uint64(first)
             gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
             filter_lanes(z_cos, j, poles, zeros, gain, state, count, shaped)
@@ -509,9 +549,9 @@ def sample_controls(p: Perturbations, num_samples: int, samples: np.ndarray,
         run = stop - start
         e = np.empty((rows, run), v_out.dtype)
         v = np.empty((rows, run), v_out.dtype)
-        if p.poles.shape[1] > 0:
-            perturb_filtered_block(p, num_samples, samples[start], run, scratch_buffers(run), e,
-                                   v, 0, np.zeros(run, v_out.dtype))  # fmt: skip
+        if p.poles.shape[1] > 0 or p.knot_matrix.shape[1] > 0:
+            perturb_shaped_block(p, num_samples, samples[start], run, scratch_buffers(run), e,
+                                 v, 0, np.zeros(run, v_out.dtype))  # fmt: skip
         else:
             perturb_block(key, nominal, nln, std, mu_ln, std_ln, low, high, fold_low,
                           fold_high, r_diag, r_quad, clip, noise_free, num_samples,

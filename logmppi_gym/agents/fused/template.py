@@ -28,9 +28,11 @@ import numpy as np
 from logmppi_gym.agents.fused.double_integrator import advance, finish, start, time_step  # TASK
 from logmppi_gym.agents.fused.sample_kernels import (
     block_update,
+    draw_latent,
     filter_lanes,
     filter_start,
     gaussian_pairs,
+    knot_lanes,
     perturb_lanes,
     scratch_buffers,
     standard_rows,
@@ -68,6 +70,7 @@ def _run_block(index, context, p, out, ahead, ahead_rows):
     clip, noise_free, control_constant = p.clip, p.noise_free, p.control_constant
     lambda_, block = p.lambda_, p.block
     poles, zeros, gain, filter_factor = p.poles, p.zeros, p.gain, p.start
+    knot_matrix = p.knot_matrix
     cost_out, shifts, norms, sums = out.cost, out.shifts, out.norms, out.sums
     num_samples = cost_out.shape[0]
     rows = nominal.shape[0]
@@ -86,11 +89,19 @@ def _run_block(index, context, p, out, ahead, ahead_rows):
     if filtered:
         filter_start(key, rows, num_samples, first, count, nln, filter_factor, filter_state,
                      scratch)  # fmt: skip
+    # Or knots: the block's knot normals drawn first, each step a combination of them.
+    knotted = knot_matrix.shape[1] > 0
+    knots = np.empty((dim, knot_matrix.shape[1], block), cost_out.dtype)
+    if knotted:
+        draw_latent(key, 0, num_samples, first, count, False, knots, scratch)
+    shaped_noise = filtered or knotted
     lanes = start(context, count)
     for k in range(rows // dim):
         for j in range(dim):
             r = k * dim + j
-            if filtered and nln:
+            if knotted:
+                knot_lanes(knots, j, knot_matrix[k], count, shaped)
+            elif filtered and nln:
                 # The normal factor filtered, the log-normal one white (no rows drawn ahead).
                 pair = np.uint64(r) * np.uint64(num_samples) + np.uint64(first)
                 gaussian_pairs(key, pair, count, scratch[0], scratch[1], scratch[2], scratch[3],
@@ -115,7 +126,7 @@ def _run_block(index, context, p, out, ahead, ahead_rows):
                     perturb_lanes(z, r, first, count, nominal, std, low, high, fold_low,
                                   fold_high, r_diag, r_quad, clip, noise_free, e_block[r],
                                   u[j], acc)  # fmt: skip
-            if filtered:
+            if shaped_noise:
                 perturb_lanes(shaped, r, first, count, nominal, std, low, high, fold_low,
                               fold_high, r_diag, r_quad, clip, noise_free, e_block[r], u[j],
                               acc)  # fmt: skip
