@@ -87,7 +87,8 @@ class Case:
     fast path under the path critics (``NavigationCost(guidance="path")``) on the drawn costmap,
     its global path planned once; ``"coloured"`` and ``"ou"`` are the fast path with the
     sampler of noise correlated over the horizon, at its default setting (MPPI ``"coloured"``,
-    log-MPPI ``"coloured-nln"``, and so on; docs/samplers.md).
+    log-MPPI ``"coloured-nln"``, and so on; ``"knots"``: the knots sampler, which has no NLN
+    form, with each scheme's other settings; docs/samplers.md).
     """
 
     def __init__(self, task: str, samples: int, horizon: int, path: str = "fast") -> None:
@@ -114,7 +115,7 @@ class Case:
             problem = self.problem
         cfg = _config(self.task, scheme, self.samples, self.horizon, device)
         if self.path in CORRELATED_PATHS:
-            nln = "-nln" if cfg.sampler == "nln" else ""
+            nln = "-nln" if cfg.sampler == "nln" and self.path != "knots" else ""
             cfg = dataclasses.replace(cfg, sampler=f"{self.path}{nln}")
         return MPPIController(problem, cfg, seed=0)
 
@@ -155,7 +156,7 @@ def _buffers_mb(controller: MPPIController) -> float:
     return round((total + (mask.nbytes if mask is not None else 0)) / 2**20, 3)
 
 
-CORRELATED_PATHS = ("coloured", "ou")
+CORRELATED_PATHS = ("coloured", "ou", "knots")
 # name -> (task, M, N, path)
 CASES: dict[str, tuple[str, int, int, str]] = {
     "nav-paper": ("navigation", 2500, 250, "fast"),
@@ -167,6 +168,7 @@ CASES: dict[str, tuple[str, int, int, str]] = {
     # nav-paper with noise correlated over the horizon: run with nav-paper for the ratios.
     "nav-coloured": ("navigation", 2500, 250, "coloured"),
     "nav-ou": ("navigation", 2500, 250, "ou"),
+    "nav-knots": ("navigation", 2500, 250, "knots"),
     "user-numba-task": ("navigation", 2500, 250, "user"),
     "cartpole-paper-generic": ("cartpole-swingup", 1000, 100, "generic"),
 }
