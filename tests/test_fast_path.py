@@ -555,7 +555,7 @@ def test_the_recipe_and_the_lane_context_are_in_the_controls_dtype(dtype, scheme
     arrays = {k: v for k, v in recipe._asdict().items() if isinstance(v, np.ndarray)}
     assert sorted(arrays) == sorted(["nominal", "std", "mu_ln", "std_ln", "low", "high",
                                      "fold_low", "fold_high", "r_diag", "r_quad", "poles",
-                                     "zeros", "gain", "start"])  # fmt: skip
+                                     "zeros", "gain", "start", "knot_matrix"])  # fmt: skip
     assert {k: v.dtype for k, v in arrays.items()} == dict.fromkeys(arrays, np.dtype(dtype))
     for asked in (np.float32, np.float64):  # lane_task takes any dtype, not only the bound one
         context = problem.lane_task(torch.zeros(3, dtype=torch.float64), np.dtype(asked)).context

@@ -22,6 +22,10 @@ COLOURED_SAMPLERS = ("coloured", "coloured-nln")
 OU_SAMPLERS = ("ou", "ou-nln")
 KNOT_SAMPLERS = ("knots",)
 NLN_SAMPLERS = ("nln", "coloured-nln", "ou-nln")
+# The correlated samplers' own settings when left None (beyond the paper; docs/samplers.md):
+# pink noise (Eberhard et al., ICLR 2023), a tenth of the paper's 5 s horizon, a knot a second.
+SAMPLER_DEFAULTS = {"noise_beta": 1.0, "noise_time_constant": 0.5, "noise_knots": 6,
+                    "noise_interpolation": "cubic"}  # fmt: skip
 _SWITCHES = ("nln_shared", "clip_perturbation", "noise_free_sample", "fused_kernels", "kernel_team")
 TORCH_DTYPES = {"float32": torch.float32, "float64": torch.float64}
 

@@ -32,6 +32,7 @@ from logmppi_gym.agents.config import (
     KNOT_SAMPLERS,
     NLN_SAMPLERS,
     OU_SAMPLERS,
+    SAMPLER_DEFAULTS,
     TORCH_DTYPES,
     MPPIConfig,
 )
@@ -58,6 +59,12 @@ from logmppi_gym.planning import (
 )
 
 
+def _own(config: MPPIConfig, name: str) -> Any:
+    """A correlated sampler's own setting ``name``: the config's, or its default."""
+    value = getattr(config, name)
+    return SAMPLER_DEFAULTS[name] if value is None else value
+
+
 def _sampler_from_config(config: MPPIConfig, control_dim: int, dt: float) -> Any:
     """The sampler ``config.sampler`` names, for ``control_dim`` channels and control period
     ``dt`` [s] (the AR(1) samplers' step correlation)."""
@@ -81,18 +88,17 @@ def _sampler_from_config(config: MPPIConfig, control_dim: int, dt: float) -> Any
         )
     std = np.sqrt(as_channel_vector(variance, "noise_sigma", control_dim))
     if config.sampler in KNOT_SAMPLERS:
-        knots = 6 if config.noise_knots is None else config.noise_knots
-        kind = "cubic" if config.noise_interpolation is None else config.noise_interpolation
+        knots, kind = _own(config, "noise_knots"), _own(config, "noise_interpolation")
         matrix = knot_matrix(knots, config.horizon, kind)
         return KnotSampler(std, KnotInterpolation(matrix), control_dim)
     noise_filter = None
     if config.sampler in COLOURED_SAMPLERS:
-        beta = 1.0 if config.noise_beta is None else config.noise_beta
+        beta = _own(config, "noise_beta")
         noise_filter = coloured_filter(as_channel_vector(beta, "noise_beta", control_dim),
                                        config.horizon)  # fmt: skip
     elif config.sampler in OU_SAMPLERS:
-        tau = 0.5 if config.noise_time_constant is None else config.noise_time_constant
-        tau = as_channel_vector(tau, "noise_time_constant", control_dim)
+        tau = as_channel_vector(_own(config, "noise_time_constant"), "noise_time_constant",
+                                control_dim)  # fmt: skip
         if np.any(tau <= 0):
             raise ValueError(f"noise_time_constant must be > 0 s per channel, got {tau.tolist()}")
         noise_filter = ar1_filter(np.exp(-dt / tau))
