@@ -358,7 +358,31 @@ class NLNSampler:
         return source.nln_product(out, self._mu_ln, self._std_ln).mul_(self._std_n)
 
 
-class FilteredGaussianSampler:
+class _PerStepGaussian:
+    """What the correlated Gaussian samplers share: each step's ``du`` is ``N(0, std^2)`` per
+    channel, whatever ties the steps together."""
+
+    _std_np: np.ndarray
+
+    @staticmethod
+    def _checked_std(std: ArrayLike, control_dim: int) -> np.ndarray:
+        std = as_channel_vector(std, "noise_sigma (std per step)", control_dim)
+        if np.any(std <= 0):
+            raise ValueError(f"noise_sigma must be > 0 per channel, got variances {std**2}")
+        return std
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """``(m, m)`` covariance of one step's ``du``."""
+        return np.diag(self._std_np**2)
+
+    @property
+    def std(self) -> np.ndarray:
+        """``(m,)`` per-channel standard deviation of one step's ``du``."""
+        return self._std_np.copy()
+
+
+class FilteredGaussianSampler(_PerStepGaussian):
     """``du = std * f(z)``: white standard normals ``z`` through a recursive filter along the
     horizon (:class:`~logmppi_gym.agents.noise_filters.RecursiveNoiseFilter`: coloured or AR(1)
     noise), independent per sample and channel; every step's ``du`` has variance ``std^2``.
@@ -373,9 +397,7 @@ class FilteredGaussianSampler:
     """
 
     def __init__(self, std: ArrayLike, noise_filter: Any, control_dim: int) -> None:
-        std = as_channel_vector(std, "noise_sigma (std per step)", control_dim)
-        if np.any(std <= 0):
-            raise ValueError(f"noise_sigma must be > 0 per channel, got variances {std**2}")
+        std = self._checked_std(std, control_dim)
         if noise_filter.poles.shape[0] != control_dim:
             raise ValueError(
                 f"the noise filter has {noise_filter.poles.shape[0]} channels, the controls "
@@ -393,16 +415,6 @@ class FilteredGaussianSampler:
             torch.as_tensor(a, device=device, dtype=dtype) for a in (f.poles.T, f.zeros.T, f.start)
         )
         self._gain = torch.as_tensor(f.gain, device=device, dtype=dtype)
-
-    @property
-    def covariance(self) -> np.ndarray:
-        """``(m, m)`` covariance of one step's ``du``."""
-        return np.diag(self._std_np**2)
-
-    @property
-    def std(self) -> np.ndarray:
-        """``(m,)`` per-channel standard deviation of one step's ``du``."""
-        return self._std_np.copy()
 
     @property
     def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, Any]:
@@ -495,7 +507,7 @@ class FilteredNLNSampler:
         return out.mul_(factor[:, :horizon]).mul_(self.nln._std_n)
 
 
-class KnotSampler:
+class KnotSampler(_PerStepGaussian):
     """``du = std * W w``: per sample and channel, ``K`` standard normal knots ``w`` spread over
     the horizon and interpolated (``W`` ``(N, K)``, :func:`~logmppi_gym.agents.noise_filters.
     knot_matrix`, rows of unit norm: every step's ``du`` has variance ``std^2``), as the knots
@@ -511,9 +523,7 @@ class KnotSampler:
     """
 
     def __init__(self, std: ArrayLike, knots: Any, control_dim: int) -> None:
-        std = as_channel_vector(std, "noise_sigma (std per step)", control_dim)
-        if np.any(std <= 0):
-            raise ValueError(f"noise_sigma must be > 0 per channel, got variances {std**2}")
+        std = self._checked_std(std, control_dim)
         self.control_dim = control_dim
         self.knots = knots
         self._std_np = std
@@ -522,16 +532,6 @@ class KnotSampler:
     def bind(self, device: torch.device, dtype: torch.dtype) -> None:
         self._std = torch.as_tensor(self._std_np, device=device, dtype=dtype)
         self._matrix = torch.as_tensor(self.knots.matrix, device=device, dtype=dtype)
-
-    @property
-    def covariance(self) -> np.ndarray:
-        """``(m, m)`` covariance of one step's ``du``."""
-        return np.diag(self._std_np**2)
-
-    @property
-    def std(self) -> np.ndarray:
-        """``(m,)`` per-channel standard deviation of one step's ``du``."""
-        return self._std_np.copy()
 
     @property
     def fused(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray, Any]:

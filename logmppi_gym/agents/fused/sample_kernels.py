@@ -387,6 +387,27 @@ def perturb_lanes(z: np.ndarray, row: int, first: int, count: int, nominal: np.n
 
 
 @_jit
+def noise_free_sample(nominal: np.ndarray, low: np.ndarray, high: np.ndarray,
+                      fold_low: np.ndarray, fold_high: np.ndarray, r_diag: np.ndarray,
+                      r_quad: np.ndarray, clip: bool, e_out: np.ndarray, v_out: np.ndarray,
+                      column: int, acc: np.ndarray) -> None:  # fmt: skip
+    """Sample 0 without noise, in column ``column`` of ``e_out`` and ``v_out``: ``e = 0``
+    (``bound(U) - U`` when clipping), ``v = bound(U)``, its control cost, summed in float64,
+    into ``acc[0]``."""
+    rows, dim = e_out.shape[0], r_diag.shape[0]
+    total = 0.0
+    for row in range(rows):
+        j = row % dim
+        u = nominal[row]
+        v = fold_high[j] if u > high[j] else (fold_low[j] if u < low[j] else u)
+        d = v - u if clip else u - u
+        e_out[row, column] = d
+        v_out[row, column] = v
+        total += (r_quad[j] * d + r_diag[j] * u) * d
+    acc[0] = total
+
+
+@_jit
 def perturb_block(key: np.uint64, nominal: np.ndarray, nln: bool, std: np.ndarray,
                   mu_ln: np.ndarray, std_ln: np.ndarray, low: np.ndarray, high: np.ndarray,
                   fold_low: np.ndarray, fold_high: np.ndarray, r_diag: np.ndarray,
@@ -400,7 +421,6 @@ def perturb_block(key: np.uint64, nominal: np.ndarray, nln: bool, std: np.ndarra
     ``acc`` (:func:`perturb_lanes`). With ``noise_free``, sample 0 (when in the block) gets
     ``e = 0`` (``clamp(U) - U`` when clipping), its cost summed in float64."""
     rows = e_out.shape[0]
-    dim = std.shape[0]
     step = 1 if nln else 2
     last = column + count
     for q in range((rows + step - 1) // step):
@@ -414,16 +434,8 @@ def perturb_block(key: np.uint64, nominal: np.ndarray, nln: bool, std: np.ndarra
                           fold_low, fold_high, r_diag, r_quad, clip, False, e_out[row +
                           1, column:last], v_out[row + 1, column:last], acc)  # fmt: skip
     if noise_free and first == 0:
-        total = 0.0
-        for row in range(rows):
-            j = row % dim
-            u = nominal[row]
-            v = fold_high[j] if u > high[j] else (fold_low[j] if u < low[j] else u)
-            d = v - u if clip else u - u
-            e_out[row, column] = d
-            v_out[row, column] = v
-            total += (r_quad[j] * d + r_diag[j] * u) * d
-        acc[0] = total
+        noise_free_sample(nominal, low, high, fold_low, fold_high, r_diag, r_quad, clip,
+                          e_out, v_out, column, acc)  # fmt: skip
 
 
 @_jit
@@ -470,16 +482,8 @@ def perturb_shaped_block(p: Perturbations, num_samples: int, first: int, count: 
                       r_diag, r_quad, clip, False, e_out[row, column:last],
                       v_out[row, column:last], acc)  # fmt: skip
     if noise_free and first == 0:
-        total = 0.0
-        for row in range(rows):
-            j = row % dim
-            u = nominal[row]
-            v = fold_high[j] if u > high[j] else (fold_low[j] if u < low[j] else u)
-            d = v - u if clip else u - u
-            e_out[row, column] = d
-            v_out[row, column] = v
-            total += (r_quad[j] * d + r_diag[j] * u) * d
-        acc[0] = total
+        noise_free_sample(nominal, low, high, fold_low, fold_high, r_diag, r_quad, clip,
+                          e_out, v_out, column, acc)  # fmt: skip
 
 
 @numba.njit(fastmath=False, cache=True)
