@@ -35,6 +35,7 @@ TESTS = {
     "logmppi_gym/agents/smoothing.py": ["test_smoothing.py", "test_mppi.py"],
     "logmppi_gym/agents/sampling.py": [
         "test_sampling.py",
+        "test_correlated_samplers.py",
         "test_kernel_team.py",
         _EQ,
         "test_validation.py",
@@ -43,6 +44,7 @@ TESTS = {
     "logmppi_gym/agents/controller.py": [
         _EQ,
         "test_validation.py",
+        "test_correlated_samplers.py",
         "test_mppi.py",
         "test_agents.py",
         "test_path_critics.py",
@@ -70,7 +72,9 @@ TESTS = {
         _EQ,
         "test_sampling.py",
         "test_fast_path.py",
+        "test_correlated_samplers.py",
     ],
+    "logmppi_gym/agents/noise_filters.py": ["test_correlated_samplers.py", "test_fast_path.py"],
     "logmppi_gym/models/unicycle.py": [
         f"{_EQ}::test_eq11_unicycle_by_hand",
         _DEFAULTS,
