@@ -331,6 +331,19 @@ def _controller(task, path, scheme, clip, noise_free, overflow=1.0, sampler=None
     return MPPIController(problem, MPPIConfig(**cfg), seed=4)
 
 
+def _four_commands(controller, task):
+    """``(4, m)``: the controller's actions at four states of ``task``, one after the other."""
+    obs = bench._nav_obs(paper_costmap()) if task == "navigation" else None
+    actions = []
+    for k in range(4):
+        if task == "navigation":
+            obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
+        else:
+            obs = np.array([0.05 * k, 0.0, 0.3 * k, -0.1])
+        actions.append(controller.command(obs))
+    return np.array(actions)
+
+
 @pytest.mark.parametrize("noise_free", [True, False])
 @pytest.mark.parametrize(("clip", "overflow"), [(False, 1.0), (True, 1.0), (False, 0.6)])
 @pytest.mark.parametrize("scheme", ["mppi", "log-mppi"])
@@ -341,20 +354,13 @@ def test_problem_draws_in_its_kernel_as_the_controller_would(
     """Same noise, same controls: the fused driver (draw, roll out and weigh in one pass), the
     two-pass kernels, the torch backend with the lane rollout and the torch reference agree,
     plan included, also with the authors' rule for samples over a bound (``overflow_scale``)."""
-    obs = bench._nav_obs(paper_costmap()) if task == "navigation" else None
     runs = {}
     for path in ("one-pass", "two-pass", "torch-lanes", "torch"):
         controller = _controller(task, path, scheme, clip, noise_free, overflow)
-        actions = []
-        for k in range(4):
-            if task == "navigation":
-                obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
-            else:
-                obs = np.array([0.05 * k, 0.0, 0.3 * k, -0.1])
-            actions.append(controller.command(obs))
+        actions = _four_commands(controller, task)
         # The one-pass path never makes the (N m, M) arrays; the two-pass path does.
         assert (controller.backend.noise is None) == (path == "one-pass")
-        runs[path] = (np.array(actions), controller.plan)
+        runs[path] = (actions, controller.plan)
     u_one, plan_one = runs["one-pass"]
     if overflow != 1.0:
         # Not vacuous: some sampled controls sit at overflow x a bound, none beyond a bound.
@@ -383,18 +389,10 @@ def test_correlated_noise_is_drawn_alike_on_every_path(task, scheme, sampler, cl
     """The filtered samplers: the fused driver, the two-pass kernels and the torch paths give
     the same controls, costs and plan samples (the draws of N + K steps, the filter's
     stationary start among them)."""
-    obs = bench._nav_obs(paper_costmap()) if task == "navigation" else None
     runs = {}
     for path in ("one-pass", "two-pass", "torch"):
         controller = _controller(task, path, scheme, clip, True, overflow, sampler=sampler)
-        actions = []
-        for k in range(4):
-            if task == "navigation":
-                obs["pose"] = np.array([0.1 * k, 0.05 * k, 0.2])
-            else:
-                obs = np.array([0.05 * k, 0.0, 0.3 * k, -0.1])
-            actions.append(controller.command(obs))
-        runs[path] = (np.array(actions), controller.plan)
+        runs[path] = (_four_commands(controller, task), controller.plan)
     u_one, plan_one = runs["one-pass"]
     for path in ("two-pass", "torch"):
         u, plan = runs[path]

@@ -15,10 +15,10 @@ import numpy as np
 from logmppi_gym.agents.fused.sample_kernels import (
     WEIGHT_FLOOR,
     gaussian_pairs,
+    lognormal_factors,
     perturb_block,
     perturb_shaped_block,
     scratch_buffers,
-    times_lognormal,
 )
 from logmppi_gym.numba_cache import follow_sources
 from logmppi_gym.planning import Perturbations
@@ -96,14 +96,12 @@ def nln_factors(key: np.uint64, block: int, mu_ln: np.ndarray, std_ln: np.ndarra
         first = index * block
         count = min(block, num_samples - first)
         z_cos, z_sin, bits, low_bits, expo = scratch_buffers(block)
-        ones = np.ones(block, np.float32)
         for r in range(rows):
             pair = np.uint64(r) * np.uint64(num_samples) + np.uint64(first)
             gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
-            ones[:] = 1.0
-            times_lognormal(ones, z_sin, mu_ln[r % dim], std_ln[r % dim], count, bits)
+            lognormal_factors(z_sin, mu_ln[r % dim], std_ln[r % dim], count, bits)
             normal_out[r, first : first + count] = z_cos[:count]
-            factor_out[r, first : first + count] = ones[:count]
+            factor_out[r, first : first + count] = z_sin[:count]
 
 
 @numba.njit(fastmath=False, cache=True)

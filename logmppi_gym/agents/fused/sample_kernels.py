@@ -265,14 +265,22 @@ def standard_rows(key: np.uint64, q: int, num_samples: int, first: int, count: i
 
 
 @_jit
-def times_lognormal(z: np.ndarray, z_ln: np.ndarray, mu: float, sl: float, count: int,
-                    bits: np.ndarray) -> None:  # fmt: skip
-    """``z[:count] *= exp(mu + sl z_ln[:count])``, NLN's log-normal factor (``z_ln`` is
-    overwritten; ``bits`` (uint32) is scratch)."""
+def lognormal_factors(z_ln: np.ndarray, mu: float, sl: float, count: int,
+                      bits: np.ndarray) -> None:  # fmt: skip
+    """``z_ln[:count] = exp(mu + sl z_ln[:count])``: NLN's log-normal factors from their
+    exponents' standard normals, in place (``bits`` (uint32) is scratch)."""
     mu, sl = _f32(mu), _f32(sl)
     for b in range(count):
         z_ln[b] = mu + sl * z_ln[b]
     _exp_inplace(z_ln, count, bits)
+
+
+@_jit
+def times_lognormal(z: np.ndarray, z_ln: np.ndarray, mu: float, sl: float, count: int,
+                    bits: np.ndarray) -> None:  # fmt: skip
+    """``z[:count] *= exp(mu + sl z_ln[:count])``, NLN's log-normal factor (``z_ln`` is
+    overwritten with it; :func:`lognormal_factors`)."""
+    lognormal_factors(z_ln, mu, sl, count, bits)
     for b in range(count):
         z[b] *= z_ln[b]
 
@@ -319,6 +327,36 @@ def filter_start(key: np.uint64, horizon_rows: int, num_samples: int, first: int
                 wl = w[j, l]
                 for b in range(count):
                     s[b] += c * wl[b]
+
+
+@_jit
+def shape_start(key: np.uint64, horizon_rows: int, num_samples: int, first: int, count: int,
+                nln: bool, start: np.ndarray, filter_state: np.ndarray, knots: np.ndarray,
+                scratch: tuple) -> None:  # fmt: skip
+    """What a block of shaped noise draws before its first row: the noise filter's stationary
+    start into ``filter_state`` (``start`` of ``K > 0`` sections, :func:`filter_start`) or the
+    knots' normals into ``knots`` (``(m, K, >= count)`` with ``K > 0``, from row 0)."""
+    if start.shape[1] > 0:
+        filter_start(key, horizon_rows, num_samples, first, count, nln, start, filter_state,
+                     scratch)  # fmt: skip
+    if knots.shape[1] > 0:
+        draw_latent(key, 0, num_samples, first, count, False, knots, scratch)
+
+
+@_jit
+def filtered_nln_row(key: np.uint64, row: int, num_samples: int, first: int, count: int,
+                     mu_ln: np.ndarray, std_ln: np.ndarray, poles: np.ndarray,
+                     zeros: np.ndarray, gain: np.ndarray, state: np.ndarray, scratch: tuple,
+                     out: np.ndarray) -> None:  # fmt: skip
+    """Row ``row``'s unscaled noise of a filtered NLN sampler into ``out[:count]``: its pair
+    per row, the normal half through the filter (``state`` advances), times the log-normal
+    factor of the other half."""
+    z_cos, z_sin, bits, low_bits, expo = scratch
+    j = row % mu_ln.shape[0]
+    pair = np.uint64(row) * np.uint64(num_samples) + np.uint64(first)
+    gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
+    filter_lanes(z_cos, j, poles, zeros, gain, state, count, out)
+    times_lognormal(out, z_sin, mu_ln[j], std_ln[j], count, bits)
 
 
 @_jit
@@ -453,25 +491,19 @@ def perturb_shaped_block(p: Perturbations, num_samples: int, first: int, count: 
     knot_matrix = p.knot_matrix
     clip, noise_free = p.clip, p.noise_free
     rows, dim = e_out.shape[0], std.shape[0]
-    z_cos, z_sin, bits, low_bits, expo = scratch
-    filtered, knotted = poles.shape[1] > 0, knot_matrix.shape[1] > 0
+    z_cos, z_sin = scratch[0], scratch[1]
     state = np.empty((dim, poles.shape[1], count), e_out.dtype)
-    if filtered:
-        filter_start(key, rows, num_samples, first, count, nln, start, state, scratch)
     knots = np.empty((dim, knot_matrix.shape[1], count), e_out.dtype)
-    if knotted:
-        draw_latent(key, 0, num_samples, first, count, False, knots, scratch)
+    shape_start(key, rows, num_samples, first, count, nln, start, state, knots, scratch)
     shaped = np.empty(count, e_out.dtype)
     last = column + count
     for row in range(rows):
         j = row % dim
-        if knotted:
+        if knot_matrix.shape[1] > 0:
             knot_lanes(knots, j, knot_matrix[row // dim], count, shaped)
         elif nln:
-            pair = np.uint64(row) * np.uint64(num_samples) + np.uint64(first)
-            gaussian_pairs(key, pair, count, z_cos, z_sin, bits, low_bits, expo)
-            filter_lanes(z_cos, j, poles, zeros, gain, state, count, shaped)
-            times_lognormal(shaped, z_sin, mu_ln[j], std_ln[j], count, bits)
+            filtered_nln_row(key, row, num_samples, first, count, mu_ln, std_ln, poles, zeros,
+                             gain, state, scratch, shaped)  # fmt: skip
         else:
             if row % 2 == 0:
                 standard_rows(key, row // 2, num_samples, first, count, False, mu_ln, std_ln,

@@ -28,15 +28,13 @@ import numpy as np
 from logmppi_gym.agents.fused.double_integrator import advance, finish, start, time_step  # TASK
 from logmppi_gym.agents.fused.sample_kernels import (
     block_update,
-    draw_latent,
     filter_lanes,
-    filter_start,
-    gaussian_pairs,
+    filtered_nln_row,
     knot_lanes,
     perturb_lanes,
     scratch_buffers,
+    shape_start,
     standard_rows,
-    times_lognormal,
 )
 from logmppi_gym.agents.fused.team import (
     HELPED,
@@ -82,18 +80,13 @@ def _run_block(index, context, p, out, ahead, ahead_rows):
     e_block = np.empty((rows, block), cost_out.dtype)
     acc = np.zeros(block, cost_out.dtype)
     # Noise correlated over the horizon: the white rows through the filter's sections, whose
-    # states start stationary (sample_kernels.filter_start).
-    filtered = poles.shape[1] > 0
+    # states start stationary, or each step a combination of the block's knots, drawn first.
+    filtered, knotted = poles.shape[1] > 0, knot_matrix.shape[1] > 0
     filter_state = np.empty((dim, poles.shape[1], block), cost_out.dtype)
-    shaped = np.empty(block, cost_out.dtype)
-    if filtered:
-        filter_start(key, rows, num_samples, first, count, nln, filter_factor, filter_state,
-                     scratch)  # fmt: skip
-    # Or knots: the block's knot normals drawn first, each step a combination of them.
-    knotted = knot_matrix.shape[1] > 0
     knots = np.empty((dim, knot_matrix.shape[1], block), cost_out.dtype)
-    if knotted:
-        draw_latent(key, 0, num_samples, first, count, False, knots, scratch)
+    shaped = np.empty(block, cost_out.dtype)
+    shape_start(key, rows, num_samples, first, count, nln, filter_factor, filter_state, knots,
+                scratch)  # fmt: skip
     shaped_noise = filtered or knotted
     lanes = start(context, count)
     for k in range(rows // dim):
@@ -103,11 +96,8 @@ def _run_block(index, context, p, out, ahead, ahead_rows):
                 knot_lanes(knots, j, knot_matrix[k], count, shaped)
             elif filtered and nln:
                 # The normal factor filtered, the log-normal one white (no rows drawn ahead).
-                pair = np.uint64(r) * np.uint64(num_samples) + np.uint64(first)
-                gaussian_pairs(key, pair, count, scratch[0], scratch[1], scratch[2], scratch[3],
-                               scratch[4])  # fmt: skip
-                filter_lanes(scratch[0], j, poles, zeros, gain, filter_state, count, shaped)
-                times_lognormal(shaped, scratch[1], mu_ln[j], std_ln[j], count, scratch[2])
+                filtered_nln_row(key, r, num_samples, first, count, mu_ln, std_ln, poles, zeros,
+                                 gain, filter_state, scratch, shaped)  # fmt: skip
             else:
                 if r < ahead_rows:
                     # Read in place (the noise-free sample's noise is set to 0 there).
